@@ -1,0 +1,587 @@
+//! The reference engine: f64, written for clarity, parallel over spheres with
+//! rayon. Every sphere computes its own force from its neighbours (each pair
+//! is evaluated twice, once from each side) so no two threads write the same
+//! memory and the result does not depend on the thread count. The GPU engine
+//! mirrors this structure kernel by kernel.
+
+pub mod grid;
+pub mod history;
+
+use rayon::prelude::*;
+
+use self::grid::{CellGrid, NeighbourGrid};
+use self::history::{ContactHistory, NO_PARTNER};
+use super::{Engine, Sample};
+use crate::error::{Error, Result};
+use crate::physics::contact::{self, Body, ContactLaw};
+use crate::physics::integrator::{drift, half_kick, position_verlet, sphere_inertia_kg_m2};
+use crate::physics::material::PairMaterial;
+use crate::physics::relaxation;
+use crate::physics::walls::WallGeometry;
+use crate::physics::Vec3;
+use crate::scenario::{sphere_mass_kg, Discharge, Domain, Model, Scenario};
+use crate::spheres::Sphere;
+
+/// Sphere state, one entry per sphere id (removed spheres stay, inactive).
+#[derive(Debug, Clone)]
+struct Spheres {
+    position_m: Vec<Vec3>,
+    velocity_m_s: Vec<Vec3>,
+    angular_velocity_rad_s: Vec<Vec3>,
+    radius_m: Vec<f64>,
+    mass_kg: Vec<f64>,
+    inv_mass: Vec<f64>,
+    inv_inertia: Vec<f64>,
+    active: Vec<bool>,
+    /// Position one step ago (the relaxation model's implicit velocity).
+    previous_position_m: Vec<Vec3>,
+}
+
+impl Spheres {
+    fn body(&self, i: usize) -> Body {
+        Body {
+            position_m: self.position_m[i],
+            velocity_m_s: self.velocity_m_s[i],
+            angular_velocity_rad_s: self.angular_velocity_rad_s[i],
+            radius_m: self.radius_m[i],
+            mass_kg: self.mass_kg[i],
+        }
+    }
+}
+
+/// What the contacts of one sphere add up to.
+#[derive(Debug, Clone, Copy, Default)]
+struct Tally {
+    /// Half of each sphere–sphere contact's spring energy, all of a wall's.
+    elastic_energy_j: f64,
+    n_contacts: u32,
+    n_wall_contacts: u32,
+    overlap_max_rel: f64,
+}
+
+/// Force, torque and tally of one sphere.
+#[derive(Debug, Clone, Copy, Default)]
+struct Load {
+    force_n: Vec3,
+    torque_n_m: Vec3,
+    tally: Tally,
+}
+
+/// Everything a force evaluation reads.
+struct ForceContext<'a> {
+    spheres: &'a Spheres,
+    grid: &'a NeighbourGrid,
+    law: ContactLaw,
+    sphere_pair: &'a PairMaterial,
+    walls: &'a [WallGeometry],
+    wall_pairs: &'a [PairMaterial],
+    wall_enabled: &'a [bool],
+    history: &'a ContactHistory,
+    wall_shear_m: &'a [Vec3],
+    gravity_m_s2: Vec3,
+    dt_s: f64,
+    update_history: bool,
+}
+
+pub struct CpuEngine {
+    dt_s: f64,
+    gravity_m_s2: Vec3,
+    domain: Domain,
+    model: Model,
+    discharge: Option<Discharge>,
+    sphere_pair: PairMaterial,
+    walls: Vec<WallGeometry>,
+    wall_pairs: Vec<PairMaterial>,
+    wall_enabled: Vec<bool>,
+    spheres: Spheres,
+    loads: Vec<Load>,
+    grid: NeighbourGrid,
+    history: ContactHistory,
+    next_history: ContactHistory,
+    /// `walls.len()` slots per sphere (at least one, to keep chunking simple).
+    wall_shear_m: Vec<Vec3>,
+    next_wall_shear_m: Vec<Vec3>,
+    step_index: u64,
+    removed_discharged_kg: f64,
+    n_lost: u64,
+}
+
+impl CpuEngine {
+    pub fn new(scenario: &Scenario) -> Result<Self> {
+        let n = scenario.spheres.len();
+        let density = scenario.particle_material.density_kg_m3;
+        let mass_kg: Vec<f64> = scenario
+            .spheres
+            .iter()
+            .map(|s| sphere_mass_kg(s.radius_m, density))
+            .collect();
+        let spheres = Spheres {
+            position_m: scenario.spheres.iter().map(|s| s.position_m).collect(),
+            velocity_m_s: scenario.spheres.iter().map(|s| s.velocity_m_s).collect(),
+            angular_velocity_rad_s: scenario
+                .spheres
+                .iter()
+                .map(|s| s.angular_velocity_rad_s)
+                .collect(),
+            radius_m: scenario.spheres.iter().map(|s| s.radius_m).collect(),
+            inv_mass: mass_kg.iter().map(|m| 1.0 / m).collect(),
+            inv_inertia: scenario
+                .spheres
+                .iter()
+                .zip(&mass_kg)
+                .map(|(s, &m)| 1.0 / sphere_inertia_kg_m2(m, s.radius_m))
+                .collect(),
+            mass_kg,
+            active: vec![true; n],
+            previous_position_m: scenario
+                .spheres
+                .iter()
+                .map(|s| s.position_m - scenario.run.dt_s * s.velocity_m_s)
+                .collect(),
+        };
+        let cells = CellGrid::new(&scenario.domain, 2.0 * scenario.max_radius_m());
+        let capacity = scenario.run.max_contacts_per_particle;
+        let wall_slots = scenario.walls.len().max(1);
+        let pm = &scenario.particle_material;
+        let mut engine = CpuEngine {
+            dt_s: scenario.run.dt_s,
+            gravity_m_s2: scenario.gravity_m_s2,
+            domain: scenario.domain,
+            model: scenario.run.model,
+            discharge: scenario.discharge,
+            sphere_pair: PairMaterial::between(pm, pm, pm),
+            walls: scenario.walls.iter().map(|w| w.geometry).collect(),
+            wall_pairs: scenario
+                .walls
+                .iter()
+                .map(|w| PairMaterial::between(pm, &w.material, &w.material))
+                .collect(),
+            wall_enabled: scenario.walls.iter().map(|w| w.enabled).collect(),
+            spheres,
+            loads: vec![Load::default(); n],
+            grid: NeighbourGrid::new(scenario.run.grid, cells, n),
+            history: ContactHistory::new(n, capacity),
+            next_history: ContactHistory::new(n, capacity),
+            wall_shear_m: vec![Vec3::zeros(); n * wall_slots],
+            next_wall_shear_m: vec![Vec3::zeros(); n * wall_slots],
+            step_index: 0,
+            removed_discharged_kg: 0.0,
+            n_lost: 0,
+        };
+        // Setup: forces of the initial state, no history advance (as LIGGGHTS).
+        engine.grid.build(&engine.spheres.position_m, &engine.spheres.active);
+        match engine.model {
+            Model::Dem(law) => engine.compute_loads(law, false)?,
+            Model::Relaxation { .. } => engine.tally_overlaps(),
+        }
+        Ok(engine)
+    }
+
+    /// Bytes the engine holds per sphere, for memory estimates.
+    pub fn bytes_per_sphere(scenario: &Scenario) -> usize {
+        let state = std::mem::size_of::<Vec3>() * 4 + std::mem::size_of::<f64>() * 4 + 1;
+        let load = std::mem::size_of::<Load>();
+        let history = 2 * ContactHistory::bytes_per_sphere(scenario.run.max_contacts_per_particle);
+        let walls = 2 * scenario.walls.len().max(1) * std::mem::size_of::<Vec3>();
+        let grid = NeighbourGrid::bytes(scenario.run.grid, 1, 0);
+        state + load + history + walls + grid
+    }
+
+    pub fn time_s(&self) -> f64 {
+        self.step_index as f64 * self.dt_s
+    }
+
+    fn context(&self, law: ContactLaw, update_history: bool) -> ForceContext<'_> {
+        ForceContext {
+            spheres: &self.spheres,
+            grid: &self.grid,
+            law,
+            sphere_pair: &self.sphere_pair,
+            walls: &self.walls,
+            wall_pairs: &self.wall_pairs,
+            wall_enabled: &self.wall_enabled,
+            history: &self.history,
+            wall_shear_m: &self.wall_shear_m,
+            gravity_m_s2: self.gravity_m_s2,
+            dt_s: self.dt_s,
+            update_history,
+        }
+    }
+
+    /// Forces on every sphere; writes the next contact history and swaps it in.
+    fn compute_loads(&mut self, law: ContactLaw, update_history: bool) -> Result<()> {
+        let capacity = self.history.capacity;
+        let wall_slots = self.walls.len().max(1);
+        let mut loads = std::mem::take(&mut self.loads);
+        let mut next = std::mem::replace(&mut self.next_history, ContactHistory::new(0, 0));
+        let mut next_wall = std::mem::take(&mut self.next_wall_shear_m);
+        let overflow = {
+            let ctx = self.context(law, update_history);
+            loads
+                .par_iter_mut()
+                .zip(next.partners.par_chunks_mut(capacity))
+                .zip(next.shear_m.par_chunks_mut(capacity))
+                .zip(next_wall.par_chunks_mut(wall_slots))
+                .enumerate()
+                .map(|(i, (((load, partners), shear), wall_shear))| {
+                    let needed = sphere_load(&ctx, i, load, partners, shear, wall_shear);
+                    (needed > capacity).then_some((i, needed))
+                })
+                .reduce(|| None, |a, b| a.or(b))
+        };
+        self.loads = loads;
+        self.next_history = next;
+        self.next_wall_shear_m = next_wall;
+        if let Some((i, needed)) = overflow {
+            return Err(Error::Simulation {
+                time_s: self.time_s(),
+                message: format!(
+                    "sphere {i} has {needed} contacts, more than the {capacity} history slots"
+                ),
+                fix: format!("raise run.max_contacts_per_particle to at least {needed}"),
+            });
+        }
+        std::mem::swap(&mut self.history, &mut self.next_history);
+        std::mem::swap(&mut self.wall_shear_m, &mut self.next_wall_shear_m);
+        Ok(())
+    }
+
+    /// Removes spheres below the removal plane (discharged) or outside the
+    /// domain (lost).
+    fn remove_escaped(&mut self) {
+        let s = &mut self.spheres;
+        for i in 0..s.active.len() {
+            if !s.active[i] {
+                continue;
+            }
+            let x = s.position_m[i];
+            let discharged = self.discharge.is_some_and(|d| x.z < d.remove_below_z_m);
+            if discharged || !self.domain.contains(&x) {
+                s.active[i] = false;
+                s.velocity_m_s[i] = Vec3::zeros();
+                s.angular_velocity_rad_s[i] = Vec3::zeros();
+                self.loads[i] = Load::default();
+                if discharged {
+                    self.removed_discharged_kg += s.mass_kg[i];
+                } else {
+                    self.n_lost += 1;
+                }
+            }
+        }
+    }
+
+    fn kick(&mut self) {
+        let dt = self.dt_s;
+        let s = &mut self.spheres;
+        (
+            &mut s.velocity_m_s,
+            &mut s.angular_velocity_rad_s,
+            &self.loads,
+            &s.inv_mass,
+            &s.inv_inertia,
+        )
+            .into_par_iter()
+            .for_each(|(v, w, load, &inv_m, &inv_i)| {
+                half_kick(v, w, &load.force_n, &load.torque_n_m, inv_m, inv_i, dt)
+            });
+    }
+
+    fn dem_step(&mut self, law: ContactLaw) -> Result<()> {
+        self.kick();
+        let dt = self.dt_s;
+        let s = &mut self.spheres;
+        s.position_m
+            .par_iter_mut()
+            .zip(&s.velocity_m_s)
+            .for_each(|(x, v)| drift(x, v, dt));
+        self.remove_escaped();
+        self.grid.build(&self.spheres.position_m, &self.spheres.active);
+        self.compute_loads(law, true)?;
+        self.kick();
+        Ok(())
+    }
+
+    fn relaxation_step(&mut self, iterations: u32, factor: f64) {
+        let dt = self.dt_s;
+        let g = self.gravity_m_s2;
+        let s = &mut self.spheres;
+        let start: Vec<Vec3> = s.position_m.clone();
+        s.position_m
+            .par_iter_mut()
+            .zip(&s.previous_position_m)
+            .zip(&s.active)
+            .for_each(|((x, prev), &active)| {
+                if active {
+                    *x = position_verlet(x, prev, &g, dt);
+                }
+            });
+        s.previous_position_m = start;
+        self.remove_escaped();
+        for _ in 0..iterations {
+            self.grid.build(&self.spheres.position_m, &self.spheres.active);
+            let corrections = self.relaxation_corrections();
+            self.spheres
+                .position_m
+                .par_iter_mut()
+                .zip(&corrections)
+                .for_each(|(x, c)| *x += factor * c);
+        }
+        let s = &mut self.spheres;
+        s.velocity_m_s
+            .par_iter_mut()
+            .zip(&s.position_m)
+            .zip(&s.previous_position_m)
+            .zip(&s.active)
+            .for_each(|(((v, x), prev), &active)| {
+                if active {
+                    *v = (x - prev) / dt;
+                }
+            });
+        self.remove_escaped();
+        self.grid.build(&self.spheres.position_m, &self.spheres.active);
+        self.tally_overlaps();
+    }
+
+    /// One Jacobi sweep: each sphere's displacement out of all its overlaps.
+    fn relaxation_corrections(&self) -> Vec<Vec3> {
+        let s = &self.spheres;
+        (0..s.active.len())
+            .into_par_iter()
+            .map(|i| {
+                let mut correction = Vec3::zeros();
+                if !s.active[i] {
+                    return correction;
+                }
+                let me = s.body(i);
+                self.grid.for_each_candidate(&me.position_m, |j| {
+                    if j != i {
+                        if let Some(c) = contact::sphere_sphere(&me, &s.body(j)) {
+                            correction += relaxation::correction(
+                                &c.normal,
+                                c.overlap_m,
+                                s.inv_mass[i],
+                                s.inv_mass[j],
+                            );
+                        }
+                    }
+                });
+                for (w, wall) in self.walls.iter().enumerate() {
+                    if !self.wall_enabled[w] {
+                        continue;
+                    }
+                    if let Some(p) = wall.proximity(&me.position_m, me.radius_m) {
+                        correction += relaxation::correction(
+                            &p.normal,
+                            me.radius_m - p.distance_m,
+                            s.inv_mass[i],
+                            0.0,
+                        );
+                    }
+                }
+                correction
+            })
+            .collect()
+    }
+
+    /// Contact counts and overlaps without forces (relaxation model).
+    fn tally_overlaps(&mut self) {
+        let s = &self.spheres;
+        let walls = &self.walls;
+        let enabled = &self.wall_enabled;
+        let grid = &self.grid;
+        self.loads.par_iter_mut().enumerate().for_each(|(i, load)| {
+            *load = Load::default();
+            if !s.active[i] {
+                return;
+            }
+            let me = s.body(i);
+            let t = &mut load.tally;
+            grid.for_each_candidate(&me.position_m, |j| {
+                if j != i {
+                    if let Some(c) = contact::sphere_sphere(&me, &s.body(j)) {
+                        t.n_contacts += 1;
+                        t.overlap_max_rel = t.overlap_max_rel.max(c.overlap_ratio());
+                    }
+                }
+            });
+            for (w, wall) in walls.iter().enumerate() {
+                if enabled[w] {
+                    if let Some(p) = wall.proximity(&me.position_m, me.radius_m) {
+                        t.n_wall_contacts += 1;
+                        let c = contact::sphere_wall(&me, p.normal, p.distance_m);
+                        t.overlap_max_rel = t.overlap_max_rel.max(c.overlap_ratio());
+                    }
+                }
+            }
+        });
+    }
+
+    /// Sphere–sphere contacts as (i, j) with i < j, for tests of the grids.
+    pub fn contact_pairs(&self) -> Vec<(usize, usize)> {
+        let cap = self.history.capacity;
+        let mut pairs = Vec::new();
+        for i in 0..self.spheres.active.len() {
+            for &j in self.history.partners[i * cap..(i + 1) * cap]
+                .iter()
+                .take_while(|&&p| p != NO_PARTNER)
+            {
+                if (i as u32) < j {
+                    pairs.push((i, j as usize));
+                }
+            }
+        }
+        pairs.sort_unstable();
+        pairs
+    }
+
+    /// Forces on every sphere, in id order (for tests).
+    pub fn forces_n(&self) -> Vec<Vec3> {
+        self.loads.iter().map(|l| l.force_n).collect()
+    }
+}
+
+/// Force, torque and contact history of sphere `i`. Returns the number of
+/// sphere–sphere contacts it has (which may exceed the slots it could fill).
+fn sphere_load(
+    ctx: &ForceContext,
+    i: usize,
+    load: &mut Load,
+    partners: &mut [u32],
+    shear: &mut [Vec3],
+    wall_shear: &mut [Vec3],
+) -> usize {
+    partners.fill(NO_PARTNER);
+    wall_shear.fill(Vec3::zeros());
+    let s = ctx.spheres;
+    *load = Load::default();
+    if !s.active[i] {
+        return 0;
+    }
+    let me = s.body(i);
+    let mut force = s.mass_kg[i] * ctx.gravity_m_s2;
+    let mut torque = Vec3::zeros();
+    let mut tally = Tally::default();
+    let mut n_contacts = 0;
+    ctx.grid.for_each_candidate(&me.position_m, |j| {
+        if j == i {
+            return;
+        }
+        let Some(c) = contact::sphere_sphere(&me, &s.body(j)) else {
+            return;
+        };
+        let old = ctx.history.shear(i, j as u32);
+        let r = ctx
+            .law
+            .respond(ctx.sphere_pair, &c, old, ctx.dt_s, ctx.update_history);
+        force += r.force_n;
+        torque += r.torque_n_m;
+        tally.elastic_energy_j += 0.5 * r.elastic_energy_j;
+        tally.overlap_max_rel = tally.overlap_max_rel.max(c.overlap_ratio());
+        if n_contacts < partners.len() {
+            partners[n_contacts] = j as u32;
+            shear[n_contacts] = r.shear_m;
+        }
+        n_contacts += 1;
+    });
+    tally.n_contacts = n_contacts as u32;
+    for (w, wall) in ctx.walls.iter().enumerate() {
+        if !ctx.wall_enabled[w] {
+            continue;
+        }
+        let Some(p) = wall.proximity(&me.position_m, me.radius_m) else {
+            continue;
+        };
+        let c = contact::sphere_wall(&me, p.normal, p.distance_m);
+        let slot = i * wall_shear.len() + w;
+        let r = ctx.law.respond(
+            &ctx.wall_pairs[w],
+            &c,
+            ctx.wall_shear_m[slot],
+            ctx.dt_s,
+            ctx.update_history,
+        );
+        force += r.force_n;
+        torque += r.torque_n_m;
+        wall_shear[w] = r.shear_m;
+        tally.elastic_energy_j += r.elastic_energy_j;
+        tally.n_wall_contacts += 1;
+        tally.overlap_max_rel = tally.overlap_max_rel.max(c.overlap_ratio());
+    }
+    *load = Load {
+        force_n: force,
+        torque_n_m: torque,
+        tally,
+    };
+    n_contacts
+}
+
+impl Engine for CpuEngine {
+    fn name(&self) -> String {
+        "cpu".to_string()
+    }
+
+    fn step(&mut self) -> Result<()> {
+        match self.model {
+            Model::Dem(law) => self.dem_step(law)?,
+            Model::Relaxation {
+                iterations,
+                relaxation_factor,
+            } => self.relaxation_step(iterations, relaxation_factor),
+        }
+        self.step_index += 1;
+        Ok(())
+    }
+
+    fn set_wall_enabled(&mut self, wall: usize, enabled: bool) {
+        self.wall_enabled[wall] = enabled;
+    }
+
+    fn sample(&mut self) -> Sample {
+        let s = &self.spheres;
+        let mut sample = Sample {
+            t_s: self.time_s(),
+            discharged_kg: self.removed_discharged_kg,
+            n_lost: self.n_lost,
+            ..Sample::default()
+        };
+        let mut pair_contacts = 0u64;
+        for i in (0..s.active.len()).filter(|&i| s.active[i]) {
+            let m = s.mass_kg[i];
+            sample.ke_trans_j += 0.5 * m * s.velocity_m_s[i].norm_squared();
+            sample.ke_rot_j += 0.5 * s.angular_velocity_rad_s[i].norm_squared() / s.inv_inertia[i];
+            sample.pe_grav_j -= m * self.gravity_m_s2.dot(&(s.position_m[i] - self.domain.min_m));
+            let t = &self.loads[i].tally;
+            sample.e_elastic_j += t.elastic_energy_j;
+            pair_contacts += t.n_contacts as u64;
+            sample.n_wall_contacts += t.n_wall_contacts as u64;
+            sample.overlap_max_rel = sample.overlap_max_rel.max(t.overlap_max_rel);
+            if self
+                .discharge
+                .is_some_and(|d| s.position_m[i].z < d.count_below_z_m)
+            {
+                sample.discharged_kg += m;
+            }
+            sample.n_spheres += 1;
+        }
+        sample.n_contacts = pair_contacts / 2;
+        sample
+    }
+
+    fn spheres(&mut self) -> Vec<(usize, Sphere)> {
+        let s = &self.spheres;
+        (0..s.active.len())
+            .filter(|&i| s.active[i])
+            .map(|i| {
+                (
+                    i,
+                    Sphere {
+                        position_m: s.position_m[i],
+                        radius_m: s.radius_m[i],
+                        velocity_m_s: s.velocity_m_s[i],
+                        angular_velocity_rad_s: s.angular_velocity_rad_s[i],
+                    },
+                )
+            })
+            .collect()
+    }
+}

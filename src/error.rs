@@ -1,0 +1,98 @@
+//! Errors that name what they are about: a file, and in it a key or a line,
+//! plus what would fix it. Every user-facing failure of the library is one of
+//! these, so the binary can print one message and exit with status 2.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// Where in a file the problem is.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Location {
+    /// A dotted key path in a TOML file, e.g. `particles.distribution.min_m`.
+    Key(String),
+    /// A 1-based line in a text file (CSV row, TOML line).
+    Line(u64),
+    /// The file as a whole.
+    File,
+}
+
+/// A problem with an input the user gave us.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InputError {
+    pub file: PathBuf,
+    pub location: Location,
+    pub message: String,
+    /// What the user can do about it.
+    pub fix: String,
+}
+
+impl InputError {
+    pub fn new(
+        file: &Path,
+        location: Location,
+        message: impl Into<String>,
+        fix: impl Into<String>,
+    ) -> Self {
+        InputError {
+            file: file.to_path_buf(),
+            location,
+            message: message.into(),
+            fix: fix.into(),
+        }
+    }
+
+    pub fn key(file: &Path, key: &str, message: impl Into<String>, fix: impl Into<String>) -> Self {
+        Self::new(file, Location::Key(key.to_string()), message, fix)
+    }
+
+    pub fn line(file: &Path, line: u64, message: impl Into<String>, fix: impl Into<String>) -> Self {
+        Self::new(file, Location::Line(line), message, fix)
+    }
+}
+
+impl fmt::Display for InputError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let file = self.file.display();
+        match &self.location {
+            Location::Key(key) => write!(f, "{file}: key `{key}`: {}", self.message)?,
+            Location::Line(line) => write!(f, "{file}:{line}: {}", self.message)?,
+            Location::File => write!(f, "{file}: {}", self.message)?,
+        }
+        if !self.fix.is_empty() {
+            write!(f, " (fix: {})", self.fix)?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for InputError {}
+
+/// Failures of the library.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error(transparent)]
+    Input(#[from] InputError),
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("simulation stopped at t = {time_s:.6} s: {message} (fix: {fix})")]
+    Simulation {
+        time_s: f64,
+        message: String,
+        fix: String,
+    },
+}
+
+impl Error {
+    pub fn io(path: &Path, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+}
+
+pub type Result<T> = std::result::Result<T, Error>;

@@ -1,0 +1,12 @@
+//! talus: a granular-physics validation harness. Scenarios of polydisperse
+//! spheres run in talus's own engines (CPU reference; GPU), and the same
+//! setups in YADE and LIGGGHTS; one metrics code compares them.
+
+pub mod engine;
+pub mod error;
+pub mod output;
+pub mod physics;
+pub mod scenario;
+pub mod spheres;
+
+pub use error::{Error, InputError, Result};

@@ -1,0 +1,186 @@
+//! The `talus` command line.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use talus::engine::cpu::CpuEngine;
+use talus::engine::driver;
+use talus::engine::cpu::grid::CellGrid;
+use talus::output;
+use talus::scenario::{GridKind, LoadOptions, Scenario};
+
+#[derive(Parser)]
+#[command(name = "talus", version, about = "Granular-physics validation harness")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Validate a scenario and print what a run of it would cost.
+    Check {
+        scenario: PathBuf,
+        /// Accept a time step above the Rayleigh limit.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Run a scenario and write its outputs.
+    Run {
+        scenario: PathBuf,
+        #[arg(long, value_enum, default_value_t = EngineChoice::Auto)]
+        engine: EngineChoice,
+        /// Output folder (created; existing files of the same names are replaced).
+        #[arg(long)]
+        out: PathBuf,
+        /// Override the scenario's neighbour grid.
+        #[arg(long, value_enum)]
+        grid: Option<GridKind>,
+        /// Worker threads of the CPU engine (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Accept a time step above the Rayleigh limit.
+        #[arg(long)]
+        force: bool,
+    },
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum EngineChoice {
+    /// The f64 reference engine.
+    Cpu,
+    /// The best engine this build and machine offer.
+    Auto,
+}
+
+fn main() -> ExitCode {
+    match Cli::parse().command.execute() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+impl Command {
+    fn execute(self) -> Result<()> {
+        match self {
+            Command::Check { scenario, force } => check(&scenario, force),
+            Command::Run {
+                scenario,
+                engine,
+                out,
+                grid,
+                threads,
+                force,
+            } => run(&scenario, engine, &out, grid, threads, force),
+        }
+    }
+}
+
+fn load(path: &Path, force: bool) -> Result<Scenario> {
+    Ok(Scenario::load(path, LoadOptions { force_dt: force })?)
+}
+
+fn check(path: &Path, force: bool) -> Result<()> {
+    let s = load(path, force)?;
+    let n = s.spheres.len();
+    let cells = CellGrid::new(&s.domain, 2.0 * s.max_radius_m()).n_cells();
+    let memory = CpuEngine::bytes_per_sphere(&s) * n + 8 * cells;
+    println!("{}: {} — ok", path.display(), s.name);
+    println!("  spheres        {n}");
+    println!("  total mass     {:.6e} kg", s.total_mass_kg());
+    println!("  Rayleigh time  {:.4e} s", s.rayleigh_time_s);
+    println!(
+        "  dt             {:.4e} s ({}, {:.3} × Rayleigh time)",
+        s.run.dt_s,
+        if s.run.dt_is_auto { "auto" } else { "given" },
+        s.run.dt_s / s.rayleigh_time_s
+    );
+    println!("  steps          {} ({} s)", s.run.steps, s.duration_s());
+    println!("  model, grid    {}, {} ({cells} cells)", s.run.model.name(), s.run.grid.name());
+    println!(
+        "  memory (cpu)   {:.2} MiB ({} B per sphere)",
+        memory as f64 / (1 << 20) as f64,
+        CpuEngine::bytes_per_sphere(&s)
+    );
+    Ok(())
+}
+
+fn run(
+    path: &Path,
+    engine: EngineChoice,
+    out: &Path,
+    grid: Option<GridKind>,
+    threads: Option<usize>,
+    force: bool,
+) -> Result<()> {
+    let mut scenario = load(path, force)?;
+    if let Some(grid) = grid {
+        scenario.run.grid = grid;
+    }
+    if engine == EngineChoice::Auto {
+        eprintln!("talus: this build has no GPU engine; using the CPU engine");
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .context("cannot start the worker threads")?;
+    // Only a valid scenario gets an output folder.
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    output::write_initial(out, &scenario)?;
+
+    let bar = ProgressBar::new(scenario.run.steps).with_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} steps, eta {eta}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    let record = pool.install(|| -> Result<_> {
+        let mut cpu = CpuEngine::new(&scenario)?;
+        Ok(driver::run(&scenario, &mut cpu, |step| bar.set_position(step))?)
+    })?;
+    bar.finish_and_clear();
+    output::write_run(out, &scenario, &record)?;
+    summarize(&scenario, &record, out, pool.current_num_threads());
+    Ok(())
+}
+
+fn summarize(s: &Scenario, r: &driver::RunRecord, out: &Path, threads: usize) {
+    let last = r.samples.last().expect("a run samples its end");
+    let n = s.spheres.len();
+    let removed = n as u64 - last.n_spheres - last.n_lost;
+    println!(
+        "talus run: {} on {} ({}, {} grid, {threads} threads)",
+        s.name,
+        r.engine,
+        s.run.model.name(),
+        s.run.grid.name()
+    );
+    println!("  spheres        {n} at start, {} at end ({removed} discharged, {} lost)", last.n_spheres, last.n_lost);
+    println!("  steps          {} × {:.3e} s = {:.4} s", r.steps, s.run.dt_s, last.t_s);
+    println!(
+        "  wall time      {:.2} s ({:.3e} sphere-steps/s)",
+        r.wall_time_s,
+        n as f64 * r.steps as f64 / r.wall_time_s
+    );
+    println!(
+        "  final energy   kinetic {:.4e} J (rotational {:.4e} J), gravitational {:.4e} J, elastic {:.4e} J",
+        last.kinetic_energy_j(),
+        last.ke_rot_j,
+        last.pe_grav_j,
+        last.e_elastic_j
+    );
+    println!(
+        "  contacts       {} sphere-sphere, {} sphere-wall, max overlap δ/R* {:.4e}",
+        last.n_contacts, last.n_wall_contacts, last.overlap_max_rel
+    );
+    if s.discharge.is_some() {
+        println!("  discharged     {:.4e} kg", last.discharged_kg);
+    }
+    println!("  outputs        {}/{{initial.csv, series.csv, final.csv, final.vtk, run.toml}}", out.display());
+}

@@ -1,0 +1,56 @@
+//! Hertz normal contact with a Mindlin tangential spring, exactly as LIGGGHTS
+//! `pair_style gran model hertz tangential history` (`normal_model_hertz.h`):
+//! Sn = 2E*√(R*δ), St = 8G*√(R*δ), kn = 4/3 E*√(R*δ), kt = St,
+//! γn = −2√(5/6) β √(Sn m*), γt = −2√(5/6) β √(St m*).
+
+use super::contact::{Coefficients, ContactKinematics};
+use super::material::PairMaterial;
+
+/// √(5/6), the factor of LIGGGHTS' damping.
+const SQRT_FIVE_SIXTHS: f64 = 0.912_870_929_175_276_9;
+
+pub fn coefficients(pair: &PairMaterial, c: &ContactKinematics) -> Coefficients {
+    let sqrt_rd = (c.effective_radius_m * c.overlap_m).sqrt();
+    let sn = 2.0 * pair.effective_youngs_pa * sqrt_rd;
+    let st = 8.0 * pair.effective_shear_pa * sqrt_rd;
+    let kn = 4.0 / 3.0 * pair.effective_youngs_pa * sqrt_rd;
+    Coefficients {
+        kn,
+        kt: st,
+        gamma_n: -2.0 * SQRT_FIVE_SIXTHS * pair.damping_beta * (sn * c.effective_mass_kg).sqrt(),
+        gamma_t: -2.0 * SQRT_FIVE_SIXTHS * pair.damping_beta * (st * c.effective_mass_kg).sqrt(),
+        // ∫ 4/3 E* √R* δ^(3/2) dδ = 8/15 E* √R* δ^(5/2) = 2/5 kn δ².
+        normal_energy_j: 0.4 * kn * c.overlap_m * c.overlap_m,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::physics::Vec3;
+
+    #[test]
+    fn normal_force_is_hertz() {
+        let pair = PairMaterial {
+            effective_youngs_pa: 2.0e6,
+            effective_shear_pa: 1.0e6,
+            restitution: 1.0,
+            friction: 0.0,
+            damping_beta: 0.0,
+        };
+        let c = ContactKinematics {
+            normal: Vec3::z(),
+            overlap_m: 1e-4,
+            normal_speed_m_s: 0.0,
+            tangential_velocity_m_s: Vec3::zeros(),
+            lever_arm_m: 1e-3,
+            effective_radius_m: 1e-3,
+            effective_mass_kg: 1e-4,
+        };
+        let k = coefficients(&pair, &c);
+        // F = 4/3 E* √R* δ^1.5 = 4/3 · 2e6 · √1e-3 · 1e-6.
+        let hertz = 4.0 / 3.0 * 2.0e6 * 1e-3_f64.sqrt() * 1e-6;
+        approx::assert_relative_eq!(k.kn * c.overlap_m, hertz, max_relative = 1e-12);
+        assert_eq!(k.gamma_n, 0.0);
+    }
+}
