@@ -45,7 +45,12 @@ impl InputError {
         Self::new(file, Location::Key(key.to_string()), message, fix)
     }
 
-    pub fn line(file: &Path, line: u64, message: impl Into<String>, fix: impl Into<String>) -> Self {
+    pub fn line(
+        file: &Path,
+        line: u64,
+        message: impl Into<String>,
+        fix: impl Into<String>,
+    ) -> Self {
         Self::new(file, Location::Line(line), message, fix)
     }
 }

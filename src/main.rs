@@ -7,9 +7,9 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 
+use talus::engine::cpu::grid::CellGrid;
 use talus::engine::cpu::CpuEngine;
 use talus::engine::driver;
-use talus::engine::cpu::grid::CellGrid;
 use talus::output;
 use talus::scenario::{GridKind, LoadOptions, Scenario};
 
@@ -103,7 +103,11 @@ fn check(path: &Path, force: bool) -> Result<()> {
         s.run.dt_s / s.rayleigh_time_s
     );
     println!("  steps          {} ({} s)", s.run.steps, s.duration_s());
-    println!("  model, grid    {}, {} ({cells} cells)", s.run.model.name(), s.run.grid.name());
+    println!(
+        "  model, grid    {}, {} ({cells} cells)",
+        s.run.model.name(),
+        s.run.grid.name()
+    );
     println!(
         "  memory (cpu)   {:.2} MiB ({} B per sphere)",
         memory as f64 / (1 << 20) as f64,
@@ -142,7 +146,9 @@ fn run(
     );
     let record = pool.install(|| -> Result<_> {
         let mut cpu = CpuEngine::new(&scenario)?;
-        Ok(driver::run(&scenario, &mut cpu, |step| bar.set_position(step))?)
+        Ok(driver::run(&scenario, &mut cpu, |step| {
+            bar.set_position(step)
+        })?)
     })?;
     bar.finish_and_clear();
     output::write_run(out, &scenario, &record)?;
@@ -161,8 +167,14 @@ fn summarize(s: &Scenario, r: &driver::RunRecord, out: &Path, threads: usize) {
         s.run.model.name(),
         s.run.grid.name()
     );
-    println!("  spheres        {n} at start, {} at end ({removed} discharged, {} lost)", last.n_spheres, last.n_lost);
-    println!("  steps          {} × {:.3e} s = {:.4} s", r.steps, s.run.dt_s, last.t_s);
+    println!(
+        "  spheres        {n} at start, {} at end ({removed} discharged, {} lost)",
+        last.n_spheres, last.n_lost
+    );
+    println!(
+        "  steps          {} × {:.3e} s = {:.4} s",
+        r.steps, s.run.dt_s, last.t_s
+    );
     println!(
         "  wall time      {:.2} s ({:.3e} sphere-steps/s)",
         r.wall_time_s,
@@ -182,5 +194,8 @@ fn summarize(s: &Scenario, r: &driver::RunRecord, out: &Path, threads: usize) {
     if s.discharge.is_some() {
         println!("  discharged     {:.4e} kg", last.discharged_kg);
     }
-    println!("  outputs        {}/{{initial.csv, series.csv, final.csv, final.vtk, run.toml}}", out.display());
+    println!(
+        "  outputs        {}/{{initial.csv, series.csv, final.csv, final.vtk, run.toml}}",
+        out.display()
+    );
 }

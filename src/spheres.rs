@@ -214,7 +214,8 @@ mod tests {
 
     #[test]
     fn errors_name_the_line() {
-        let err = parse_csv(Path::new("s.csv"), "x_m,y_m,z_m,r_m\n0,0,0,1\n0,0,abc,1\n").unwrap_err();
+        let err =
+            parse_csv(Path::new("s.csv"), "x_m,y_m,z_m,r_m\n0,0,0,1\n0,0,abc,1\n").unwrap_err();
         assert_eq!(err.location, Location::Line(3));
         assert!(err.message.contains("z_m"), "{err}");
         let err = parse_csv(Path::new("s.csv"), "x_m,y_m,z_m,r_m\n0,0,0\n").unwrap_err();

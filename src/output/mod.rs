@@ -22,7 +22,10 @@ pub fn write_atomically(
     path: &Path,
     fill: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
 ) -> Result<()> {
-    let name = path.file_name().map(|n| n.to_string_lossy()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy())
+        .unwrap_or_default();
     let temporary = path.with_file_name(format!(".{name}.partial"));
     let result = (|| {
         let mut w = BufWriter::new(File::create(&temporary)?);
@@ -39,7 +42,10 @@ pub fn write_atomically(
 
 /// Lower-case hex SHA-256, the fingerprint of provenance records.
 pub fn sha256_hex(bytes: &[u8]) -> String {
-    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 /// The spheres every engine starts from, as a sphere CSV.
@@ -121,7 +127,9 @@ pub fn write_run(dir: &Path, scenario: &Scenario, record: &RunRecord) -> Result<
             for p in &record.trajectories {
                 let s = &p.sphere;
                 let (x, v, o) = (s.position_m, s.velocity_m_s, s.angular_velocity_rad_s);
-                let values = [p.t_s, x.x, x.y, x.z, s.radius_m, v.x, v.y, v.z, o.x, o.y, o.z];
+                let values = [
+                    p.t_s, x.x, x.y, x.z, s.radius_m, v.x, v.y, v.z, o.x, o.y, o.z,
+                ];
                 let mut row: Vec<String> = values.iter().map(f64::to_string).collect();
                 row.insert(1, p.id.to_string());
                 csv.write_record(&row)?;

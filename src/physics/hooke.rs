@@ -19,8 +19,9 @@ pub fn coefficients(
         * (15.0 * c.effective_mass_kg * v * v / (16.0 * sqrt_r * e_star)).powf(0.2);
     let ln_e = pair.restitution.ln();
     let ln_e_sq = ln_e * ln_e;
-    let gamma_n =
-        (4.0 * c.effective_mass_kg * kn * ln_e_sq / (ln_e_sq + std::f64::consts::PI.powi(2))).sqrt();
+    let gamma_n = (4.0 * c.effective_mass_kg * kn * ln_e_sq
+        / (ln_e_sq + std::f64::consts::PI.powi(2)))
+    .sqrt();
     Coefficients {
         kn,
         kt: kn,

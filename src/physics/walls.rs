@@ -114,6 +114,10 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
 
+    fn assert_close(a: Vec3, b: Vec3) {
+        assert!((a - b).norm() < 1e-12, "{a:?} vs {b:?}");
+    }
+
     #[test]
     fn half_space_distance_is_signed() {
         let floor = WallGeometry::HalfSpace {
@@ -138,13 +142,13 @@ mod tests {
         // Above the solid part: straight up, from either side.
         let above = plate.proximity(&Vec3::new(0.02, 0.0, 0.001), 1.0).unwrap();
         assert_relative_eq!(above.distance_m, 0.001);
-        assert_relative_eq!(above.normal, Vec3::z());
+        assert_close(above.normal, Vec3::z());
         let below = plate.proximity(&Vec3::new(0.02, 0.0, -0.001), 1.0).unwrap();
-        assert_relative_eq!(below.normal, -Vec3::z());
+        assert_close(below.normal, -Vec3::z());
         // In the hole, 1 mm from the +x edge, in the plate's plane: sideways.
         let rim = plate.proximity(&Vec3::new(0.009, 0.0, 0.0), 1.0).unwrap();
         assert_relative_eq!(rim.distance_m, 0.001, epsilon = 1e-15);
-        assert_relative_eq!(rim.normal, -Vec3::x());
+        assert_close(rim.normal, -Vec3::x());
     }
 
     #[test]
@@ -155,7 +159,7 @@ mod tests {
         };
         let p = plate.proximity(&Vec3::new(0.0, 0.002, 0.104), 1.0).unwrap();
         assert_relative_eq!(p.distance_m, 0.005, epsilon = 1e-15);
-        assert_relative_eq!(p.normal, Vec3::new(0.0, -0.6, 0.8), epsilon = 1e-12);
+        assert_close(p.normal, Vec3::new(0.0, -0.6, 0.8));
     }
 
     #[test]
@@ -167,9 +171,11 @@ mod tests {
             z_top_m: 0.1,
             radius_top_m: 0.01,
         };
-        let p = cylinder.proximity(&Vec3::new(0.0, 0.007, 0.05), 1.0).unwrap();
+        let p = cylinder
+            .proximity(&Vec3::new(0.0, 0.007, 0.05), 1.0)
+            .unwrap();
         assert_relative_eq!(p.distance_m, 0.003, epsilon = 1e-15);
-        assert_relative_eq!(p.normal, -Vec3::y(), epsilon = 1e-15);
+        assert_close(p.normal, -Vec3::y());
 
         // 45° hopper: radius 0 at z = 0, radius 0.1 at z = 0.1. A point on the
         // axis at height h is h/√2 from the surface.

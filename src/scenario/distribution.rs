@@ -87,7 +87,9 @@ impl SizeDistribution {
             SizeDistribution::Uniform { max_m, .. } | SizeDistribution::Lognormal { max_m, .. } => {
                 *max_m
             }
-            SizeDistribution::Discrete { radii_m, .. } => radii_m.iter().copied().fold(0.0, f64::max),
+            SizeDistribution::Discrete { radii_m, .. } => {
+                radii_m.iter().copied().fold(0.0, f64::max)
+            }
         }
     }
 
@@ -102,7 +104,8 @@ impl SizeDistribution {
                 max_m,
             } => {
                 let cdf = |r: f64| {
-                    0.5 * (1.0 + libm::erf(libm::log(r / median_m) / (sigma * std::f64::consts::SQRT_2)))
+                    0.5 * (1.0
+                        + libm::erf(libm::log(r / median_m) / (sigma * std::f64::consts::SQRT_2)))
                 };
                 cdf(max_m) - cdf(min_m)
             }
@@ -181,7 +184,11 @@ mod tests {
         assert!(radii.iter().all(|r| (1.0..=5.0).contains(r)));
         radii.sort_by(f64::total_cmp);
         // The truncation is nearly symmetric in ln r, so the median stays ≈ 2.
-        assert!((radii[50_000] - 2.0).abs() < 0.01, "median {}", radii[50_000]);
+        assert!(
+            (radii[50_000] - 2.0).abs() < 0.01,
+            "median {}",
+            radii[50_000]
+        );
     }
 
     #[test]

@@ -120,8 +120,8 @@ mod tests {
         let mut rng = SeededRng::new(1);
         let radii = vec![1.0; 10];
         let hi = Vec3::new(4.0, 4.0, 4.0);
-        let err = random_sequential_addition(&radii, Vec3::zeros(), hi, 0.0, 1000, &mut rng)
-            .unwrap_err();
+        let err =
+            random_sequential_addition(&radii, Vec3::zeros(), hi, 0.0, 1000, &mut rng).unwrap_err();
         assert!(err.index >= 1 && err.index <= 8, "{err:?}");
     }
 }

@@ -135,7 +135,12 @@ impl Scenario {
             )
         })?;
         let text = String::from_utf8(bytes.clone()).map_err(|_| {
-            InputError::new(path, Location::File, "not UTF-8 text", "save the file as UTF-8")
+            InputError::new(
+                path,
+                Location::File,
+                "not UTF-8 text",
+                "save the file as UTF-8",
+            )
         })?;
         let spec: ScenarioSpec = toml::from_str(&text).map_err(|e| {
             let line = e
@@ -187,7 +192,11 @@ impl Validator<'_> {
         if v.is_finite() {
             Ok(v)
         } else {
-            Err(self.err(key, format!("{v} is not a finite number"), "give a finite value"))
+            Err(self.err(
+                key,
+                format!("{v} is not a finite number"),
+                "give a finite value",
+            ))
         }
     }
 
@@ -214,13 +223,23 @@ impl Validator<'_> {
         Ok(Vec3::from(v))
     }
 
-    fn ordered_box(&self, key: &str, lo: [f64; 3], hi: [f64; 3]) -> Result<(Vec3, Vec3), InputError> {
+    fn ordered_box(
+        &self,
+        key: &str,
+        lo: [f64; 3],
+        hi: [f64; 3],
+    ) -> Result<(Vec3, Vec3), InputError> {
         let (lo, hi) = (self.vec3(key, lo)?, self.vec3(key, hi)?);
         for a in 0..3 {
             if lo[a] >= hi[a] {
                 return Err(self.err(
                     key,
-                    format!("min {:?} is not below max {:?} on axis {}", lo[a], hi[a], "xyz".as_bytes()[a] as char),
+                    format!(
+                        "min {:?} is not below max {:?} on axis {}",
+                        lo[a],
+                        hi[a],
+                        "xyz".as_bytes()[a] as char
+                    ),
                     "every component of the minimum corner must be below the maximum corner",
                 ));
             }
@@ -238,23 +257,35 @@ impl Validator<'_> {
         let (min_m, max_m) = self.ordered_box("domain", spec.domain.min_m, spec.domain.max_m)?;
         let domain = Domain { min_m, max_m };
         if spec.materials.is_empty() {
-            return Err(self.err("materials", "no material is defined", "add a [materials.NAME] table"));
+            return Err(self.err(
+                "materials",
+                "no material is defined",
+                "add a [materials.NAME] table",
+            ));
         }
         let mut materials = Vec::new();
         for (name, m) in &spec.materials {
             materials.push(self.material(name, m)?);
         }
         let material_named = |key: &str, name: &str| {
-            materials.iter().find(|m| m.name == name).cloned().ok_or_else(|| {
-                self.err(
-                    key,
-                    format!("no material named `{name}`"),
-                    format!(
-                        "use one of: {}",
-                        materials.iter().map(|m| m.name.as_str()).collect::<Vec<_>>().join(", ")
-                    ),
-                )
-            })
+            materials
+                .iter()
+                .find(|m| m.name == name)
+                .cloned()
+                .ok_or_else(|| {
+                    self.err(
+                        key,
+                        format!("no material named `{name}`"),
+                        format!(
+                            "use one of: {}",
+                            materials
+                                .iter()
+                                .map(|m| m.name.as_str())
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        ),
+                    )
+                })
         };
         let particle_material = material_named("particles.material", &spec.particles.material)?;
         let spheres = self.spheres(&spec.particles, &domain)?;
@@ -285,7 +316,10 @@ impl Validator<'_> {
             }
         }
 
-        let min_radius = spheres.iter().map(|s| s.radius_m).fold(f64::INFINITY, f64::min);
+        let min_radius = spheres
+            .iter()
+            .map(|s| s.radius_m)
+            .fold(f64::INFINITY, f64::min);
         let rayleigh = rayleigh_time_s(
             min_radius,
             particle_material.density_kg_m3,
@@ -299,7 +333,10 @@ impl Validator<'_> {
             if step > run.steps {
                 return Err(self.err(
                     key,
-                    format!("{t} s is after the end of the run ({} s)", run.steps as f64 * run.dt_s),
+                    format!(
+                        "{t} s is after the end of the run ({} s)",
+                        run.steps as f64 * run.dt_s
+                    ),
                     "give a time within run.duration_s",
                 ));
             }
@@ -310,8 +347,9 @@ impl Validator<'_> {
         for (k, e) in spec.events.iter().enumerate() {
             let key = format!("events[{k}]");
             let step = step_of(&format!("{key}.t_s"), e.t_s)?;
-            let wall_indices: Vec<usize> =
-                (0..walls.len()).filter(|&w| walls[w].name == e.wall).collect();
+            let wall_indices: Vec<usize> = (0..walls.len())
+                .filter(|&w| walls[w].name == e.wall)
+                .collect();
             if wall_indices.is_empty() {
                 return Err(self.err(
                     &format!("{key}.wall"),
@@ -331,8 +369,10 @@ impl Validator<'_> {
         let discharge = match &spec.discharge {
             None => None,
             Some(d) => {
-                let count_below_z_m = self.finite("discharge.count_below_z_m", d.count_below_z_m)?;
-                let remove_below_z_m = self.finite("discharge.remove_below_z_m", d.remove_below_z_m)?;
+                let count_below_z_m =
+                    self.finite("discharge.count_below_z_m", d.count_below_z_m)?;
+                let remove_below_z_m =
+                    self.finite("discharge.remove_below_z_m", d.remove_below_z_m)?;
                 if remove_below_z_m > count_below_z_m || remove_below_z_m <= domain.min_m.z {
                     return Err(self.err(
                         "discharge.remove_below_z_m",
@@ -350,13 +390,17 @@ impl Validator<'_> {
             }
         };
 
-        let sample_interval = self.positive("output.sample_interval_s", spec.output.sample_interval_s)?;
+        let sample_interval =
+            self.positive("output.sample_interval_s", spec.output.sample_interval_s)?;
         let sample_every_steps = (sample_interval / run.dt_s).round().max(1.0) as u64;
         let mismatch = (sample_every_steps as f64 * run.dt_s - sample_interval).abs();
         if !run.dt_is_auto && mismatch > 1e-6 * sample_interval {
             return Err(self.err(
                 "output.sample_interval_s",
-                format!("{sample_interval} s is not a whole number of time steps of {} s", run.dt_s),
+                format!(
+                    "{sample_interval} s is not a whole number of time steps of {} s",
+                    run.dt_s
+                ),
                 "make the interval a multiple of run.dt_s",
             ));
         }
@@ -370,7 +414,10 @@ impl Validator<'_> {
             if id >= spheres.len() {
                 return Err(self.err(
                     &format!("output.trajectory_ids[{k}]"),
-                    format!("there is no sphere {id} (ids run from 0 to {})", spheres.len() - 1),
+                    format!(
+                        "there is no sphere {id} (ids run from 0 to {})",
+                        spheres.len() - 1
+                    ),
                     "name existing sphere ids",
                 ));
             }
@@ -402,12 +449,20 @@ impl Validator<'_> {
         let key = |k: &str| format!("materials.{name}.{k}");
         let poisson_ratio = self.finite(&key("poisson_ratio"), m.poisson_ratio)?;
         if !(0.0..0.5).contains(&poisson_ratio) {
-            return Err(self.err(&key("poisson_ratio"), format!("{poisson_ratio} is outside [0, 0.5)"), "give a Poisson ratio in [0, 0.5)"));
+            return Err(self.err(
+                &key("poisson_ratio"),
+                format!("{poisson_ratio} is outside [0, 0.5)"),
+                "give a Poisson ratio in [0, 0.5)",
+            ));
         }
         let restitution = self.finite(&key("restitution"), m.restitution)?;
         // LIGGGHTS refuses e <= 0.05; keep every engine able to run the setup.
         if !(restitution > 0.05 && restitution <= 1.0) {
-            return Err(self.err(&key("restitution"), format!("{restitution} is outside (0.05, 1]"), "give a restitution coefficient in (0.05, 1]"));
+            return Err(self.err(
+                &key("restitution"),
+                format!("{restitution} is outside (0.05, 1]"),
+                "give a restitution coefficient in (0.05, 1]",
+            ));
         }
         Ok(Material {
             name: name.to_string(),
@@ -420,15 +475,16 @@ impl Validator<'_> {
     }
 
     fn spheres(&self, p: &ParticlesSpec, domain: &Domain) -> Result<Vec<Sphere>, InputError> {
-        let generated = p.count.is_some() || p.distribution.is_some() || p.insertion.is_some() || p.seed.is_some();
+        let generated = p.count.is_some()
+            || p.distribution.is_some()
+            || p.insertion.is_some()
+            || p.seed.is_some();
         let spheres = match (&p.file, generated) {
-            (Some(_), true) => {
-                return Err(self.err(
-                    "particles",
-                    "both `file` and generation keys (count, seed, distribution, insertion) are given",
-                    "either read spheres from `file` or generate them, not both",
-                ))
-            }
+            (Some(_), true) => return Err(self.err(
+                "particles",
+                "both `file` and generation keys (count, seed, distribution, insertion) are given",
+                "either read spheres from `file` or generate them, not both",
+            )),
             (None, false) => {
                 return Err(self.err(
                     "particles",
@@ -446,7 +502,10 @@ impl Validator<'_> {
             if !domain.contains(&s.position_m) {
                 return Err(self.err(
                     "particles",
-                    format!("sphere {id} at {:?} m is outside the domain", s.position_m.as_slice()),
+                    format!(
+                        "sphere {id} at {:?} m is outside the domain",
+                        s.position_m.as_slice()
+                    ),
                     "move it inside [domain] or enlarge the domain",
                 ));
             }
@@ -455,24 +514,50 @@ impl Validator<'_> {
     }
 
     fn generate(&self, p: &ParticlesSpec, domain: &Domain) -> Result<Vec<Sphere>, InputError> {
-        let missing = |k: &str| self.err(&format!("particles.{k}"), "is required to generate spheres", format!("add particles.{k}"));
+        let missing = |k: &str| {
+            self.err(
+                &format!("particles.{k}"),
+                "is required to generate spheres",
+                format!("add particles.{k}"),
+            )
+        };
         let count = p.count.ok_or_else(|| missing("count"))?;
         if count == 0 {
             return Err(self.err("particles.count", "0 spheres", "give at least one sphere"));
         }
         let seed = p.seed.ok_or_else(|| missing("seed"))?;
-        let distribution = self.distribution(p.distribution.as_ref().ok_or_else(|| missing("distribution"))?)?;
+        let distribution = self.distribution(
+            p.distribution
+                .as_ref()
+                .ok_or_else(|| missing("distribution"))?,
+        )?;
         let ins = p.insertion.as_ref().ok_or_else(|| missing("insertion"))?;
-        let (lo, hi) = self.ordered_box("particles.insertion", ins.region_min_m, ins.region_max_m)?;
+        let (lo, hi) =
+            self.ordered_box("particles.insertion", ins.region_min_m, ins.region_max_m)?;
         if !domain.contains(&lo) || !domain.contains(&hi) {
-            return Err(self.err("particles.insertion", "the insertion region reaches outside the domain", "keep region_min_m and region_max_m inside [domain]"));
+            return Err(self.err(
+                "particles.insertion",
+                "the insertion region reaches outside the domain",
+                "keep region_min_m and region_max_m inside [domain]",
+            ));
         }
         let gap = self.non_negative("particles.insertion.min_gap_m", ins.min_gap_m)?;
-        let speed = self.non_negative("particles.insertion.initial_speed_m_s", ins.initial_speed_m_s)?;
+        let speed = self.non_negative(
+            "particles.insertion.initial_speed_m_s",
+            ins.initial_speed_m_s,
+        )?;
         let r_max = distribution.max_radius_m();
         let extent = hi - lo;
         if extent.min() < 2.0 * r_max {
-            return Err(self.err("particles.insertion", format!("the region ({:?} m) is narrower than the largest sphere's diameter ({} m)", extent.as_slice(), 2.0 * r_max), "enlarge the region or reduce the radii"));
+            return Err(self.err(
+                "particles.insertion",
+                format!(
+                    "the region ({:?} m) is narrower than the largest sphere's diameter ({} m)",
+                    extent.as_slice(),
+                    2.0 * r_max
+                ),
+                "enlarge the region or reduce the radii",
+            ));
         }
 
         let mut rng = SeededRng::new(seed);
@@ -480,7 +565,10 @@ impl Validator<'_> {
         // Quick refusal of hopeless requests: random sequential addition jams
         // near a solid fraction of 0.38 (monodisperse); polydispersity helps
         // a little, so refuse above 0.45 without trying.
-        let solid: f64 = radii.iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * (r + 0.5 * gap).powi(3)).sum();
+        let solid: f64 = radii
+            .iter()
+            .map(|r| 4.0 / 3.0 * std::f64::consts::PI * (r + 0.5 * gap).powi(3))
+            .sum();
         let fraction = solid / (extent.x * extent.y * extent.z);
         if fraction > 0.45 {
             return Err(self.err("particles.insertion", format!("{count} spheres fill {:.0} % of the region; random sequential addition cannot place more than about 40 %", 100.0 * fraction), "enlarge the region, or use fewer or smaller spheres"));
@@ -506,16 +594,28 @@ impl Validator<'_> {
             self.positive(&k("min_m"), min)?;
             self.positive(&k("max_m"), max)?;
             if min > max {
-                return Err(self.err(&k("min_m"), format!("min_m = {min} is above max_m = {max}"), "give min_m <= max_m"));
+                return Err(self.err(
+                    &k("min_m"),
+                    format!("min_m = {min} is above max_m = {max}"),
+                    "give min_m <= max_m",
+                ));
             }
             Ok(())
         };
         Ok(match d {
             DistributionSpec::Uniform { min_m, max_m } => {
                 range(*min_m, *max_m)?;
-                SizeDistribution::Uniform { min_m: *min_m, max_m: *max_m }
+                SizeDistribution::Uniform {
+                    min_m: *min_m,
+                    max_m: *max_m,
+                }
             }
-            DistributionSpec::Lognormal { median_m, sigma, min_m, max_m } => {
+            DistributionSpec::Lognormal {
+                median_m,
+                sigma,
+                min_m,
+                max_m,
+            } => {
                 range(*min_m, *max_m)?;
                 let d = SizeDistribution::Lognormal {
                     median_m: self.positive(&k("median_m"), *median_m)?,
@@ -524,13 +624,28 @@ impl Validator<'_> {
                     max_m: *max_m,
                 };
                 if d.acceptance() < 1e-3 {
-                    return Err(self.err(&k("min_m"), format!("only {:.1e} of the lognormal lies within [min_m, max_m]", d.acceptance()), "widen the cut-offs around median_m"));
+                    return Err(self.err(
+                        &k("min_m"),
+                        format!(
+                            "only {:.1e} of the lognormal lies within [min_m, max_m]",
+                            d.acceptance()
+                        ),
+                        "widen the cut-offs around median_m",
+                    ));
                 }
                 d
             }
-            DistributionSpec::Discrete { radii_m, weights, by } => {
+            DistributionSpec::Discrete {
+                radii_m,
+                weights,
+                by,
+            } => {
                 if radii_m.is_empty() || radii_m.len() != weights.len() {
-                    return Err(self.err(&k("radii_m"), format!("{} radii and {} weights", radii_m.len(), weights.len()), "give one weight per radius, at least one of each"));
+                    return Err(self.err(
+                        &k("radii_m"),
+                        format!("{} radii and {} weights", radii_m.len(), weights.len()),
+                        "give one weight per radius, at least one of each",
+                    ));
                 }
                 for r in radii_m {
                     self.positive(&k("radii_m"), *r)?;
@@ -539,11 +654,19 @@ impl Validator<'_> {
                     self.non_negative(&k("weights"), *w)?;
                 }
                 if weights.iter().sum::<f64>() <= 0.0 {
-                    return Err(self.err(&k("weights"), "all weights are zero", "give at least one positive weight"));
+                    return Err(self.err(
+                        &k("weights"),
+                        "all weights are zero",
+                        "give at least one positive weight",
+                    ));
                 }
                 match by {
-                    WeightBasis::Count => SizeDistribution::discrete_by_count(radii_m.clone(), weights),
-                    WeightBasis::Mass => SizeDistribution::discrete_by_mass(radii_m.clone(), weights),
+                    WeightBasis::Count => {
+                        SizeDistribution::discrete_by_count(radii_m.clone(), weights)
+                    }
+                    WeightBasis::Mass => {
+                        SizeDistribution::discrete_by_mass(radii_m.clone(), weights)
+                    }
                 }
             }
         })
@@ -552,36 +675,61 @@ impl Validator<'_> {
     fn wall_geometry(&self, key: &str, shape: &ShapeSpec) -> Result<Vec<WallGeometry>, InputError> {
         let k = |name: &str| format!("{key}.{name}");
         Ok(match shape {
-            ShapeSpec::Plane { point_m, normal, hole } => {
+            ShapeSpec::Plane {
+                point_m,
+                normal,
+                hole,
+            } => {
                 let point_m = self.vec3(&k("point_m"), *point_m)?;
                 let n = self.vec3(&k("normal"), *normal)?;
                 if n.norm() == 0.0 {
-                    return Err(self.err(&k("normal"), "the normal is zero", "give a non-zero normal"));
+                    return Err(self.err(
+                        &k("normal"),
+                        "the normal is zero",
+                        "give a non-zero normal",
+                    ));
                 }
                 let normal = n.normalize();
                 match hole {
                     None => vec![WallGeometry::HalfSpace { point_m, normal }],
                     Some(hole) => {
                         if normal.x != 0.0 || normal.y != 0.0 {
-                            return Err(self.err(&k("normal"), "a plane with a hole must be horizontal", "use normal = [0, 0, 1]"));
+                            return Err(self.err(
+                                &k("normal"),
+                                "a plane with a hole must be horizontal",
+                                "use normal = [0, 0, 1]",
+                            ));
                         }
                         let hole = match *hole {
-                            HoleSpec::Circle { radius_m } => Hole::Circle { radius_m: self.positive(&k("hole.radius_m"), radius_m)? },
+                            HoleSpec::Circle { radius_m } => Hole::Circle {
+                                radius_m: self.positive(&k("hole.radius_m"), radius_m)?,
+                            },
                             HoleSpec::Rectangle { size_x_m, size_y_m } => Hole::Rectangle {
                                 half_x_m: 0.5 * self.positive(&k("hole.size_x_m"), size_x_m)?,
                                 half_y_m: 0.5 * self.positive(&k("hole.size_y_m"), size_y_m)?,
                             },
                         };
-                        vec![WallGeometry::HoledPlate { center_m: point_m, hole }]
+                        vec![WallGeometry::HoledPlate {
+                            center_m: point_m,
+                            hole,
+                        }]
                     }
                 }
             }
-            ShapeSpec::Box { min_m, max_m, open_faces } => {
+            ShapeSpec::Box {
+                min_m,
+                max_m,
+                open_faces,
+            } => {
                 let (lo, hi) = self.ordered_box(key, *min_m, *max_m)?;
                 const FACES: [&str; 6] = ["-x", "+x", "-y", "+y", "-z", "+z"];
                 for face in open_faces {
                     if !FACES.contains(&face.as_str()) {
-                        return Err(self.err(&k("open_faces"), format!("unknown face `{face}`"), "use any of -x, +x, -y, +y, -z, +z"));
+                        return Err(self.err(
+                            &k("open_faces"),
+                            format!("unknown face `{face}`"),
+                            "use any of -x, +x, -y, +y, -z, +z",
+                        ));
                     }
                 }
                 let mut faces = Vec::new();
@@ -597,38 +745,80 @@ impl Validator<'_> {
                 }
                 faces
             }
-            ShapeSpec::Cylinder { center_xy_m, radius_m, z_min_m, z_max_m } => {
+            ShapeSpec::Cylinder {
+                center_xy_m,
+                radius_m,
+                z_min_m,
+                z_max_m,
+            } => {
                 let r = self.positive(&k("radius_m"), *radius_m)?;
                 self.revolution(key, *center_xy_m, *z_min_m, r, *z_max_m, r)?
             }
-            ShapeSpec::Cone { center_xy_m, z_bottom_m, radius_bottom_m, z_top_m, radius_top_m } => {
+            ShapeSpec::Cone {
+                center_xy_m,
+                z_bottom_m,
+                radius_bottom_m,
+                z_top_m,
+                radius_top_m,
+            } => {
                 let rb = self.non_negative(&k("radius_bottom_m"), *radius_bottom_m)?;
                 let rt = self.non_negative(&k("radius_top_m"), *radius_top_m)?;
                 if rb == 0.0 && rt == 0.0 {
-                    return Err(self.err(&k("radius_top_m"), "both radii are zero", "give the cone a positive radius at one end"));
+                    return Err(self.err(
+                        &k("radius_top_m"),
+                        "both radii are zero",
+                        "give the cone a positive radius at one end",
+                    ));
                 }
                 self.revolution(key, *center_xy_m, *z_bottom_m, rb, *z_top_m, rt)?
             }
         })
     }
 
-    fn revolution(&self, key: &str, c: [f64; 2], z_bottom_m: f64, radius_bottom_m: f64, z_top_m: f64, radius_top_m: f64) -> Result<Vec<WallGeometry>, InputError> {
+    fn revolution(
+        &self,
+        key: &str,
+        c: [f64; 2],
+        z_bottom_m: f64,
+        radius_bottom_m: f64,
+        z_top_m: f64,
+        radius_top_m: f64,
+    ) -> Result<Vec<WallGeometry>, InputError> {
         for v in c {
             self.finite(&format!("{key}.center_xy_m"), v)?;
         }
         self.finite(&format!("{key}.z"), z_bottom_m)?;
         self.finite(&format!("{key}.z"), z_top_m)?;
         if z_bottom_m >= z_top_m {
-            return Err(self.err(key, format!("the bottom height {z_bottom_m} m is not below the top height {z_top_m} m"), "give the lower height first"));
+            return Err(self.err(
+                key,
+                format!("the bottom height {z_bottom_m} m is not below the top height {z_top_m} m"),
+                "give the lower height first",
+            ));
         }
-        Ok(vec![WallGeometry::Revolution { center_xy_m: c, z_bottom_m, radius_bottom_m, z_top_m, radius_top_m }])
+        Ok(vec![WallGeometry::Revolution {
+            center_xy_m: c,
+            z_bottom_m,
+            radius_bottom_m,
+            z_top_m,
+            radius_top_m,
+        }])
     }
 
-    fn run(&self, r: &RunSpec, rayleigh_s: f64, options: LoadOptions) -> Result<RunSettings, InputError> {
+    fn run(
+        &self,
+        r: &RunSpec,
+        rayleigh_s: f64,
+        options: LoadOptions,
+    ) -> Result<RunSettings, InputError> {
         let duration = self.positive("run.duration_s", r.duration_s)?;
         let fraction = self.positive("run.rayleigh_fraction", r.rayleigh_fraction)?;
         if fraction > MAX_RAYLEIGH_FRACTION {
-            return Err(self.err("run.rayleigh_fraction", format!("{fraction} is above the limit {MAX_RAYLEIGH_FRACTION}"), format!("give a fraction <= {MAX_RAYLEIGH_FRACTION}")));
+            return Err(self.err(
+                "run.rayleigh_fraction",
+                format!("{fraction} is above the limit {MAX_RAYLEIGH_FRACTION}"),
+                format!("give a fraction <= {MAX_RAYLEIGH_FRACTION}"),
+            ));
         }
         let (dt_s, dt_is_auto) = match r.dt_s {
             TimeStepSpec::Auto => (fraction * rayleigh_s, true),
@@ -641,7 +831,11 @@ impl Validator<'_> {
             return Err(self.err("run.dt_s", format!("dt = {dt_s:e} s is above the stability limit {limit:e} s ({MAX_RAYLEIGH_FRACTION} × Rayleigh time {rayleigh_s:e} s)"), format!("use dt_s <= {limit:e}, dt_s = \"auto\", or pass --force")));
         }
         if r.max_contacts_per_particle == 0 {
-            return Err(self.err("run.max_contacts_per_particle", "0 slots", "give at least 1 (24 suits size ratios up to about 1:2)"));
+            return Err(self.err(
+                "run.max_contacts_per_particle",
+                "0 slots",
+                "give at least 1 (24 suits size ratios up to about 1:2)",
+            ));
         }
         Ok(RunSettings {
             dt_s,
@@ -656,18 +850,37 @@ impl Validator<'_> {
     fn model(&self, m: &ModelSpec) -> Result<Model, InputError> {
         Ok(match *m {
             ModelSpec::HertzMindlin => Model::Dem(ContactLaw::HertzMindlin),
-            ModelSpec::Hooke { characteristic_velocity_m_s } => Model::Dem(ContactLaw::Hooke {
-                characteristic_velocity_m_s: self.positive("run.model.characteristic_velocity_m_s", characteristic_velocity_m_s)?,
+            ModelSpec::Hooke {
+                characteristic_velocity_m_s,
+            } => Model::Dem(ContactLaw::Hooke {
+                characteristic_velocity_m_s: self.positive(
+                    "run.model.characteristic_velocity_m_s",
+                    characteristic_velocity_m_s,
+                )?,
             }),
-            ModelSpec::Relaxation { iterations, relaxation_factor } => {
+            ModelSpec::Relaxation {
+                iterations,
+                relaxation_factor,
+            } => {
                 if iterations == 0 {
-                    return Err(self.err("run.model.iterations", "0 iterations", "give at least 1"));
+                    return Err(self.err(
+                        "run.model.iterations",
+                        "0 iterations",
+                        "give at least 1",
+                    ));
                 }
                 let f = self.positive("run.model.relaxation_factor", relaxation_factor)?;
                 if f > 1.0 {
-                    return Err(self.err("run.model.relaxation_factor", format!("{f} over-relaxes (above 1)"), "give a factor in (0, 1]"));
+                    return Err(self.err(
+                        "run.model.relaxation_factor",
+                        format!("{f} over-relaxes (above 1)"),
+                        "give a factor in (0, 1]",
+                    ));
                 }
-                Model::Relaxation { iterations, relaxation_factor: f }
+                Model::Relaxation {
+                    iterations,
+                    relaxation_factor: f,
+                }
             }
         })
     }

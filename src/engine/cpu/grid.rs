@@ -70,8 +70,14 @@ impl CellGrid {
 
 #[derive(Debug, Clone)]
 enum CellContents {
-    LinkedList { head: Vec<u32>, next: Vec<u32> },
-    Sorted { cell_start: Vec<u32>, order: Vec<u32> },
+    LinkedList {
+        head: Vec<u32>,
+        next: Vec<u32>,
+    },
+    Sorted {
+        cell_start: Vec<u32>,
+        order: Vec<u32>,
+    },
 }
 
 /// A neighbour structure of either kind over a `CellGrid`.
@@ -152,20 +158,21 @@ impl NeighbourGrid {
     /// Calls `f` with every binned sphere in the cells around `x` (the
     /// sphere at `x` itself included), in a fixed order.
     pub fn for_each_candidate(&self, x: &Vec3, mut f: impl FnMut(usize)) {
-        self.cells.for_each_neighbour_cell(x, |c| match &self.contents {
-            CellContents::LinkedList { head, next } => {
-                let mut j = head[c];
-                while j != EMPTY {
-                    f(j as usize);
-                    j = next[j as usize];
+        self.cells
+            .for_each_neighbour_cell(x, |c| match &self.contents {
+                CellContents::LinkedList { head, next } => {
+                    let mut j = head[c];
+                    while j != EMPTY {
+                        f(j as usize);
+                        j = next[j as usize];
+                    }
                 }
-            }
-            CellContents::Sorted { cell_start, order } => {
-                for &j in &order[cell_start[c] as usize..cell_start[c + 1] as usize] {
-                    f(j as usize);
+                CellContents::Sorted { cell_start, order } => {
+                    for &j in &order[cell_start[c] as usize..cell_start[c + 1] as usize] {
+                        f(j as usize);
+                    }
                 }
-            }
-        });
+            });
     }
 }
 

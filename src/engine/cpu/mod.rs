@@ -169,7 +169,9 @@ impl CpuEngine {
             n_lost: 0,
         };
         // Setup: forces of the initial state, no history advance (as LIGGGHTS).
-        engine.grid.build(&engine.spheres.position_m, &engine.spheres.active);
+        engine
+            .grid
+            .build(&engine.spheres.position_m, &engine.spheres.active);
         match engine.model {
             Model::Dem(law) => engine.compute_loads(law, false)?,
             Model::Relaxation { .. } => engine.tally_overlaps(),
@@ -295,7 +297,8 @@ impl CpuEngine {
             .zip(&s.velocity_m_s)
             .for_each(|(x, v)| drift(x, v, dt));
         self.remove_escaped();
-        self.grid.build(&self.spheres.position_m, &self.spheres.active);
+        self.grid
+            .build(&self.spheres.position_m, &self.spheres.active);
         self.compute_loads(law, true)?;
         self.kick();
         Ok(())
@@ -318,7 +321,8 @@ impl CpuEngine {
         s.previous_position_m = start;
         self.remove_escaped();
         for _ in 0..iterations {
-            self.grid.build(&self.spheres.position_m, &self.spheres.active);
+            self.grid
+                .build(&self.spheres.position_m, &self.spheres.active);
             let corrections = self.relaxation_corrections();
             self.spheres
                 .position_m
@@ -338,7 +342,8 @@ impl CpuEngine {
                 }
             });
         self.remove_escaped();
-        self.grid.build(&self.spheres.position_m, &self.spheres.active);
+        self.grid
+            .build(&self.spheres.position_m, &self.spheres.active);
         self.tally_overlaps();
     }
 
@@ -549,7 +554,9 @@ impl Engine for CpuEngine {
             let m = s.mass_kg[i];
             sample.ke_trans_j += 0.5 * m * s.velocity_m_s[i].norm_squared();
             sample.ke_rot_j += 0.5 * s.angular_velocity_rad_s[i].norm_squared() / s.inv_inertia[i];
-            sample.pe_grav_j -= m * self.gravity_m_s2.dot(&(s.position_m[i] - self.domain.min_m));
+            sample.pe_grav_j -= m * self
+                .gravity_m_s2
+                .dot(&(s.position_m[i] - self.domain.min_m));
             let t = &self.loads[i].tally;
             sample.e_elastic_j += t.elastic_energy_j;
             pair_contacts += t.n_contacts as u64;

@@ -1,0 +1,123 @@
+//! The two neighbour structures find the same contacts as a brute-force
+//! search, give the same forces, and the engine's result does not depend on
+//! the number of worker threads.
+
+mod common;
+
+use std::collections::BTreeSet;
+use std::path::Path;
+
+use talus::engine::cpu::CpuEngine;
+use talus::engine::Engine;
+use talus::scenario::distribution::SeededRng;
+use talus::scenario::{GridKind, Scenario};
+
+/// A scenario of 2000 spheres at random (overlapping) positions: solid
+/// fraction about 0.3, so most spheres touch several others.
+fn overlapping_cloud(dir: &Path) -> Scenario {
+    let mut rng = SeededRng::new(99);
+    let mut csv = String::from("x_m,y_m,z_m,r_m\n");
+    for _ in 0..2000 {
+        let (x, y, z) = (
+            rng.uniform_in(-0.03, 0.03),
+            rng.uniform_in(-0.03, 0.03),
+            rng.uniform_in(0.0, 0.064),
+        );
+        csv += &format!("{x},{y},{z},{}\n", rng.uniform_in(0.0016, 0.0024));
+    }
+    std::fs::write(dir.join("cloud.csv"), csv).unwrap();
+    let path = common::variant(
+        "packing-poly",
+        dir,
+        &[
+            ("count = 2000\nseed = 1\ndistribution = { kind = \"uniform\", min_m = 0.0016, max_m = 0.0024 }\n[particles.insertion]\nregion_min_m = [-0.02, -0.02, 0.01]\nregion_max_m = [0.02, 0.02, 0.16]\n", "file = \"cloud.csv\"\n"),
+            ("min_m = [-0.021, -0.021, -0.001]\nmax_m = [0.021, 0.021, 0.17]", "min_m = [-0.04, -0.04, -0.01]\nmax_m = [0.04, 0.04, 0.1]"),
+            ("min_m = [-0.02, -0.02, 0.0]\nmax_m = [0.02, 0.02, 0.17]", "min_m = [-0.03, -0.03, 0.0]\nmax_m = [0.03, 0.03, 0.1]"),
+            ("duration_s = 1.0", "duration_s = 0.002"),
+            ("snapshot_times_s = [0.5]", "snapshot_times_s = []"),
+            ("sample_interval_s = 0.01", "sample_interval_s = 0.001"),
+        ],
+    );
+    common::load(&path)
+}
+
+fn brute_force_contacts(s: &Scenario) -> Vec<(usize, usize)> {
+    let mut pairs = Vec::new();
+    for i in 0..s.spheres.len() {
+        for j in i + 1..s.spheres.len() {
+            let (a, b) = (&s.spheres[i], &s.spheres[j]);
+            if (a.position_m - b.position_m).norm() < a.radius_m + b.radius_m {
+                pairs.push((i, j));
+            }
+        }
+    }
+    pairs
+}
+
+fn with_grid(s: &Scenario, grid: GridKind) -> Scenario {
+    let mut s = s.clone();
+    s.run.grid = grid;
+    s
+}
+
+#[test]
+fn both_grids_find_every_contact_of_an_overlapping_cloud() {
+    let dir = tempfile::tempdir().unwrap();
+    let cloud = overlapping_cloud(dir.path());
+    let expected = brute_force_contacts(&cloud);
+    assert!(
+        expected.len() > 2000,
+        "the cloud should be dense: {} contacts",
+        expected.len()
+    );
+    let linked = CpuEngine::new(&with_grid(&cloud, GridKind::LinkedList)).unwrap();
+    let sorted = CpuEngine::new(&with_grid(&cloud, GridKind::Sorted)).unwrap();
+    assert_eq!(linked.contact_pairs(), expected);
+    assert_eq!(sorted.contact_pairs(), expected);
+
+    // Same contacts, met in another order: forces equal to round-off.
+    for (i, (a, b)) in linked.forces_n().iter().zip(sorted.forces_n()).enumerate() {
+        let scale = a.norm().max(1e-12);
+        assert!(
+            (a - b).norm() <= 1e-12 * scale,
+            "sphere {i}: {a:?} vs {b:?}"
+        );
+    }
+}
+
+fn run_with_threads(s: &Scenario, threads: usize) -> Vec<(usize, talus::spheres::Sphere)> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut engine = CpuEngine::new(s).unwrap();
+        for _ in 0..s.run.steps {
+            engine.step().unwrap();
+        }
+        engine.spheres()
+    })
+}
+
+#[test]
+fn result_does_not_depend_on_the_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let cloud = overlapping_cloud(dir.path());
+    for grid in [GridKind::LinkedList, GridKind::Sorted] {
+        let s = with_grid(&cloud, grid);
+        let one = run_with_threads(&s, 1);
+        let moved: BTreeSet<usize> = one
+            .iter()
+            .filter(|(id, sphere)| sphere.position_m != s.spheres[*id].position_m)
+            .map(|(id, _)| *id)
+            .collect();
+        assert_eq!(moved.len(), one.len(), "every sphere moved");
+        for threads in [2, 3] {
+            assert!(
+                run_with_threads(&s, threads) == one,
+                "{} grid, {threads} threads",
+                grid.name()
+            );
+        }
+    }
+}
