@@ -80,6 +80,7 @@ fn material(s: &Scenario) -> (f64, f64) {
 
 fn within(measured: f64, expected: f64, relative: f64, what: &str) {
     let error = (measured - expected).abs() / expected;
+    eprintln!("{what}: measured {measured:.6e}, theory {expected:.6e}, relative error {error:.2e}");
     assert!(error <= relative, "{what}: measured {measured:e}, theory {expected:e}, relative error {error:.2e} > {relative:e}");
 }
 
@@ -145,7 +146,8 @@ fn damped_impacts_restitute_e() {
     impact(&overlaps(&record, pair_overlap, &[0, 1]));
     impact(&overlaps(&record, wall_overlap, &[2]));
     let pair = common::final_velocity(&record, 1).x - common::final_velocity(&record, 0).x;
-    assert!((pair - e).abs() <= 1e-3, "pair restitution {pair}");
     let wall = common::final_velocity(&record, 2).z;
+    eprintln!("restitution for e = {e}: pair {pair:.6}, wall {wall:.6}");
+    assert!((pair - e).abs() <= 1e-3, "pair restitution {pair}");
     assert!((wall - e).abs() <= 1e-3, "wall restitution {wall}");
 }
