@@ -83,6 +83,8 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
+    #[error("GPU engine: {0}")]
+    Gpu(String),
     #[error("simulation stopped at t = {time_s:.6} s: {message} (fix: {fix})")]
     Simulation {
         time_s: f64,

@@ -10,6 +10,9 @@ use indicatif::{ProgressBar, ProgressStyle};
 use talus::engine::cpu::grid::CellGrid;
 use talus::engine::cpu::CpuEngine;
 use talus::engine::driver;
+use talus::engine::gpu::context::GpuContext;
+use talus::engine::gpu::GpuEngine;
+use talus::engine::Engine;
 use talus::output;
 use talus::scenario::{GridKind, LoadOptions, Scenario};
 
@@ -53,7 +56,9 @@ enum Command {
 enum EngineChoice {
     /// The f64 reference engine.
     Cpu,
-    /// The best engine this build and machine offer.
+    /// The wgpu engine (f32); fails when no adapter exists.
+    Gpu,
+    /// The GPU engine when an adapter exists, else the CPU engine.
     Auto,
 }
 
@@ -113,6 +118,11 @@ fn check(path: &Path, force: bool) -> Result<()> {
         memory as f64 / (1 << 20) as f64,
         CpuEngine::bytes_per_sphere(&s)
     );
+    let gpu = GpuEngine::bytes_per_sphere(&s);
+    println!(
+        "  memory (gpu)   {:.2} MiB ({gpu} B per sphere)",
+        (gpu as usize * n + 8 * cells) as f64 / (1 << 20) as f64
+    );
     Ok(())
 }
 
@@ -128,8 +138,19 @@ fn run(
     if let Some(grid) = grid {
         scenario.run.grid = grid;
     }
-    if engine == EngineChoice::Auto {
-        eprintln!("talus: this build has no GPU engine; using the CPU engine");
+    let gpu = match engine {
+        EngineChoice::Cpu => None,
+        EngineChoice::Gpu => Some(GpuContext::new()?),
+        EngineChoice::Auto => match GpuContext::new() {
+            Ok(ctx) => Some(ctx),
+            Err(e) => {
+                eprintln!("talus: {e}; using the CPU engine");
+                None
+            }
+        },
+    };
+    if let Some(ctx) = &gpu {
+        eprintln!("talus: GPU adapter {}", ctx.describe());
     }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))
@@ -145,25 +166,29 @@ fn run(
             .progress_chars("=> "),
     );
     let record = pool.install(|| -> Result<_> {
-        let mut cpu = CpuEngine::new(&scenario)?;
-        Ok(driver::run(&scenario, &mut cpu, |step| {
+        let mut engine: Box<dyn Engine> = match gpu {
+            Some(ctx) => Box::new(GpuEngine::new(ctx, &scenario)?),
+            None => Box::new(CpuEngine::new(&scenario)?),
+        };
+        Ok(driver::run(&scenario, engine.as_mut(), |step| {
             bar.set_position(step)
         })?)
     })?;
     bar.finish_and_clear();
     output::write_run(out, &scenario, &record)?;
-    summarize(&scenario, &record, out, pool.current_num_threads());
+    summarize(&scenario, &record, out);
     Ok(())
 }
 
-fn summarize(s: &Scenario, r: &driver::RunRecord, out: &Path, threads: usize) {
+fn summarize(s: &Scenario, r: &driver::RunRecord, out: &Path) {
     let last = r.samples.last().expect("a run samples its end");
     let n = s.spheres.len();
     let removed = n as u64 - last.n_spheres - last.n_lost;
     println!(
-        "talus run: {} on {} ({}, {} grid, {threads} threads)",
+        "talus run: {} on {} [{}] ({}, {} grid)",
         s.name,
         r.engine,
+        r.device,
         s.run.model.name(),
         s.run.grid.name()
     );

@@ -95,7 +95,7 @@ fn run_with_threads(s: &Scenario, threads: usize) -> Vec<(usize, talus::spheres:
         for _ in 0..s.run.steps {
             engine.step().unwrap();
         }
-        engine.spheres()
+        engine.spheres().unwrap()
     })
 }
 

@@ -28,6 +28,7 @@ pub struct Snapshot {
 #[derive(Debug, Clone)]
 pub struct RunRecord {
     pub engine: String,
+    pub device: String,
     pub samples: Vec<Sample>,
     pub snapshots: Vec<Snapshot>,
     pub final_state: Snapshot,
@@ -51,17 +52,19 @@ pub fn run(
     let mut trajectories = Vec::new();
     let mut events = scenario.events.iter().peekable();
 
-    let mut observe = |engine: &mut dyn Engine, step: u64, trajectories: &mut Vec<_>| {
-        samples.push(engine.sample());
-        if !scenario.output.trajectory_ids.is_empty() {
-            let t_s = step as f64 * dt;
-            for (id, sphere) in engine.spheres() {
-                if scenario.output.trajectory_ids.contains(&id) {
-                    trajectories.push(TrajectoryPoint { t_s, id, sphere });
+    let mut observe =
+        |engine: &mut dyn Engine, step: u64, trajectories: &mut Vec<_>| -> Result<()> {
+            samples.push(engine.sample()?);
+            if !scenario.output.trajectory_ids.is_empty() {
+                let t_s = step as f64 * dt;
+                for (id, sphere) in engine.spheres()? {
+                    if scenario.output.trajectory_ids.contains(&id) {
+                        trajectories.push(TrajectoryPoint { t_s, id, sphere });
+                    }
                 }
             }
-        }
-    };
+            Ok(())
+        };
 
     for step in 0..=scenario.run.steps {
         while let Some(e) = events.next_if(|e| e.step <= step) {
@@ -70,14 +73,14 @@ pub fn run(
             }
         }
         if step % every == 0 || step == scenario.run.steps {
-            observe(engine, step, &mut trajectories);
+            observe(engine, step, &mut trajectories)?;
             progress(step);
         }
         if scenario.output.snapshot_steps.contains(&step) {
             snapshots.push(Snapshot {
                 step,
                 t_s: step as f64 * dt,
-                spheres: engine.spheres(),
+                spheres: engine.spheres()?,
             });
         }
         if step < scenario.run.steps {
@@ -87,12 +90,13 @@ pub fn run(
     let steps = scenario.run.steps;
     Ok(RunRecord {
         engine: engine.name(),
+        device: engine.device(),
         samples,
         snapshots,
         final_state: Snapshot {
             step: steps,
             t_s: steps as f64 * dt,
-            spheres: engine.spheres(),
+            spheres: engine.spheres()?,
         },
         trajectories,
         steps,

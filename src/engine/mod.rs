@@ -4,6 +4,7 @@
 
 pub mod cpu;
 pub mod driver;
+pub mod gpu;
 
 use crate::error::Result;
 use crate::spheres::Sphere;
@@ -73,11 +74,13 @@ impl Sample {
 pub trait Engine {
     /// Short name for logs and metadata, e.g. "cpu".
     fn name(&self) -> String;
+    /// The hardware it runs on, for logs and metadata.
+    fn device(&self) -> String;
     /// Advances one time step.
     fn step(&mut self) -> Result<()>;
     fn set_wall_enabled(&mut self, wall: usize, enabled: bool);
     /// Reductions at the current time.
-    fn sample(&mut self) -> Sample;
+    fn sample(&mut self) -> Result<Sample>;
     /// The spheres still in the simulation, with their ids.
-    fn spheres(&mut self) -> Vec<(usize, Sphere)>;
+    fn spheres(&mut self) -> Result<Vec<(usize, Sphere)>>;
 }

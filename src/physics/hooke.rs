@@ -1,6 +1,7 @@
 //! Linear spring-dashpot, as LIGGGHTS `model hooke` (`normal_model_hooke.h`):
 //! kn = 16/15 √R* E* (15 m* v_c² / (16 √R* E*))^(1/5), kt = kn,
-//! γn = √(4 m* kn ln²e / (ln²e + π²)), γt = γn.
+//! γn = √(4 m* kn ln²e / (ln²e + π²)), γt = γn. Since β² = ln²e/(ln²e + π²)
+//! (β < 0), that damping is −2β√(m* kn), the form used here and on the GPU.
 
 use super::contact::{Coefficients, ContactKinematics};
 use super::material::PairMaterial;
@@ -17,11 +18,7 @@ pub fn coefficients(
         * sqrt_r
         * e_star
         * (15.0 * c.effective_mass_kg * v * v / (16.0 * sqrt_r * e_star)).powf(0.2);
-    let ln_e = pair.restitution.ln();
-    let ln_e_sq = ln_e * ln_e;
-    let gamma_n = (4.0 * c.effective_mass_kg * kn * ln_e_sq
-        / (ln_e_sq + std::f64::consts::PI.powi(2)))
-    .sqrt();
+    let gamma_n = -2.0 * pair.damping_beta * (c.effective_mass_kg * kn).sqrt();
     Coefficients {
         kn,
         kt: kn,

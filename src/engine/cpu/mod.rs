@@ -525,6 +525,10 @@ impl Engine for CpuEngine {
         "cpu".to_string()
     }
 
+    fn device(&self) -> String {
+        format!("CPU, {} rayon threads", rayon::current_num_threads())
+    }
+
     fn step(&mut self) -> Result<()> {
         match self.model {
             Model::Dem(law) => self.dem_step(law)?,
@@ -541,7 +545,7 @@ impl Engine for CpuEngine {
         self.wall_enabled[wall] = enabled;
     }
 
-    fn sample(&mut self) -> Sample {
+    fn sample(&mut self) -> Result<Sample> {
         let s = &self.spheres;
         let mut sample = Sample {
             t_s: self.time_s(),
@@ -571,12 +575,12 @@ impl Engine for CpuEngine {
             sample.n_spheres += 1;
         }
         sample.n_contacts = pair_contacts / 2;
-        sample
+        Ok(sample)
     }
 
-    fn spheres(&mut self) -> Vec<(usize, Sphere)> {
+    fn spheres(&mut self) -> Result<Vec<(usize, Sphere)>> {
         let s = &self.spheres;
-        (0..s.active.len())
+        Ok((0..s.active.len())
             .filter(|&i| s.active[i])
             .map(|i| {
                 (
@@ -589,6 +593,6 @@ impl Engine for CpuEngine {
                     },
                 )
             })
-            .collect()
+            .collect())
     }
 }

@@ -1,0 +1,223 @@
+// Parameters are read from storage buffers, not uniforms: see Binding in
+// src/engine/gpu/kernel.rs for the measurement behind that.
+//
+// Shared by every kernel (prepended to each kernel file by the host, see
+// src/engine/gpu/kernel.rs). Structs mirror src/engine/gpu/params.rs field
+// for field; functions mirror src/physics/*.rs line for line, in f32.
+
+struct Params {
+    gravity_dt: vec4<f32>,       // gravity (m/s²), dt (s)
+    domain_min_cell: vec4<f32>,  // domain minimum corner (m), grid cell edge (m)
+    domain_max: vec4<f32>,       // domain maximum corner (m), unused
+    grid_dims: vec4<u32>,        // cells along x, y, z, cells in all
+    sizes: vec4<u32>,            // spheres, contact slots per sphere, walls, unused
+    switches: vec4<u32>,         // law (0 Hertz-Mindlin, 1 Hooke, 2 relaxation), update history, discharge on, unused
+    sphere_pair: vec4<f32>,      // sphere-sphere E* (Pa), G* (Pa), beta, friction
+    extra: vec4<f32>,            // count-below z (m), remove-below z (m), Hooke characteristic velocity (m/s), relaxation factor
+}
+
+// kind: 0 half-space (a = point, b = normal), 1 plate with a circular hole
+// (a = centre, b.x = radius), 2 plate with a rectangular hole (a = centre,
+// b.xy = half sizes), 3 surface of revolution (a = centre x, centre y,
+// bottom z, bottom radius; b.xy = top z, top radius).
+struct Wall {
+    kind_enabled: vec4<u32>,     // kind, enabled, unused, unused
+    a: vec4<f32>,
+    b: vec4<f32>,
+    pair: vec4<f32>,             // sphere-wall E* (Pa), G* (Pa), beta, friction
+}
+
+const NO_PARTNER: u32 = 0xffffffffu;
+const ACTIVE: u32 = 0u;
+const DISCHARGED: u32 = 1u;
+const LOST: u32 = 2u;
+const LAW_HERTZ_MINDLIN: u32 = 0u;
+const LAW_HOOKE: u32 = 1u;
+const SQRT_FIVE_SIXTHS: f32 = 0.9128709;
+const WORKGROUP: u32 = 64u;
+
+// Linear thread index of a 2D dispatch (rows of at most 65535 workgroups).
+fn thread_index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
+    return gid.x + gid.y * groups.x * WORKGROUP;
+}
+
+fn cell_coords(p: Params, x: vec3<f32>) -> vec3<u32> {
+    let c = floor((x - p.domain_min_cell.xyz) / p.domain_min_cell.w);
+    let top = vec3<f32>(p.grid_dims.xyz) - vec3<f32>(1.0);
+    return vec3<u32>(clamp(c, vec3<f32>(0.0), top));
+}
+
+fn cell_index(p: Params, c: vec3<u32>) -> u32 {
+    return (c.z * p.grid_dims.y + c.y) * p.grid_dims.x + c.x;
+}
+
+fn inside_domain(p: Params, x: vec3<f32>) -> bool {
+    return all(x >= p.domain_min_cell.xyz) && all(x <= p.domain_max.xyz);
+}
+
+// CpuEngine::remove_escaped: what becomes of a sphere at x.
+fn escape_status(p: Params, x: vec3<f32>) -> u32 {
+    if (p.switches.z != 0u && x.z < p.extra.y) {
+        return DISCHARGED;
+    }
+    if (!inside_domain(p, x)) {
+        return LOST;
+    }
+    return ACTIVE;
+}
+
+// physics/contact.rs: ContactKinematics.
+struct Kinematics {
+    normal: vec3<f32>,
+    overlap: f32,
+    normal_speed: f32,
+    tangential_velocity: vec3<f32>,
+    lever_arm: f32,
+    effective_radius: f32,
+    effective_mass: f32,
+}
+
+fn kinematics(normal: vec3<f32>, overlap: f32, relative_velocity: vec3<f32>, rolling: vec3<f32>,
+              lever_arm: f32, effective_radius: f32, effective_mass: f32) -> Kinematics {
+    let vn = dot(relative_velocity, normal);
+    let tangential = relative_velocity - vn * normal;
+    return Kinematics(normal, overlap, vn, tangential + cross(normal, rolling), lever_arm,
+                      effective_radius, effective_mass);
+}
+
+// physics/contact.rs: sphere_wall (the sphere-sphere case is in contacts.wgsl,
+// where both spheres' state is at hand).
+fn sphere_wall(x: vec3<f32>, v: vec3<f32>, w: vec3<f32>, r: f32, m: f32, normal: vec3<f32>,
+               distance: f32) -> Kinematics {
+    let overlap = r - distance;
+    let lever = r - 0.5 * overlap;
+    return kinematics(normal, overlap, v, lever * w, lever, r, m);
+}
+
+// physics/contact.rs: Coefficients, from hertz_mindlin.rs and hooke.rs.
+struct Coefficients {
+    kn: f32,
+    kt: f32,
+    gamma_n: f32,
+    gamma_t: f32,
+    normal_energy: f32,
+}
+
+fn coefficients(law: u32, pair: vec4<f32>, c: Kinematics, characteristic_velocity: f32) -> Coefficients {
+    if (law == LAW_HOOKE) {
+        let sqrt_r = sqrt(c.effective_radius);
+        let v = characteristic_velocity;
+        let kn = 16.0 / 15.0 * sqrt_r * pair.x
+            * pow(15.0 * c.effective_mass * v * v / (16.0 * sqrt_r * pair.x), 0.2);
+        let gamma = -2.0 * pair.z * sqrt(c.effective_mass * kn);
+        return Coefficients(kn, kn, gamma, gamma, 0.5 * kn * c.overlap * c.overlap);
+    }
+    let sqrt_rd = sqrt(c.effective_radius * c.overlap);
+    let sn = 2.0 * pair.x * sqrt_rd;
+    let st = 8.0 * pair.y * sqrt_rd;
+    let kn = 4.0 / 3.0 * pair.x * sqrt_rd;
+    return Coefficients(
+        kn,
+        st,
+        -2.0 * SQRT_FIVE_SIXTHS * pair.z * sqrt(sn * c.effective_mass),
+        -2.0 * SQRT_FIVE_SIXTHS * pair.z * sqrt(st * c.effective_mass),
+        0.4 * kn * c.overlap * c.overlap,
+    );
+}
+
+struct Response {
+    force: vec3<f32>,
+    torque: vec3<f32>,
+    shear: vec3<f32>,
+    elastic_energy: f32,
+}
+
+// physics/contact.rs: ContactLaw::respond with tangential_history.rs.
+fn respond(law: u32, pair: vec4<f32>, c: Kinematics, shear_old: vec3<f32>, dt: f32,
+           update_history: bool, characteristic_velocity: f32) -> Response {
+    let k = coefficients(law, pair, c, characteristic_velocity);
+    let normal_force = k.kn * c.overlap - k.gamma_n * c.normal_speed;
+    var shear = shear_old;
+    if (update_history) {
+        shear += c.tangential_velocity * dt;
+        shear -= dot(shear, c.normal) * c.normal;
+    }
+    let spring = -k.kt * shear;
+    let spring_magnitude = k.kt * length(shear);
+    let coulomb_limit = pair.w * abs(normal_force);
+    var tangential: vec3<f32>;
+    if (spring_magnitude > coulomb_limit) {
+        tangential = spring * (coulomb_limit / spring_magnitude);
+        if (update_history) {
+            shear = -tangential / k.kt;
+        }
+    } else {
+        tangential = spring - k.gamma_t * c.tangential_velocity;
+    }
+    return Response(
+        normal_force * c.normal + tangential,
+        -c.lever_arm * cross(c.normal, tangential),
+        shear,
+        k.normal_energy + 0.5 * k.kt * dot(shear, shear),
+    );
+}
+
+// physics/walls.rs: WallGeometry::proximity. Returns (normal, distance);
+// distance >= reach means no contact.
+fn wall_proximity(wall: Wall, x: vec3<f32>, reach: f32) -> vec4<f32> {
+    let kind = wall.kind_enabled.x;
+    let none = vec4<f32>(0.0, 0.0, 0.0, reach);
+    if (kind == 0u) {
+        let n = wall.b.xyz;
+        return vec4<f32>(n, dot(x - wall.a.xyz, n));
+    }
+    if (kind == 1u || kind == 2u) {
+        let offset = x - wall.a.xyz;
+        var nearest = vec3<f32>(offset.xy, 0.0);
+        if (kind == 1u) {
+            let radius = wall.b.x;
+            let rho = length(offset.xy);
+            if (rho < radius) {
+                if (rho > 0.0) {
+                    nearest = vec3<f32>(offset.xy * (radius / rho), 0.0);
+                } else {
+                    nearest = vec3<f32>(radius, 0.0, 0.0);
+                }
+            }
+        } else {
+            let gap = wall.b.xy - abs(offset.xy);
+            if (gap.x > 0.0 && gap.y > 0.0) {
+                if (gap.x < gap.y) {
+                    nearest = vec3<f32>(select(-wall.b.x, wall.b.x, offset.x >= 0.0), offset.y, 0.0);
+                } else {
+                    nearest = vec3<f32>(offset.x, select(-wall.b.y, wall.b.y, offset.y >= 0.0), 0.0);
+                }
+            }
+        }
+        let d = offset - nearest;
+        let distance = length(d);
+        if (distance == 0.0) {
+            return none;
+        }
+        return vec4<f32>(d / distance, distance);
+    }
+    // Surface of revolution.
+    let dxy = x.xy - wall.a.xy;
+    let rho = length(dxy);
+    var radial = vec3<f32>(1.0, 0.0, 0.0);
+    if (rho > 0.0) {
+        radial = vec3<f32>(dxy / rho, 0.0);
+    }
+    let ar = wall.a.w;
+    let az = wall.a.z;
+    let sr = wall.b.y - ar;
+    let sz = wall.b.x - az;
+    let s = clamp(((rho - ar) * sr + (x.z - az) * sz) / (sr * sr + sz * sz), 0.0, 1.0);
+    let nr = rho - (ar + s * sr);
+    let nz = x.z - (az + s * sz);
+    let distance = sqrt(nr * nr + nz * nz);
+    if (distance == 0.0) {
+        return none;
+    }
+    return vec4<f32>((nr * radial + vec3<f32>(0.0, 0.0, nz)) / distance, distance);
+}

@@ -1,0 +1,163 @@
+// Forces, torques and contact tallies of every sphere, one thread per sphere,
+// mirroring sphere_load in engine/cpu/mod.rs: each sphere sums its own
+// contacts (each pair is evaluated from both sides), so no two threads
+// write the same memory. Tangential history lives in fixed slots per sphere:
+// `slots` sphere-sphere slots (partner id + shear) then one shear slot per
+// wall; read from the old table, written to the new one.
+
+@group(0) @binding(0) var<storage, read> params: Params;
+@group(0) @binding(1) var<storage, read> pos_r: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> vel_im: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> omega_ii: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> status: array<u32>;
+// Linked list: cell heads and next pointers. Sorted: cell starts and order.
+@group(0) @binding(5) var<storage, read> grid_a: array<u32>;
+@group(0) @binding(6) var<storage, read> grid_b: array<u32>;
+@group(0) @binding(7) var<storage, read> walls: array<Wall>;
+@group(0) @binding(8) var<storage, read> partners_old: array<u32>;
+@group(0) @binding(9) var<storage, read> shear_old: array<vec4<f32>>;
+@group(0) @binding(10) var<storage, read_write> partners_new: array<u32>;
+@group(0) @binding(11) var<storage, read_write> shear_new: array<vec4<f32>>;
+@group(0) @binding(12) var<storage, read_write> force_e: array<vec4<f32>>;
+@group(0) @binding(13) var<storage, read_write> torque_o: array<vec4<f32>>;
+@group(0) @binding(14) var<storage, read_write> counts: array<vec2<u32>>;
+// [0]: most contacts any sphere needed beyond its slots, [1]: that sphere.
+@group(0) @binding(15) var<storage, read_write> overflow: array<atomic<u32>, 2>;
+
+override GRID_SORTED: bool = false;
+
+struct Accumulator {
+    force: vec3<f32>,
+    torque: vec3<f32>,
+    energy: f32,
+    overlap_max: f32,
+    n_contacts: u32,
+}
+
+fn old_shear(i: u32, partner: u32) -> vec3<f32> {
+    let slots = params.sizes.y;
+    for (var k = 0u; k < slots; k++) {
+        let p = partners_old[i * slots + k];
+        if (p == NO_PARTNER) {
+            break;
+        }
+        if (p == partner) {
+            return shear_old[i * (slots + params.sizes.z) + k].xyz;
+        }
+    }
+    return vec3<f32>(0.0);
+}
+
+fn touch(i: u32, j: u32, acc: ptr<function, Accumulator>) {
+    if (j == i) {
+        return;
+    }
+    let a = pos_r[i];
+    let b = pos_r[j];
+    let delta = a.xyz - b.xyz;
+    let radius_sum = a.w + b.w;
+    let distance_sq = dot(delta, delta);
+    if (distance_sq >= radius_sum * radius_sum) {
+        return;
+    }
+    let distance = sqrt(distance_sq);
+    let overlap = radius_sum - distance;
+    let lever_i = a.w - 0.5 * overlap;
+    let lever_j = b.w - 0.5 * overlap;
+    let rolling = lever_i * omega_ii[i].xyz + lever_j * omega_ii[j].xyz;
+    let mi = 1.0 / vel_im[i].w;
+    let mj = 1.0 / vel_im[j].w;
+    let c = kinematics(delta / distance, overlap, vel_im[i].xyz - vel_im[j].xyz, rolling, lever_i,
+                       a.w * b.w / radius_sum, mi * mj / (mi + mj));
+    let r = respond(params.switches.x, params.sphere_pair, c, old_shear(i, j), params.gravity_dt.w,
+                    params.switches.y != 0u, params.extra.z);
+    (*acc).force += r.force;
+    (*acc).torque += r.torque;
+    (*acc).energy += 0.5 * r.elastic_energy;
+    (*acc).overlap_max = max((*acc).overlap_max, c.overlap / c.effective_radius);
+    let slots = params.sizes.y;
+    let k = (*acc).n_contacts;
+    if (k < slots) {
+        partners_new[i * slots + k] = j;
+        shear_new[i * (slots + params.sizes.z) + k] = vec4<f32>(r.shear, 0.0);
+    }
+    (*acc).n_contacts = k + 1u;
+}
+
+fn visit_cell(i: u32, cell: u32, acc: ptr<function, Accumulator>) {
+    if (GRID_SORTED) {
+        for (var k = grid_a[cell]; k < grid_a[cell + 1u]; k++) {
+            touch(i, grid_b[k], acc);
+        }
+    } else {
+        var j = grid_a[cell];
+        while (j != NO_PARTNER) {
+            touch(i, j, acc);
+            j = grid_b[j];
+        }
+    }
+}
+
+@compute @workgroup_size(64)
+fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = thread_index(gid, groups);
+    if (i >= params.sizes.x) {
+        return;
+    }
+    let slots = params.sizes.y;
+    let n_walls = params.sizes.z;
+    let stride = slots + n_walls;
+    for (var k = 0u; k < slots; k++) {
+        partners_new[i * slots + k] = NO_PARTNER;
+    }
+    for (var k = 0u; k < stride; k++) {
+        shear_new[i * stride + k] = vec4<f32>(0.0);
+    }
+    force_e[i] = vec4<f32>(0.0);
+    torque_o[i] = vec4<f32>(0.0);
+    counts[i] = vec2<u32>(0u);
+    if (status[i] != ACTIVE) {
+        return;
+    }
+    let x = pos_r[i].xyz;
+    let r_i = pos_r[i].w;
+    var acc = Accumulator(params.gravity_dt.xyz / vel_im[i].w, vec3<f32>(0.0), 0.0, 0.0, 0u);
+    let c = cell_coords(params, x);
+    let lo = max(vec3<i32>(c) - vec3<i32>(1), vec3<i32>(0));
+    let hi = min(vec3<i32>(c) + vec3<i32>(1), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));
+    for (var z = lo.z; z <= hi.z; z++) {
+        for (var y = lo.y; y <= hi.y; y++) {
+            for (var xc = lo.x; xc <= hi.x; xc++) {
+                visit_cell(i, cell_index(params, vec3<u32>(vec3<i32>(xc, y, z))), &acc);
+            }
+        }
+    }
+    if (acc.n_contacts > slots) {
+        atomicMax(&overflow[0], acc.n_contacts);
+        atomicStore(&overflow[1], i);
+    }
+    var n_wall_contacts = 0u;
+    for (var w = 0u; w < n_walls; w++) {
+        let wall = walls[w];
+        if (wall.kind_enabled.y == 0u) {
+            continue;
+        }
+        let prox = wall_proximity(wall, x, r_i);
+        if (prox.w >= r_i) {
+            continue;
+        }
+        let k = sphere_wall(x, vel_im[i].xyz, omega_ii[i].xyz, r_i, 1.0 / vel_im[i].w, prox.xyz, prox.w);
+        let slot = i * stride + slots + w;
+        let r = respond(params.switches.x, wall.pair, k, shear_old[slot].xyz, params.gravity_dt.w,
+                        params.switches.y != 0u, params.extra.z);
+        acc.force += r.force;
+        acc.torque += r.torque;
+        acc.energy += r.elastic_energy;
+        acc.overlap_max = max(acc.overlap_max, k.overlap / k.effective_radius);
+        shear_new[slot] = vec4<f32>(r.shear, 0.0);
+        n_wall_contacts += 1u;
+    }
+    force_e[i] = vec4<f32>(acc.force, acc.energy);
+    torque_o[i] = vec4<f32>(acc.torque, acc.overlap_max);
+    counts[i] = vec2<u32>(acc.n_contacts, n_wall_contacts);
+}

@@ -1,0 +1,28 @@
+// The seed paper's grid: per-cell linked lists, built in one pass with
+// atomicExchange on the cell heads (the 2007 paper needed one render pass
+// per sphere in the fullest cell). Mirrors engine/cpu/grid.rs; the order
+// within a list depends on thread timing, the set does not.
+
+@group(0) @binding(0) var<storage, read> params: Params;
+@group(0) @binding(1) var<storage, read> pos_r: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> status: array<u32>;
+@group(0) @binding(3) var<storage, read_write> heads: array<atomic<u32>>;
+@group(0) @binding(4) var<storage, read_write> next: array<u32>;
+
+@compute @workgroup_size(64)
+fn clear_heads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let c = thread_index(gid, groups);
+    if (c < params.grid_dims.w) {
+        atomicStore(&heads[c], NO_PARTNER);
+    }
+}
+
+@compute @workgroup_size(64)
+fn insert(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = thread_index(gid, groups);
+    if (i >= params.sizes.x || status[i] != ACTIVE) {
+        return;
+    }
+    let c = cell_index(params, cell_coords(params, pos_r[i].xyz));
+    next[i] = atomicExchange(&heads[c], i);
+}

@@ -1,0 +1,46 @@
+// Counting sort of spheres by cell: histogram into cell_start[c] (atomic),
+// exclusive prefix sum (prefix_sum.wgsl) turns counts into offsets, then
+// scatter through a copy of the offsets (cursor). Mirrors engine/cpu/grid.rs;
+// the order within a cell depends on thread timing, the set does not.
+
+@group(0) @binding(0) var<storage, read> params: Params;
+@group(0) @binding(1) var<storage, read> pos_r: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> status: array<u32>;
+@group(0) @binding(3) var<storage, read_write> cell_start: array<atomic<u32>>;
+@group(0) @binding(4) var<storage, read_write> cursor: array<atomic<u32>>;
+@group(0) @binding(5) var<storage, read_write> order: array<u32>;
+
+@compute @workgroup_size(64)
+fn clear_counts(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let c = thread_index(gid, groups);
+    if (c <= params.grid_dims.w) {
+        atomicStore(&cell_start[c], 0u);
+    }
+}
+
+@compute @workgroup_size(64)
+fn histogram(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = thread_index(gid, groups);
+    if (i >= params.sizes.x || status[i] != ACTIVE) {
+        return;
+    }
+    atomicAdd(&cell_start[cell_index(params, cell_coords(params, pos_r[i].xyz))], 1u);
+}
+
+@compute @workgroup_size(64)
+fn init_cursor(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let c = thread_index(gid, groups);
+    if (c < params.grid_dims.w) {
+        atomicStore(&cursor[c], atomicLoad(&cell_start[c]));
+    }
+}
+
+@compute @workgroup_size(64)
+fn scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = thread_index(gid, groups);
+    if (i >= params.sizes.x || status[i] != ACTIVE) {
+        return;
+    }
+    let c = cell_index(params, cell_coords(params, pos_r[i].xyz));
+    order[atomicAdd(&cursor[c], 1u)] = i;
+}

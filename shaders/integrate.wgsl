@@ -1,0 +1,49 @@
+// Velocity Verlet in LIGGGHTS' split, mirroring CpuEngine::dem_step and
+// physics/integrator.rs: `first_half` kicks, drifts and removes escaped
+// spheres; `second_half` kicks with the new forces.
+
+@group(0) @binding(0) var<storage, read> params: Params;
+@group(0) @binding(1) var<storage, read_write> pos_r: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read_write> vel_im: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> omega_ii: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read_write> status: array<u32>;
+@group(0) @binding(5) var<storage, read> force_e: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read> torque_o: array<vec4<f32>>;
+
+fn half_kick(i: u32) {
+    let half_dt = 0.5 * params.gravity_dt.w;
+    let v = vel_im[i];
+    let w = omega_ii[i];
+    vel_im[i] = vec4<f32>(v.xyz + (half_dt * v.w) * force_e[i].xyz, v.w);
+    omega_ii[i] = vec4<f32>(w.xyz + (half_dt * w.w) * torque_o[i].xyz, w.w);
+}
+
+fn remove_if_escaped(i: u32) {
+    let removed = escape_status(params, pos_r[i].xyz);
+    if (removed != ACTIVE) {
+        status[i] = removed;
+        vel_im[i] = vec4<f32>(0.0, 0.0, 0.0, vel_im[i].w);
+        omega_ii[i] = vec4<f32>(0.0, 0.0, 0.0, omega_ii[i].w);
+    }
+}
+
+@compute @workgroup_size(64)
+fn first_half(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = thread_index(gid, groups);
+    if (i >= params.sizes.x || status[i] != ACTIVE) {
+        return;
+    }
+    half_kick(i);
+    let p = pos_r[i];
+    pos_r[i] = vec4<f32>(p.xyz + params.gravity_dt.w * vel_im[i].xyz, p.w);
+    remove_if_escaped(i);
+}
+
+@compute @workgroup_size(64)
+fn second_half(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = thread_index(gid, groups);
+    if (i >= params.sizes.x || status[i] != ACTIVE) {
+        return;
+    }
+    half_kick(i);
+}

@@ -1,0 +1,80 @@
+// Per-workgroup partial sums of the series.csv columns, mirroring
+// CpuEngine::sample: the host adds the partials in f64.
+// Each workgroup of 256 spheres writes three vec4s:
+//   energies: translational, rotational kinetic, gravitational, elastic (J)
+//   mass_max: mass below the counting plane or discharged (kg), max δ/R*, 0, 0
+//   tallies:  sphere-sphere contact ends, wall contacts, active, lost
+
+struct Partial {
+    energies: vec4<f32>,
+    mass_max: vec4<f32>,
+    tallies: vec4<u32>,
+}
+
+@group(0) @binding(0) var<storage, read> params: Params;
+@group(0) @binding(1) var<storage, read> pos_r: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> vel_im: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> omega_ii: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> status: array<u32>;
+@group(0) @binding(5) var<storage, read> force_e: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read> torque_o: array<vec4<f32>>;
+@group(0) @binding(7) var<storage, read> counts: array<vec2<u32>>;
+@group(0) @binding(8) var<storage, read_write> partials: array<Partial>;
+
+const REDUCE_BLOCK: u32 = 256u;
+
+var<workgroup> energies: array<vec4<f32>, 256>;
+var<workgroup> mass_max: array<vec4<f32>, 256>;
+var<workgroup> tallies: array<vec4<u32>, 256>;
+
+@compute @workgroup_size(256)
+fn reduce(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
+          @builtin(num_workgroups) groups: vec3<u32>) {
+    let block = wid.x + wid.y * groups.x;
+    let i = block * REDUCE_BLOCK + lid;
+    var e = vec4<f32>(0.0);
+    var m = vec4<f32>(0.0);
+    var t = vec4<u32>(0u);
+    if (i < params.sizes.x) {
+        let mass = 1.0 / vel_im[i].w;
+        let s = status[i];
+        if (s == ACTIVE) {
+            let v = vel_im[i].xyz;
+            let w = omega_ii[i];
+            let x = pos_r[i].xyz;
+            e = vec4<f32>(
+                0.5 * mass * dot(v, v),
+                0.5 * dot(w.xyz, w.xyz) / w.w,
+                -mass * dot(params.gravity_dt.xyz, x - params.domain_min_cell.xyz),
+                force_e[i].w,
+            );
+            var below = 0.0;
+            if (params.switches.z != 0u && x.z < params.extra.x) {
+                below = mass;
+            }
+            m = vec4<f32>(below, torque_o[i].w, 0.0, 0.0);
+            t = vec4<u32>(counts[i].x, counts[i].y, 1u, 0u);
+        } else if (s == DISCHARGED) {
+            m = vec4<f32>(mass, 0.0, 0.0, 0.0);
+        } else {
+            t = vec4<u32>(0u, 0u, 0u, 1u);
+        }
+    }
+    energies[lid] = e;
+    mass_max[lid] = m;
+    tallies[lid] = t;
+    workgroupBarrier();
+    for (var half = REDUCE_BLOCK / 2u; half > 0u; half = half / 2u) {
+        if (lid < half) {
+            energies[lid] += energies[lid + half];
+            let a = mass_max[lid];
+            let b = mass_max[lid + half];
+            mass_max[lid] = vec4<f32>(a.x + b.x, max(a.y, b.y), 0.0, 0.0);
+            tallies[lid] += tallies[lid + half];
+        }
+        workgroupBarrier();
+    }
+    if (lid == 0u && block * REDUCE_BLOCK < params.sizes.x) {
+        partials[block] = Partial(energies[0], mass_max[0], tallies[0]);
+    }
+}

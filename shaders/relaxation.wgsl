@@ -1,0 +1,152 @@
+// The seed paper's collision response, mirroring CpuEngine::relaxation_step:
+// position Verlet (`predict`), then Jacobi iterations of `corrections` (each
+// sphere's inverse-mass share of all its overlaps, from the same positions)
+// and `apply` (scaled by the relaxation factor), then `finish` (implicit
+// velocities) and `tally` (contact counts and overlaps, no forces).
+
+@group(0) @binding(0) var<storage, read> params: Params;
+@group(0) @binding(1) var<storage, read_write> pos_r: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read_write> vel_im: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> omega_ii: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read_write> status: array<u32>;
+@group(0) @binding(5) var<storage, read> grid_a: array<u32>;
+@group(0) @binding(6) var<storage, read> grid_b: array<u32>;
+@group(0) @binding(7) var<storage, read> walls: array<Wall>;
+@group(0) @binding(8) var<storage, read_write> previous: array<vec4<f32>>;
+@group(0) @binding(9) var<storage, read_write> correction: array<vec4<f32>>;
+@group(0) @binding(10) var<storage, read_write> torque_o: array<vec4<f32>>;
+@group(0) @binding(11) var<storage, read_write> counts: array<vec2<u32>>;
+
+override GRID_SORTED: bool = false;
+
+fn remove_if_escaped(i: u32) {
+    let removed = escape_status(params, pos_r[i].xyz);
+    if (removed != ACTIVE) {
+        status[i] = removed;
+        vel_im[i] = vec4<f32>(0.0, 0.0, 0.0, vel_im[i].w);
+        omega_ii[i] = vec4<f32>(0.0, 0.0, 0.0, omega_ii[i].w);
+    }
+}
+
+@compute @workgroup_size(64)
+fn predict(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = thread_index(gid, groups);
+    if (i >= params.sizes.x || status[i] != ACTIVE) {
+        return;
+    }
+    let dt = params.gravity_dt.w;
+    let x = pos_r[i];
+    let prev = previous[i].xyz;
+    previous[i] = vec4<f32>(x.xyz, 0.0);
+    pos_r[i] = vec4<f32>(2.0 * x.xyz - prev + params.gravity_dt.xyz * (dt * dt), x.w);
+    remove_if_escaped(i);
+}
+
+struct Overlaps {
+    displacement: vec3<f32>,
+    overlap_max: f32,
+    n_contacts: u32,
+}
+
+fn visit(i: u32, j: u32, acc: ptr<function, Overlaps>) {
+    if (j == i) {
+        return;
+    }
+    let a = pos_r[i];
+    let b = pos_r[j];
+    let delta = a.xyz - b.xyz;
+    let radius_sum = a.w + b.w;
+    let distance_sq = dot(delta, delta);
+    if (distance_sq >= radius_sum * radius_sum) {
+        return;
+    }
+    let distance = sqrt(distance_sq);
+    let overlap = radius_sum - distance;
+    let wi = vel_im[i].w;
+    let wj = vel_im[j].w;
+    (*acc).displacement += (delta / distance) * (overlap * wi / (wi + wj));
+    (*acc).overlap_max = max((*acc).overlap_max, overlap / (a.w * b.w / radius_sum));
+    (*acc).n_contacts += 1u;
+}
+
+fn visit_cell(i: u32, cell: u32, acc: ptr<function, Overlaps>) {
+    if (GRID_SORTED) {
+        for (var k = grid_a[cell]; k < grid_a[cell + 1u]; k++) {
+            visit(i, grid_b[k], acc);
+        }
+    } else {
+        var j = grid_a[cell];
+        while (j != NO_PARTNER) {
+            visit(i, j, acc);
+            j = grid_b[j];
+        }
+    }
+}
+
+// Overlap displacements of sphere i from its neighbours and the walls.
+fn overlaps(i: u32) {
+    let x = pos_r[i].xyz;
+    let r = pos_r[i].w;
+    var acc = Overlaps(vec3<f32>(0.0), 0.0, 0u);
+    let c = cell_coords(params, x);
+    let lo = max(vec3<i32>(c) - vec3<i32>(1), vec3<i32>(0));
+    let hi = min(vec3<i32>(c) + vec3<i32>(1), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));
+    for (var z = lo.z; z <= hi.z; z++) {
+        for (var y = lo.y; y <= hi.y; y++) {
+            for (var xc = lo.x; xc <= hi.x; xc++) {
+                visit_cell(i, cell_index(params, vec3<u32>(vec3<i32>(xc, y, z))), &acc);
+            }
+        }
+    }
+    var n_wall = 0u;
+    for (var w = 0u; w < params.sizes.z; w++) {
+        let wall = walls[w];
+        if (wall.kind_enabled.y == 0u) {
+            continue;
+        }
+        let prox = wall_proximity(wall, x, r);
+        if (prox.w < r) {
+            acc.displacement += prox.xyz * (r - prox.w);
+            acc.overlap_max = max(acc.overlap_max, (r - prox.w) / r);
+            n_wall += 1u;
+        }
+    }
+    correction[i] = vec4<f32>(acc.displacement, 0.0);
+    torque_o[i] = vec4<f32>(0.0, 0.0, 0.0, acc.overlap_max);
+    counts[i] = vec2<u32>(acc.n_contacts, n_wall);
+}
+
+@compute @workgroup_size(64)
+fn corrections(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = thread_index(gid, groups);
+    if (i >= params.sizes.x) {
+        return;
+    }
+    correction[i] = vec4<f32>(0.0);
+    torque_o[i] = vec4<f32>(0.0);
+    counts[i] = vec2<u32>(0u);
+    if (status[i] == ACTIVE) {
+        overlaps(i);
+    }
+}
+
+@compute @workgroup_size(64)
+fn apply(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = thread_index(gid, groups);
+    if (i >= params.sizes.x || status[i] != ACTIVE) {
+        return;
+    }
+    let x = pos_r[i];
+    pos_r[i] = vec4<f32>(x.xyz + params.extra.w * correction[i].xyz, x.w);
+}
+
+@compute @workgroup_size(64)
+fn finish(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = thread_index(gid, groups);
+    if (i >= params.sizes.x || status[i] != ACTIVE) {
+        return;
+    }
+    let v = (pos_r[i].xyz - previous[i].xyz) / params.gravity_dt.w;
+    vel_im[i] = vec4<f32>(v, vel_im[i].w);
+    remove_if_escaped(i);
+}

@@ -1,0 +1,195 @@
+//! The engine's state on the device (f32), one struct per concept. Sizes are
+//! checked against the device's limits before anything is allocated.
+
+use bytemuck::{Pod, Zeroable};
+use wgpu::util::DeviceExt;
+
+use super::context::{GpuContext, GpuError};
+use super::params::{GpuParams, GpuWall};
+use crate::scenario::{sphere_mass_kg, GridKind, Scenario};
+
+pub const USAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE
+    .union(wgpu::BufferUsages::COPY_SRC)
+    .union(wgpu::BufferUsages::COPY_DST);
+
+pub fn storage<T: Pod>(ctx: &GpuContext, label: &str, data: &[T]) -> wgpu::Buffer {
+    ctx.device
+        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(label),
+            contents: bytemuck::cast_slice(data),
+            usage: USAGE,
+        })
+}
+
+pub fn zeroed(ctx: &GpuContext, label: &str, bytes: u64) -> wgpu::Buffer {
+    ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: bytes.max(16),
+        usage: USAGE,
+        mapped_at_creation: false,
+    })
+}
+
+/// Sphere state: position and radius, velocity and inverse mass, angular
+/// velocity and inverse moment of inertia, status (0 active, 1 discharged,
+/// 2 lost); `previous` and `correction` serve the relaxation model.
+pub struct GpuSpheres {
+    pub pos_r: wgpu::Buffer,
+    pub vel_im: wgpu::Buffer,
+    pub omega_ii: wgpu::Buffer,
+    pub status: wgpu::Buffer,
+    pub previous: wgpu::Buffer,
+    pub correction: wgpu::Buffer,
+}
+
+/// Per-sphere force (+ elastic energy share), torque (+ largest overlap
+/// ratio), and contact counts (sphere–sphere, wall).
+pub struct GpuLoads {
+    pub force_e: wgpu::Buffer,
+    pub torque_o: wgpu::Buffer,
+    pub counts: wgpu::Buffer,
+    /// [most contacts a sphere needed beyond its slots, that sphere].
+    pub overflow: wgpu::Buffer,
+}
+
+/// Two tangential-history tables, swapped every step.
+pub struct GpuHistory {
+    pub partners: [wgpu::Buffer; 2],
+    pub shear: [wgpu::Buffer; 2],
+}
+
+/// Grid buffers: linked list (heads, next) or sorted (cell_start, cursor,
+/// order); `a` and `b` are what the contact kernel reads.
+pub struct GpuGrid {
+    pub kind: GridKind,
+    pub a: wgpu::Buffer,
+    pub b: wgpu::Buffer,
+    pub cursor: Option<wgpu::Buffer>,
+}
+
+pub struct GpuData {
+    pub params: wgpu::Buffer,
+    pub walls: wgpu::Buffer,
+    pub spheres: GpuSpheres,
+    pub loads: GpuLoads,
+    pub history: GpuHistory,
+    pub grid: GpuGrid,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct Vec4([f32; 4]);
+
+/// Bytes per sphere of the largest per-sphere buffer (a shear table), and
+/// in all, for the memory check and estimates.
+pub fn bytes_per_sphere(slots: usize, walls: usize) -> (u64, u64) {
+    let shear = 16 * (slots + walls) as u64;
+    let partners = 4 * slots as u64;
+    let total = 6 * 16 + 4 // spheres
+        + 2 * 16 + 8 // loads
+        + 2 * (shear + partners)
+        + 2 * 4; // grid per sphere
+    (shear, total)
+}
+
+impl GpuData {
+    pub fn new(
+        ctx: &GpuContext,
+        scenario: &Scenario,
+        params: &GpuParams,
+        walls: &[GpuWall],
+    ) -> Result<Self, GpuError> {
+        let n = scenario.spheres.len();
+        let slots = scenario.run.max_contacts_per_particle;
+        let (largest, _) = bytes_per_sphere(slots, walls.len());
+        let limit = ctx
+            .limits
+            .max_storage_buffer_binding_size
+            .min(ctx.limits.max_buffer_size);
+        if largest * n as u64 > limit {
+            return Err(GpuError::TooLarge {
+                what: format!(
+                    "the tangential history of {n} spheres ({slots} slots + {} walls)",
+                    walls.len()
+                ),
+                needed: largest * n as u64,
+                limit,
+                largest_spheres: limit / largest,
+            });
+        }
+        let density = scenario.particle_material.density_kg_m3;
+        let f = |v: f64| v as f32;
+        let mut pos_r = Vec::with_capacity(n);
+        let mut vel_im = Vec::with_capacity(n);
+        let mut omega_ii = Vec::with_capacity(n);
+        let mut previous = Vec::with_capacity(n);
+        for s in &scenario.spheres {
+            let m = sphere_mass_kg(s.radius_m, density);
+            let inertia = crate::physics::integrator::sphere_inertia_kg_m2(m, s.radius_m);
+            let (x, v, w) = (s.position_m, s.velocity_m_s, s.angular_velocity_rad_s);
+            pos_r.push(Vec4([f(x.x), f(x.y), f(x.z), f(s.radius_m)]));
+            vel_im.push(Vec4([f(v.x), f(v.y), f(v.z), f(1.0 / m)]));
+            omega_ii.push(Vec4([f(w.x), f(w.y), f(w.z), f(1.0 / inertia)]));
+            let p = x - scenario.run.dt_s * v;
+            previous.push(Vec4([f(p.x), f(p.y), f(p.z), 0.0]));
+        }
+        let n64 = n as u64;
+        let stride = (slots + walls.len()) as u64;
+        let cells = params.grid_dims[3] as u64;
+        let history = |k: usize| {
+            (
+                storage(ctx, &format!("partners {k}"), &vec![u32::MAX; n * slots]),
+                zeroed(ctx, &format!("shear {k}"), 16 * n64 * stride),
+            )
+        };
+        let (p0, s0) = history(0);
+        let (p1, s1) = history(1);
+        let grid = match scenario.run.grid {
+            GridKind::LinkedList => GpuGrid {
+                kind: GridKind::LinkedList,
+                a: zeroed(ctx, "heads", 4 * cells),
+                b: zeroed(ctx, "next", 4 * n64),
+                cursor: None,
+            },
+            GridKind::Sorted => GpuGrid {
+                kind: GridKind::Sorted,
+                a: zeroed(ctx, "cell_start", 4 * (cells + 1)),
+                b: zeroed(ctx, "order", 4 * n64),
+                cursor: Some(zeroed(ctx, "cursor", 4 * cells)),
+            },
+        };
+        Ok(GpuData {
+            params: ctx
+                .device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("params"),
+                    contents: bytemuck::bytes_of(params),
+                    usage: USAGE,
+                }),
+            walls: if walls.is_empty() {
+                zeroed(ctx, "walls", 64)
+            } else {
+                storage(ctx, "walls", walls)
+            },
+            spheres: GpuSpheres {
+                pos_r: storage(ctx, "pos_r", &pos_r),
+                vel_im: storage(ctx, "vel_im", &vel_im),
+                omega_ii: storage(ctx, "omega_ii", &omega_ii),
+                status: zeroed(ctx, "status", 4 * n64),
+                previous: storage(ctx, "previous", &previous),
+                correction: zeroed(ctx, "correction", 16 * n64),
+            },
+            loads: GpuLoads {
+                force_e: zeroed(ctx, "force_e", 16 * n64),
+                torque_o: zeroed(ctx, "torque_o", 16 * n64),
+                counts: zeroed(ctx, "counts", 8 * n64),
+                overflow: zeroed(ctx, "overflow", 8),
+            },
+            history: GpuHistory {
+                partners: [p0, p1],
+                shear: [s0, s1],
+            },
+            grid,
+        })
+    }
+}

@@ -1,0 +1,196 @@
+//! Device acquisition, split from the work (as wgpu's `hello_compute`), so
+//! tests and tools can hand an engine a device of their own.
+
+use std::sync::{Arc, Mutex};
+
+/// Storage buffers one kernel binds at most (contacts.wgsl binds 15).
+pub const STORAGE_BUFFERS_PER_STAGE: u32 = 16;
+
+#[derive(Debug, thiserror::Error)]
+pub enum GpuError {
+    #[error("no GPU adapter found{detail}; install Mesa's lavapipe (`apt-get install -y mesa-vulkan-drivers libvulkan1`) for a CPU Vulkan device, or use `--engine cpu`")]
+    NoAdapter { detail: String },
+    #[error("WGPU_ADAPTER_NAME={wanted} matches none of the adapters: {available}")]
+    NoMatchingAdapter { wanted: String, available: String },
+    #[error("the GPU adapter {adapter} cannot open a device with what talus needs: {message}")]
+    Device { adapter: String, message: String },
+    #[error("{what} needs {needed} bytes in one buffer, more than the device allows ({limit} bytes); at most {largest_spheres} spheres fit")]
+    TooLarge {
+        what: String,
+        needed: u64,
+        limit: u64,
+        largest_spheres: u64,
+    },
+    #[error("GPU {what}: {message}")]
+    Failed { what: String, message: String },
+    #[error("the GPU device was lost: {0}")]
+    Lost(String),
+}
+
+/// A device and queue, with what is known about the adapter behind them.
+pub struct GpuContext {
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    pub adapter: wgpu::AdapterInfo,
+    pub limits: wgpu::Limits,
+    lost: Arc<Mutex<Option<String>>>,
+}
+
+impl GpuContext {
+    /// The adapter named by `WGPU_ADAPTER_NAME` (a substring, any case) or
+    /// the default high-performance one, on the backends of `WGPU_BACKEND`.
+    pub fn new() -> Result<Self, GpuError> {
+        pollster::block_on(Self::new_async())
+    }
+
+    async fn new_async() -> Result<Self, GpuError> {
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let adapter = match std::env::var("WGPU_ADAPTER_NAME") {
+            Ok(wanted) => {
+                let adapters = instance.enumerate_adapters(wgpu::Backends::all()).await;
+                let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
+                adapters
+                    .into_iter()
+                    .find(|a| {
+                        a.get_info()
+                            .name
+                            .to_lowercase()
+                            .contains(&wanted.to_lowercase())
+                    })
+                    .ok_or_else(|| GpuError::NoMatchingAdapter {
+                        wanted,
+                        available: if names.is_empty() {
+                            "none".into()
+                        } else {
+                            names.join(", ")
+                        },
+                    })?
+            }
+            Err(_) => instance
+                .request_adapter(&wgpu::RequestAdapterOptions {
+                    power_preference: wgpu::PowerPreference::HighPerformance,
+                    ..Default::default()
+                })
+                .await
+                .map_err(|e| GpuError::NoAdapter {
+                    detail: format!(" ({e})"),
+                })?,
+        };
+        Self::from_adapter(&adapter).await
+    }
+
+    async fn from_adapter(adapter: &wgpu::Adapter) -> Result<Self, GpuError> {
+        let info = adapter.get_info();
+        let available = adapter.limits();
+        if available.max_storage_buffers_per_shader_stage < STORAGE_BUFFERS_PER_STAGE {
+            return Err(GpuError::Device {
+                adapter: info.name,
+                message: format!(
+                    "{} storage buffers per shader stage, talus needs {STORAGE_BUFFERS_PER_STAGE}",
+                    available.max_storage_buffers_per_shader_stage
+                ),
+            });
+        }
+        // Everything the adapter offers for buffers; the defaults would cap a
+        // storage binding at 128 MiB even on an 80 GB card.
+        let limits = wgpu::Limits {
+            max_storage_buffers_per_shader_stage: STORAGE_BUFFERS_PER_STAGE,
+            max_storage_buffer_binding_size: available.max_storage_buffer_binding_size,
+            max_buffer_size: available.max_buffer_size,
+            ..wgpu::Limits::default()
+        };
+        let (device, queue) = adapter
+            .request_device(&wgpu::DeviceDescriptor {
+                label: Some("talus"),
+                required_limits: limits.clone(),
+                ..Default::default()
+            })
+            .await
+            .map_err(|e| GpuError::Device {
+                adapter: info.name.clone(),
+                message: e.to_string(),
+            })?;
+        let lost = Arc::new(Mutex::new(None));
+        let flag = lost.clone();
+        device.set_device_lost_callback(move |reason, message| {
+            *flag.lock().unwrap_or_else(|e| e.into_inner()) =
+                Some(format!("{reason:?}: {message}"));
+        });
+        Ok(GpuContext {
+            device,
+            queue,
+            adapter: info,
+            limits,
+            lost,
+        })
+    }
+
+    /// "name (backend, device type)", for logs and run metadata.
+    pub fn describe(&self) -> String {
+        format!(
+            "{} ({:?}, {:?})",
+            self.adapter.name, self.adapter.backend, self.adapter.device_type
+        )
+    }
+
+    /// Waits for the queue; an error if the device was lost meanwhile.
+    pub fn wait(&self) -> Result<(), GpuError> {
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| GpuError::Failed {
+                what: "wait".into(),
+                message: e.to_string(),
+            })?;
+        match self.lost.lock().unwrap_or_else(|e| e.into_inner()).clone() {
+            Some(reason) => Err(GpuError::Lost(reason)),
+            None => Ok(()),
+        }
+    }
+
+    /// Copies the first `size` bytes of each buffer (COPY_SRC) to the host,
+    /// with one submission and one wait for all of them.
+    pub fn read(&self, buffers: &[(&wgpu::Buffer, u64)]) -> Result<Vec<Vec<u8>>, GpuError> {
+        let failed = |e: &dyn std::fmt::Display| GpuError::Failed {
+            what: "readback".into(),
+            message: e.to_string(),
+        };
+        let total: u64 = buffers
+            .iter()
+            .map(|(_, size)| size.next_multiple_of(8))
+            .sum();
+        let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size: total.max(8),
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut encoder = self.device.create_command_encoder(&Default::default());
+        let mut offsets = Vec::new();
+        let mut offset = 0;
+        for (buffer, size) in buffers {
+            encoder.copy_buffer_to_buffer(buffer, 0, &staging, offset, *size);
+            offsets.push((offset, *size));
+            offset += size.next_multiple_of(8);
+        }
+        self.queue.submit([encoder.finish()]);
+        let slice = staging.slice(..);
+        let (sender, receiver) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |result| {
+            let _ = sender.send(result);
+        });
+        self.wait()?;
+        receiver
+            .recv()
+            .map_err(|e| failed(&e))?
+            .map_err(|e| failed(&e))?;
+        let view = slice.get_mapped_range().map_err(|e| failed(&e))?;
+        let parts = offsets
+            .iter()
+            .map(|&(start, size)| view[start as usize..(start + size) as usize].to_vec())
+            .collect();
+        drop(view);
+        staging.unmap();
+        Ok(parts)
+    }
+}

@@ -1,0 +1,44 @@
+//! Host side of shaders/grid_linked_list.wgsl: clear the cell heads, insert
+//! every active sphere with atomicExchange.
+
+use super::buffers::GpuData;
+use super::context::{GpuContext, GpuError};
+use super::kernel::{dispatch, Binding, KernelFamily};
+
+pub struct WgLinkedList {
+    clear_heads: wgpu::ComputePipeline,
+    insert: wgpu::ComputePipeline,
+    bind_group: wgpu::BindGroup,
+}
+
+impl WgLinkedList {
+    pub fn new(ctx: &GpuContext, data: &GpuData) -> Result<Self, GpuError> {
+        use Binding::*;
+        let family = KernelFamily::new(
+            &ctx.device,
+            "grid_linked_list",
+            include_str!("../../../shaders/grid_linked_list.wgsl"),
+            &[Read, Read, Read, ReadWrite, ReadWrite],
+        )?;
+        let s = &data.spheres;
+        Ok(WgLinkedList {
+            clear_heads: family.pipeline(&ctx.device, "clear_heads", &[])?,
+            insert: family.pipeline(&ctx.device, "insert", &[])?,
+            bind_group: family.bind(
+                &ctx.device,
+                &[
+                    &data.params,
+                    &s.pos_r,
+                    &s.status,
+                    &data.grid.a,
+                    &data.grid.b,
+                ],
+            ),
+        })
+    }
+
+    pub fn build(&self, pass: &mut wgpu::ComputePass, n_spheres: u32, n_cells: u32) {
+        dispatch(pass, &self.clear_heads, &self.bind_group, n_cells, 64);
+        dispatch(pass, &self.insert, &self.bind_group, n_spheres, 64);
+    }
+}

@@ -1,0 +1,56 @@
+//! Host side of shaders/grid_sorted.wgsl: counting sort of spheres by cell
+//! (histogram, exclusive prefix sum, scatter).
+
+use super::buffers::GpuData;
+use super::context::{GpuContext, GpuError};
+use super::kernel::{dispatch, Binding, KernelFamily};
+use super::prefix_sum::WgPrefixSum;
+
+pub struct WgSorted {
+    clear_counts: wgpu::ComputePipeline,
+    histogram: wgpu::ComputePipeline,
+    init_cursor: wgpu::ComputePipeline,
+    scatter: wgpu::ComputePipeline,
+    bind_group: wgpu::BindGroup,
+    scan: WgPrefixSum,
+}
+
+impl WgSorted {
+    pub fn new(ctx: &GpuContext, data: &GpuData, n_cells: u32) -> Result<Self, GpuError> {
+        use Binding::*;
+        let family = KernelFamily::new(
+            &ctx.device,
+            "grid_sorted",
+            include_str!("../../../shaders/grid_sorted.wgsl"),
+            &[Read, Read, Read, ReadWrite, ReadWrite, ReadWrite],
+        )?;
+        let s = &data.spheres;
+        let cursor = data.grid.cursor.as_ref().expect("sorted grid has a cursor");
+        Ok(WgSorted {
+            clear_counts: family.pipeline(&ctx.device, "clear_counts", &[])?,
+            histogram: family.pipeline(&ctx.device, "histogram", &[])?,
+            init_cursor: family.pipeline(&ctx.device, "init_cursor", &[])?,
+            scatter: family.pipeline(&ctx.device, "scatter", &[])?,
+            bind_group: family.bind(
+                &ctx.device,
+                &[
+                    &data.params,
+                    &s.pos_r,
+                    &s.status,
+                    &data.grid.a,
+                    cursor,
+                    &data.grid.b,
+                ],
+            ),
+            scan: WgPrefixSum::new(ctx, &data.grid.a, n_cells + 1)?,
+        })
+    }
+
+    pub fn build(&self, pass: &mut wgpu::ComputePass, n_spheres: u32, n_cells: u32) {
+        dispatch(pass, &self.clear_counts, &self.bind_group, n_cells + 1, 64);
+        dispatch(pass, &self.histogram, &self.bind_group, n_spheres, 64);
+        self.scan.dispatch(pass);
+        dispatch(pass, &self.init_cursor, &self.bind_group, n_cells, 64);
+        dispatch(pass, &self.scatter, &self.bind_group, n_spheres, 64);
+    }
+}

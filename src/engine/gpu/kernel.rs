@@ -1,0 +1,160 @@
+//! What every kernel family shares: WGSL modules (common.wgsl + the family's
+//! file), explicit bind-group layouts, pipelines, and 2D dispatch so no
+//! dimension exceeds 65,535 workgroups.
+
+use super::context::GpuError;
+
+pub const COMMON_WGSL: &str = include_str!("../../../shaders/common.wgsl");
+
+/// Workgroups per dispatch row; larger counts spill into the y dimension
+/// (see `thread_index` in common.wgsl).
+pub const MAX_GROUPS_PER_DIMENSION: u32 = 65_535;
+
+/// Every binding is a storage buffer, parameters included: lavapipe (Mesa
+/// 22.3) specializes shaders on the contents of uniform buffers and looks
+/// the variant up at every dispatch, which made a step 17 times slower.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Binding {
+    Read,
+    ReadWrite,
+}
+
+/// A compiled kernel family: one layout shared by its entry points.
+pub struct KernelFamily {
+    pub layout: wgpu::BindGroupLayout,
+    module: wgpu::ShaderModule,
+    pipeline_layout: wgpu::PipelineLayout,
+    label: &'static str,
+}
+
+impl KernelFamily {
+    /// Compiles common.wgsl followed by `source`.
+    pub fn new(
+        device: &wgpu::Device,
+        label: &'static str,
+        source: &str,
+        bindings: &[Binding],
+    ) -> Result<Self, GpuError> {
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(label),
+            source: wgpu::ShaderSource::Wgsl(format!("{COMMON_WGSL}\n{source}").into()),
+        });
+        let entries: Vec<wgpu::BindGroupLayoutEntry> = bindings
+            .iter()
+            .enumerate()
+            .map(|(k, b)| wgpu::BindGroupLayoutEntry {
+                binding: k as u32,
+                visibility: wgpu::ShaderStages::COMPUTE,
+                ty: wgpu::BindingType::Buffer {
+                    ty: match b {
+                        Binding::Read => wgpu::BufferBindingType::Storage { read_only: true },
+                        Binding::ReadWrite => wgpu::BufferBindingType::Storage { read_only: false },
+                    },
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            })
+            .collect();
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some(label),
+            entries: &entries,
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some(label),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        check(scope, label)?;
+        Ok(KernelFamily {
+            layout,
+            module,
+            pipeline_layout,
+            label,
+        })
+    }
+
+    pub fn pipeline(
+        &self,
+        device: &wgpu::Device,
+        entry: &str,
+        constants: &[(&str, f64)],
+    ) -> Result<wgpu::ComputePipeline, GpuError> {
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(entry),
+            layout: Some(&self.pipeline_layout),
+            module: &self.module,
+            entry_point: Some(entry),
+            compilation_options: wgpu::PipelineCompilationOptions {
+                constants,
+                ..Default::default()
+            },
+            cache: None,
+        });
+        check(scope, self.label)?;
+        Ok(pipeline)
+    }
+
+    /// A bind group of `buffers`, in binding order.
+    pub fn bind(&self, device: &wgpu::Device, buffers: &[&wgpu::Buffer]) -> wgpu::BindGroup {
+        let entries: Vec<wgpu::BindGroupEntry> = buffers
+            .iter()
+            .enumerate()
+            .map(|(k, b)| wgpu::BindGroupEntry {
+                binding: k as u32,
+                resource: b.as_entire_binding(),
+            })
+            .collect();
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(self.label),
+            layout: &self.layout,
+            entries: &entries,
+        })
+    }
+}
+
+fn check(scope: wgpu::ErrorScopeGuard, label: &str) -> Result<(), GpuError> {
+    match pollster::block_on(scope.pop()) {
+        None => Ok(()),
+        Some(e) => Err(GpuError::Failed {
+            what: format!("kernel {label}"),
+            message: e.to_string(),
+        }),
+    }
+}
+
+/// Workgroup counts (x, y) covering `threads` threads of `workgroup` each.
+pub fn groups(threads: u32, workgroup: u32) -> (u32, u32) {
+    let n = threads.div_ceil(workgroup).max(1);
+    let x = n.min(MAX_GROUPS_PER_DIMENSION);
+    (x, n.div_ceil(x))
+}
+
+pub fn dispatch(
+    pass: &mut wgpu::ComputePass,
+    pipeline: &wgpu::ComputePipeline,
+    bind_group: &wgpu::BindGroup,
+    threads: u32,
+    workgroup: u32,
+) {
+    let (x, y) = groups(threads, workgroup);
+    pass.set_pipeline(pipeline);
+    pass.set_bind_group(0, bind_group, &[]);
+    pass.dispatch_workgroups(x, y, 1);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dispatch_never_exceeds_the_per_dimension_limit() {
+        assert_eq!(groups(1, 64), (1, 1));
+        assert_eq!(groups(64 * 65_535, 64), (65_535, 1));
+        let (x, y) = groups(100_000_000, 64);
+        assert!(x <= MAX_GROUPS_PER_DIMENSION && y <= MAX_GROUPS_PER_DIMENSION);
+        assert!(x as u64 * y as u64 * 64 >= 100_000_000);
+    }
+}

@@ -1,0 +1,394 @@
+//! The GPU engine: the CPU engine's algorithms in WGSL compute shaders (f32),
+//! kernel by kernel, with all state resident on the device. The host records
+//! steps and reads back only the sampled reductions and requested snapshots.
+//!
+//! One host file per kernel family, paired with `shaders/<name>.wgsl`:
+//! `integrate`, `grid_linked_list`, `grid_sorted` (+ `prefix_sum`),
+//! `contacts`, `relaxation`, `reduce`. Buffers live in `buffers`, the uniform
+//! and wall layouts in `params`, device acquisition in `context`.
+
+pub mod buffers;
+pub mod contacts;
+pub mod context;
+pub mod grid_linked_list;
+pub mod grid_sorted;
+pub mod integrate;
+pub mod kernel;
+pub mod params;
+pub mod prefix_sum;
+pub mod reduce;
+pub mod relaxation;
+
+use bytemuck::Pod;
+
+use self::buffers::GpuData;
+use self::context::{GpuContext, GpuError};
+use self::params::{GpuParams, GpuWall};
+use super::cpu::grid::CellGrid;
+use super::{Engine, Sample};
+use crate::error::{Error, Result};
+use crate::physics::material::PairMaterial;
+use crate::physics::Vec3;
+use crate::scenario::{GridKind, Model, Scenario};
+use crate::spheres::Sphere;
+
+/// Steps recorded into one compute pass and submitted together.
+const STEPS_PER_SUBMIT: u32 = 256;
+
+enum GridKernels {
+    LinkedList(grid_linked_list::WgLinkedList),
+    Sorted(grid_sorted::WgSorted),
+}
+
+pub struct GpuEngine {
+    ctx: GpuContext,
+    data: GpuData,
+    params: GpuParams,
+    walls: Vec<GpuWall>,
+    integrate: integrate::WgIntegrate,
+    grid: GridKernels,
+    contacts: contacts::WgContacts,
+    relaxation: relaxation::WgRelaxation,
+    reduce: reduce::WgReduce,
+    model: Model,
+    n: u32,
+    n_cells: u32,
+    /// The history table that holds the current contacts.
+    history_read: usize,
+    pending: Vec<wgpu::CommandBuffer>,
+    /// Steps taken but not yet recorded (see `submit`).
+    unrecorded_steps: u32,
+    /// Steps recorded (the time of the state the next readback sees).
+    step_index: u64,
+    dt_s: f64,
+}
+
+fn cast<T: Pod>(bytes: &[u8]) -> Vec<T> {
+    bytemuck::pod_collect_to_vec(bytes)
+}
+
+impl GpuEngine {
+    /// Uploads the scenario's spheres and walls and evaluates the initial
+    /// forces (no history advance, as the CPU engine and LIGGGHTS do).
+    pub fn new(ctx: GpuContext, scenario: &Scenario) -> Result<Self> {
+        let cell_m = 2.0 * scenario.max_radius_m();
+        let cells = CellGrid::new(&scenario.domain, cell_m);
+        let mut params = GpuParams::new(scenario, cell_m, cells.dims());
+        let pm = &scenario.particle_material;
+        let walls: Vec<GpuWall> = scenario
+            .walls
+            .iter()
+            .map(|w| {
+                GpuWall::new(
+                    &w.geometry,
+                    &PairMaterial::between(pm, &w.material, &w.material),
+                    w.enabled,
+                )
+            })
+            .collect();
+        params.switches[1] = 0;
+        let data = GpuData::new(&ctx, scenario, &params, &walls)?;
+        let n = scenario.spheres.len() as u32;
+        let n_cells = cells.n_cells() as u32;
+        let grid = match scenario.run.grid {
+            GridKind::LinkedList => {
+                GridKernels::LinkedList(grid_linked_list::WgLinkedList::new(&ctx, &data)?)
+            }
+            GridKind::Sorted => {
+                GridKernels::Sorted(grid_sorted::WgSorted::new(&ctx, &data, n_cells)?)
+            }
+        };
+        let mut engine = GpuEngine {
+            integrate: integrate::WgIntegrate::new(&ctx, &data)?,
+            contacts: contacts::WgContacts::new(&ctx, &data)?,
+            relaxation: relaxation::WgRelaxation::new(&ctx, &data)?,
+            reduce: reduce::WgReduce::new(&ctx, &data, n)?,
+            grid,
+            ctx,
+            data,
+            params,
+            walls,
+            model: scenario.run.model,
+            n,
+            n_cells,
+            history_read: 0,
+            pending: Vec::new(),
+            unrecorded_steps: 0,
+            step_index: 0,
+            dt_s: scenario.run.dt_s,
+        };
+        engine.record(|e, pass| {
+            e.build_grid(pass);
+            match e.model {
+                Model::Dem(_) => e.contacts.compute_loads(pass, e.n, e.history_read),
+                Model::Relaxation { .. } => e.relaxation.corrections(pass, e.n),
+            }
+        });
+        if matches!(engine.model, Model::Dem(_)) {
+            engine.history_read = 1;
+        }
+        engine.submit();
+        engine.params.switches[1] = 1;
+        engine
+            .ctx
+            .queue
+            .write_buffer(&engine.data.params, 0, bytemuck::bytes_of(&engine.params));
+        engine.ctx.wait()?;
+        Ok(engine)
+    }
+
+    /// The adapter, e.g. "llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan, Cpu)".
+    pub fn adapter(&self) -> String {
+        self.ctx.describe()
+    }
+
+    /// Bytes on the device per sphere (all buffers that scale with N).
+    pub fn bytes_per_sphere(scenario: &Scenario) -> u64 {
+        buffers::bytes_per_sphere(scenario.run.max_contacts_per_particle, scenario.walls.len()).1
+    }
+
+    fn record(&mut self, work: impl FnOnce(&Self, &mut wgpu::ComputePass)) {
+        let mut encoder = self.ctx.device.create_command_encoder(&Default::default());
+        {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            work(self, &mut pass);
+        }
+        self.pending.push(encoder.finish());
+    }
+
+    /// Records the steps not yet recorded, then submits everything.
+    fn submit(&mut self) {
+        if self.unrecorded_steps > 0 {
+            let steps = std::mem::take(&mut self.unrecorded_steps);
+            self.record(|e, pass| {
+                for k in 0..steps {
+                    e.record_step(pass, (e.history_read + k as usize) % 2);
+                }
+            });
+            if matches!(self.model, Model::Dem(_)) {
+                self.history_read = (self.history_read + steps as usize) % 2;
+            }
+            self.step_index += steps as u64;
+        }
+        if !self.pending.is_empty() {
+            self.ctx.queue.submit(self.pending.drain(..));
+        }
+    }
+
+    /// One time step; `history_read` is the history table it reads.
+    fn record_step(&self, pass: &mut wgpu::ComputePass, history_read: usize) {
+        match self.model {
+            Model::Dem(_) => {
+                self.integrate.first_half(pass, self.n);
+                self.build_grid(pass);
+                self.contacts.compute_loads(pass, self.n, history_read);
+                self.integrate.second_half(pass, self.n);
+            }
+            Model::Relaxation { iterations, .. } => {
+                self.relaxation.predict(pass, self.n);
+                for _ in 0..iterations {
+                    self.build_grid(pass);
+                    self.relaxation.corrections(pass, self.n);
+                    self.relaxation.apply(pass, self.n);
+                }
+                self.relaxation.finish(pass, self.n);
+                self.build_grid(pass);
+                self.relaxation.corrections(pass, self.n);
+            }
+        }
+    }
+
+    fn build_grid(&self, pass: &mut wgpu::ComputePass) {
+        match &self.grid {
+            GridKernels::LinkedList(g) => g.build(pass, self.n, self.n_cells),
+            GridKernels::Sorted(g) => g.build(pass, self.n, self.n_cells),
+        }
+    }
+
+    /// Submits what is recorded and reads `count` elements of type `T`
+    /// from the start of a buffer.
+    fn read<T: Pod>(&mut self, buffer: &wgpu::Buffer, count: usize) -> Result<Vec<T>> {
+        self.submit();
+        let size = (count * std::mem::size_of::<T>()) as u64;
+        let mut parts = self.ctx.read(&[(buffer, size)])?;
+        Ok(cast(&parts.remove(0)))
+    }
+
+    fn time_s(&self) -> f64 {
+        (self.step_index + self.unrecorded_steps as u64) as f64 * self.dt_s
+    }
+
+    /// Forces on every sphere, in id order (for tests against the CPU engine).
+    pub fn forces_n(&mut self) -> Result<Vec<Vec3>> {
+        let f: Vec<[f32; 4]> = self.read(&self.data.loads.force_e.clone(), self.n as usize)?;
+        Ok(f.iter()
+            .map(|v| Vec3::new(v[0] as f64, v[1] as f64, v[2] as f64))
+            .collect())
+    }
+
+    /// Sphere–sphere contacts as (i, j), i < j, from the history slots.
+    pub fn contact_pairs(&mut self) -> Result<Vec<(usize, usize)>> {
+        let slots = self.params.sizes[1] as usize;
+        let table = self.data.history.partners[self.history_read].clone();
+        let partners: Vec<u32> = self.read(&table, self.n as usize * slots)?;
+        let mut pairs = Vec::new();
+        for (i, row) in partners.chunks(slots).enumerate() {
+            for &j in row.iter().take_while(|&&p| p != u32::MAX) {
+                if (i as u32) < j {
+                    pairs.push((i, j as usize));
+                }
+            }
+        }
+        pairs.sort_unstable();
+        Ok(pairs)
+    }
+
+    /// Sphere ids per cell of the last grid build, each list sorted.
+    pub fn cell_contents(&mut self) -> Result<Vec<Vec<u32>>> {
+        let cells = self.n_cells as usize;
+        let n = self.n as usize;
+        let (a, b) = (self.data.grid.a.clone(), self.data.grid.b.clone());
+        let mut contents = match self.data.grid.kind {
+            GridKind::LinkedList => {
+                let heads: Vec<u32> = self.read(&a, cells)?;
+                let next: Vec<u32> = self.read(&b, n)?;
+                heads
+                    .iter()
+                    .map(|&head| {
+                        let mut members = Vec::new();
+                        let mut j = head;
+                        while j != u32::MAX && members.len() <= n {
+                            members.push(j);
+                            j = next[j as usize];
+                        }
+                        members
+                    })
+                    .collect::<Vec<_>>()
+            }
+            GridKind::Sorted => {
+                let start: Vec<u32> = self.read(&a, cells + 1)?;
+                let order: Vec<u32> = self.read(&b, n)?;
+                (0..cells)
+                    .map(|c| order[start[c] as usize..start[c + 1] as usize].to_vec())
+                    .collect()
+            }
+        };
+        contents.iter_mut().for_each(|c| c.sort_unstable());
+        Ok(contents)
+    }
+}
+
+impl From<GpuError> for Error {
+    fn from(e: GpuError) -> Self {
+        Error::Gpu(e.to_string())
+    }
+}
+
+impl Engine for GpuEngine {
+    fn name(&self) -> String {
+        "gpu".to_string()
+    }
+
+    fn device(&self) -> String {
+        self.adapter()
+    }
+
+    fn step(&mut self) -> Result<()> {
+        // Steps are recorded in batches, one compute pass for many steps:
+        // per-pass and per-submission costs dominate small systems.
+        self.unrecorded_steps += 1;
+        if self.unrecorded_steps >= STEPS_PER_SUBMIT {
+            self.submit();
+        }
+        Ok(())
+    }
+
+    fn set_wall_enabled(&mut self, wall: usize, enabled: bool) {
+        // Steps recorded so far must run with the old walls.
+        self.submit();
+        self.walls[wall].kind_enabled[1] = enabled as u32;
+        let offset = (wall * std::mem::size_of::<GpuWall>()) as u64;
+        self.ctx.queue.write_buffer(
+            &self.data.walls,
+            offset,
+            bytemuck::bytes_of(&self.walls[wall]),
+        );
+    }
+
+    fn sample(&mut self) -> Result<Sample> {
+        self.record(|e, pass| e.reduce.dispatch(pass));
+        self.submit();
+        let partials_bytes = 48 * self.reduce.n_blocks as u64;
+        let parts = self.ctx.read(&[
+            (&self.reduce.partials, partials_bytes),
+            (&self.data.loads.overflow, 8),
+        ])?;
+        let partials: Vec<reduce::GpuPartial> = cast(&parts[0]);
+        let overflow: Vec<u32> = cast(&parts[1]);
+        if overflow[0] > 0 {
+            let slots = self.params.sizes[1];
+            return Err(Error::Simulation {
+                time_s: self.time_s(),
+                message: format!(
+                    "sphere {} has {} contacts, more than the {slots} history slots",
+                    overflow[1], overflow[0]
+                ),
+                fix: format!(
+                    "raise run.max_contacts_per_particle to at least {}",
+                    overflow[0]
+                ),
+            });
+        }
+        let mut s = Sample {
+            t_s: self.time_s(),
+            ..Sample::default()
+        };
+        let mut pair_ends = 0u64;
+        for p in &partials {
+            s.ke_trans_j += p.energies[0] as f64;
+            s.ke_rot_j += p.energies[1] as f64;
+            s.pe_grav_j += p.energies[2] as f64;
+            s.e_elastic_j += p.energies[3] as f64;
+            s.discharged_kg += p.mass_max[0] as f64;
+            s.overlap_max_rel = s.overlap_max_rel.max(p.mass_max[1] as f64);
+            pair_ends += p.tallies[0] as u64;
+            s.n_wall_contacts += p.tallies[1] as u64;
+            s.n_spheres += p.tallies[2] as u64;
+            s.n_lost += p.tallies[3] as u64;
+        }
+        s.n_contacts = pair_ends / 2;
+        Ok(s)
+    }
+
+    fn spheres(&mut self) -> Result<Vec<(usize, Sphere)>> {
+        let n = self.n as usize;
+        self.submit();
+        let s = &self.data.spheres;
+        let vec4s = 16 * n as u64;
+        let parts = self.ctx.read(&[
+            (&s.pos_r, vec4s),
+            (&s.vel_im, vec4s),
+            (&s.omega_ii, vec4s),
+            (&s.status, 4 * n as u64),
+        ])?;
+        let pos: Vec<[f32; 4]> = cast(&parts[0]);
+        let vel: Vec<[f32; 4]> = cast(&parts[1]);
+        let omega: Vec<[f32; 4]> = cast(&parts[2]);
+        let status: Vec<u32> = cast(&parts[3]);
+        let v3 = |v: &[f32; 4]| Vec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
+        Ok((0..n)
+            .filter(|&i| status[i] == 0)
+            .map(|i| {
+                (
+                    i,
+                    Sphere {
+                        position_m: v3(&pos[i]),
+                        radius_m: pos[i][3] as f64,
+                        velocity_m_s: v3(&vel[i]),
+                        angular_velocity_rad_s: v3(&omega[i]),
+                    },
+                )
+            })
+            .collect())
+    }
+}

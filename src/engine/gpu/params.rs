@@ -1,0 +1,146 @@
+//! The uniform parameters and the wall records, `#[repr(C)]` and mirrored
+//! field for field by `Params` and `Wall` in shaders/common.wgsl. Every
+//! field is a 16-byte vec4 so the layout is the same under WGSL's rules.
+
+use bytemuck::{Pod, Zeroable};
+
+use crate::physics::contact::ContactLaw;
+use crate::physics::material::PairMaterial;
+use crate::physics::walls::{Hole, WallGeometry};
+use crate::scenario::{Model, Scenario};
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuParams {
+    pub gravity_dt: [f32; 4],
+    pub domain_min_cell: [f32; 4],
+    pub domain_max: [f32; 4],
+    pub grid_dims: [u32; 4],
+    /// Spheres, contact slots per sphere, walls, unused.
+    pub sizes: [u32; 4],
+    /// Law (0 Hertz–Mindlin, 1 Hooke, 2 relaxation), update history,
+    /// discharge on, unused.
+    pub switches: [u32; 4],
+    /// Sphere–sphere E*, G*, β, friction.
+    pub sphere_pair: [f32; 4],
+    /// Count-below z, remove-below z, Hooke characteristic velocity,
+    /// relaxation factor.
+    pub extra: [f32; 4],
+}
+
+const _: () = assert!(std::mem::size_of::<GpuParams>() == 128);
+
+pub const LAW_HERTZ_MINDLIN: u32 = 0;
+pub const LAW_HOOKE: u32 = 1;
+pub const LAW_RELAXATION: u32 = 2;
+
+impl GpuParams {
+    pub fn new(scenario: &Scenario, cell_m: f64, grid_dims: [usize; 3]) -> Self {
+        let pm = &scenario.particle_material;
+        let pair = PairMaterial::between(pm, pm, pm);
+        let (law, characteristic_velocity, relaxation_factor) = match scenario.run.model {
+            Model::Dem(ContactLaw::HertzMindlin) => (LAW_HERTZ_MINDLIN, 0.0, 0.0),
+            Model::Dem(ContactLaw::Hooke {
+                characteristic_velocity_m_s,
+            }) => (LAW_HOOKE, characteristic_velocity_m_s, 0.0),
+            Model::Relaxation {
+                relaxation_factor, ..
+            } => (LAW_RELAXATION, 0.0, relaxation_factor),
+        };
+        let g = scenario.gravity_m_s2;
+        let (lo, hi) = (scenario.domain.min_m, scenario.domain.max_m);
+        let discharge = scenario.discharge;
+        let n_cells = grid_dims.iter().product::<usize>();
+        GpuParams {
+            gravity_dt: [g.x as f32, g.y as f32, g.z as f32, scenario.run.dt_s as f32],
+            domain_min_cell: [lo.x as f32, lo.y as f32, lo.z as f32, cell_m as f32],
+            domain_max: [hi.x as f32, hi.y as f32, hi.z as f32, 0.0],
+            grid_dims: [
+                grid_dims[0] as u32,
+                grid_dims[1] as u32,
+                grid_dims[2] as u32,
+                n_cells as u32,
+            ],
+            sizes: [
+                scenario.spheres.len() as u32,
+                scenario.run.max_contacts_per_particle as u32,
+                scenario.walls.len() as u32,
+                0,
+            ],
+            switches: [law, 1, discharge.is_some() as u32, 0],
+            sphere_pair: pair_vec(&pair),
+            extra: [
+                discharge.map_or(0.0, |d| d.count_below_z_m) as f32,
+                discharge.map_or(0.0, |d| d.remove_below_z_m) as f32,
+                characteristic_velocity as f32,
+                relaxation_factor as f32,
+            ],
+        }
+    }
+}
+
+fn pair_vec(p: &PairMaterial) -> [f32; 4] {
+    [
+        p.effective_youngs_pa as f32,
+        p.effective_shear_pa as f32,
+        p.damping_beta as f32,
+        p.friction as f32,
+    ]
+}
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuWall {
+    /// Kind (see common.wgsl), enabled, unused, unused.
+    pub kind_enabled: [u32; 4],
+    pub a: [f32; 4],
+    pub b: [f32; 4],
+    /// Sphere–wall E*, G*, β, friction.
+    pub pair: [f32; 4],
+}
+
+const _: () = assert!(std::mem::size_of::<GpuWall>() == 64);
+
+impl GpuWall {
+    pub fn new(geometry: &WallGeometry, pair: &PairMaterial, enabled: bool) -> Self {
+        let f = |v: f64| v as f32;
+        let (kind, a, b) = match *geometry {
+            WallGeometry::HalfSpace { point_m, normal } => (
+                0,
+                [f(point_m.x), f(point_m.y), f(point_m.z), 0.0],
+                [f(normal.x), f(normal.y), f(normal.z), 0.0],
+            ),
+            WallGeometry::HoledPlate { center_m, hole } => {
+                let a = [f(center_m.x), f(center_m.y), f(center_m.z), 0.0];
+                match hole {
+                    Hole::Circle { radius_m } => (1, a, [f(radius_m), 0.0, 0.0, 0.0]),
+                    Hole::Rectangle { half_x_m, half_y_m } => {
+                        (2, a, [f(half_x_m), f(half_y_m), 0.0, 0.0])
+                    }
+                }
+            }
+            WallGeometry::Revolution {
+                center_xy_m,
+                z_bottom_m,
+                radius_bottom_m,
+                z_top_m,
+                radius_top_m,
+            } => (
+                3,
+                [
+                    f(center_xy_m[0]),
+                    f(center_xy_m[1]),
+                    f(z_bottom_m),
+                    f(radius_bottom_m),
+                ],
+                [f(z_top_m), f(radius_top_m), 0.0, 0.0],
+            ),
+        };
+        GpuWall {
+            kind_enabled: [kind, enabled as u32, 0, 0],
+            a,
+            b,
+            pair: pair_vec(pair),
+        }
+    }
+}
