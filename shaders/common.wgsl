@@ -28,9 +28,10 @@ struct Wall {
 }
 
 const NO_PARTNER: u32 = 0xffffffffu;
-const ACTIVE: u32 = 0u;
-const DISCHARGED: u32 = 1u;
-const LOST: u32 = 2u;
+// Sphere status, in cell_status.w.
+const ACTIVE: i32 = 0;
+const DISCHARGED: i32 = 1;
+const LOST: i32 = 2;
 const LAW_HERTZ_MINDLIN: u32 = 0u;
 const LAW_HOOKE: u32 = 1u;
 const SQRT_FIVE_SIXTHS: f32 = 0.9128709;
@@ -41,10 +42,51 @@ fn thread_index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
     return gid.x + gid.y * groups.x * WORKGROUP;
 }
 
-fn cell_coords(p: Params, x: vec3<f32>) -> vec3<u32> {
-    let c = floor((x - p.domain_min_cell.xyz) / p.domain_min_cell.w);
-    let top = vec3<f32>(p.grid_dims.xyz) - vec3<f32>(1.0);
-    return vec3<u32>(clamp(c, vec3<f32>(0.0), top));
+// Positions are stored as a cell index (cell_status.xyz, i32) and an f32
+// offset from that cell's centre (pos_r.xyz, |offset| <= half a cell after
+// each move). Absolute f32 coordinates would lose the small increments of a
+// step to round-off far from the origin; offsets keep them (as DEM-Engine
+// does). Differences between spheres are formed from cell differences
+// (small integers times the cell edge) plus offset differences.
+
+fn cell_centre(p: Params, cell: vec3<i32>) -> vec3<f32> {
+    return (vec3<f32>(cell) + vec3<f32>(0.5)) * p.domain_min_cell.w;
+}
+
+// Position relative to the domain's minimum corner.
+fn from_domain_min(p: Params, cell: vec3<i32>, offset: vec3<f32>) -> vec3<f32> {
+    return cell_centre(p, cell) + offset;
+}
+
+fn absolute_position(p: Params, cell: vec3<i32>, offset: vec3<f32>) -> vec3<f32> {
+    return p.domain_min_cell.xyz + from_domain_min(p, cell, offset);
+}
+
+// Vector from sphere j to sphere i.
+fn separation(p: Params, cell_i: vec3<i32>, offset_i: vec3<f32>, cell_j: vec3<i32>,
+              offset_j: vec3<f32>) -> vec3<f32> {
+    return vec3<f32>(cell_i - cell_j) * p.domain_min_cell.w + (offset_i - offset_j);
+}
+
+struct Homed {
+    cell: vec3<i32>,
+    offset: vec3<f32>,
+    // Cells moved, times the cell edge (to move other offsets along).
+    shift: vec3<f32>,
+}
+
+// Moves a sphere whose offset left its cell into the cell it is in.
+fn rehome(p: Params, cell: vec3<i32>, offset: vec3<f32>) -> Homed {
+    let size = p.domain_min_cell.w;
+    let moved = round(offset / size);
+    let shift = moved * size;
+    return Homed(cell + vec3<i32>(moved), offset - shift, shift);
+}
+
+// The grid cell a sphere is binned in (its home cell, clamped to the grid).
+fn grid_cell(p: Params, cell: vec3<i32>) -> u32 {
+    let c = vec3<u32>(clamp(cell, vec3<i32>(0), vec3<i32>(p.grid_dims.xyz) - vec3<i32>(1)));
+    return (c.z * p.grid_dims.y + c.y) * p.grid_dims.x + c.x;
 }
 
 fn cell_index(p: Params, c: vec3<u32>) -> u32 {
@@ -56,7 +98,7 @@ fn inside_domain(p: Params, x: vec3<f32>) -> bool {
 }
 
 // CpuEngine::remove_escaped: what becomes of a sphere at x.
-fn escape_status(p: Params, x: vec3<f32>) -> u32 {
+fn escape_status(p: Params, x: vec3<f32>) -> i32 {
     if (p.switches.z != 0u && x.z < p.extra.y) {
         return DISCHARGED;
     }

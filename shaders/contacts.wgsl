@@ -9,7 +9,7 @@
 @group(0) @binding(1) var<storage, read> pos_r: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> vel_im: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> omega_ii: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read> status: array<u32>;
+@group(0) @binding(4) var<storage, read> cell_status: array<vec4<i32>>;
 // Linked list: cell heads and next pointers. Sorted: cell starts and order.
 @group(0) @binding(5) var<storage, read> grid_a: array<u32>;
 @group(0) @binding(6) var<storage, read> grid_b: array<u32>;
@@ -54,7 +54,7 @@ fn touch(i: u32, j: u32, acc: ptr<function, Accumulator>) {
     }
     let a = pos_r[i];
     let b = pos_r[j];
-    let delta = a.xyz - b.xyz;
+    let delta = separation(params, cell_status[i].xyz, a.xyz, cell_status[j].xyz, b.xyz);
     let radius_sum = a.w + b.w;
     let distance_sq = dot(delta, delta);
     if (distance_sq >= radius_sum * radius_sum) {
@@ -116,15 +116,16 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     force_e[i] = vec4<f32>(0.0);
     torque_o[i] = vec4<f32>(0.0);
     counts[i] = vec2<u32>(0u);
-    if (status[i] != ACTIVE) {
+    let home = cell_status[i];
+    if (home.w != ACTIVE) {
         return;
     }
-    let x = pos_r[i].xyz;
+    let x = absolute_position(params, home.xyz, pos_r[i].xyz);
     let r_i = pos_r[i].w;
     var acc = Accumulator(params.gravity_dt.xyz / vel_im[i].w, vec3<f32>(0.0), 0.0, 0.0, 0u);
-    let c = cell_coords(params, x);
-    let lo = max(vec3<i32>(c) - vec3<i32>(1), vec3<i32>(0));
-    let hi = min(vec3<i32>(c) + vec3<i32>(1), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));
+    let c = clamp(home.xyz, vec3<i32>(0), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));
+    let lo = max(c - vec3<i32>(1), vec3<i32>(0));
+    let hi = min(c + vec3<i32>(1), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));
     for (var z = lo.z; z <= hi.z; z++) {
         for (var y = lo.y; y <= hi.y; y++) {
             for (var xc = lo.x; xc <= hi.x; xc++) {

@@ -4,10 +4,9 @@
 // within a list depends on thread timing, the set does not.
 
 @group(0) @binding(0) var<storage, read> params: Params;
-@group(0) @binding(1) var<storage, read> pos_r: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read> status: array<u32>;
-@group(0) @binding(3) var<storage, read_write> heads: array<atomic<u32>>;
-@group(0) @binding(4) var<storage, read_write> next: array<u32>;
+@group(0) @binding(1) var<storage, read> cell_status: array<vec4<i32>>;
+@group(0) @binding(2) var<storage, read_write> heads: array<atomic<u32>>;
+@group(0) @binding(3) var<storage, read_write> next: array<u32>;
 
 @compute @workgroup_size(64)
 fn clear_heads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -20,9 +19,8 @@ fn clear_heads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
 @compute @workgroup_size(64)
 fn insert(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if (i >= params.sizes.x || status[i] != ACTIVE) {
+    if (i >= params.sizes.x || cell_status[i].w != ACTIVE) {
         return;
     }
-    let c = cell_index(params, cell_coords(params, pos_r[i].xyz));
-    next[i] = atomicExchange(&heads[c], i);
+    next[i] = atomicExchange(&heads[grid_cell(params, cell_status[i].xyz)], i);
 }

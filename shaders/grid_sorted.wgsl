@@ -4,11 +4,10 @@
 // the order within a cell depends on thread timing, the set does not.
 
 @group(0) @binding(0) var<storage, read> params: Params;
-@group(0) @binding(1) var<storage, read> pos_r: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read> status: array<u32>;
-@group(0) @binding(3) var<storage, read_write> cell_start: array<atomic<u32>>;
-@group(0) @binding(4) var<storage, read_write> cursor: array<atomic<u32>>;
-@group(0) @binding(5) var<storage, read_write> order: array<u32>;
+@group(0) @binding(1) var<storage, read> cell_status: array<vec4<i32>>;
+@group(0) @binding(2) var<storage, read_write> cell_start: array<atomic<u32>>;
+@group(0) @binding(3) var<storage, read_write> cursor: array<atomic<u32>>;
+@group(0) @binding(4) var<storage, read_write> order: array<u32>;
 
 @compute @workgroup_size(64)
 fn clear_counts(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -21,10 +20,10 @@ fn clear_counts(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
 @compute @workgroup_size(64)
 fn histogram(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if (i >= params.sizes.x || status[i] != ACTIVE) {
+    if (i >= params.sizes.x || cell_status[i].w != ACTIVE) {
         return;
     }
-    atomicAdd(&cell_start[cell_index(params, cell_coords(params, pos_r[i].xyz))], 1u);
+    atomicAdd(&cell_start[grid_cell(params, cell_status[i].xyz)], 1u);
 }
 
 @compute @workgroup_size(64)
@@ -38,9 +37,8 @@ fn init_cursor(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
 @compute @workgroup_size(64)
 fn scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if (i >= params.sizes.x || status[i] != ACTIVE) {
+    if (i >= params.sizes.x || cell_status[i].w != ACTIVE) {
         return;
     }
-    let c = cell_index(params, cell_coords(params, pos_r[i].xyz));
-    order[atomicAdd(&cursor[c], 1u)] = i;
+    order[atomicAdd(&cursor[grid_cell(params, cell_status[i].xyz)], 1u)] = i;
 }

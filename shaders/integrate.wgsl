@@ -1,12 +1,13 @@
 // Velocity Verlet in LIGGGHTS' split, mirroring CpuEngine::dem_step and
-// physics/integrator.rs: `first_half` kicks, drifts and removes escaped
-// spheres; `second_half` kicks with the new forces.
+// physics/integrator.rs: `first_half` kicks, drifts (and re-homes the
+// offset, see common.wgsl) and removes escaped spheres; `second_half`
+// kicks with the new forces.
 
 @group(0) @binding(0) var<storage, read> params: Params;
 @group(0) @binding(1) var<storage, read_write> pos_r: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read_write> vel_im: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> omega_ii: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read_write> status: array<u32>;
+@group(0) @binding(4) var<storage, read_write> cell_status: array<vec4<i32>>;
 @group(0) @binding(5) var<storage, read> force_e: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read> torque_o: array<vec4<f32>>;
 
@@ -18,31 +19,28 @@ fn half_kick(i: u32) {
     omega_ii[i] = vec4<f32>(w.xyz + (half_dt * w.w) * torque_o[i].xyz, w.w);
 }
 
-fn remove_if_escaped(i: u32) {
-    let removed = escape_status(params, pos_r[i].xyz);
+@compute @workgroup_size(64)
+fn first_half(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = thread_index(gid, groups);
+    if (i >= params.sizes.x || cell_status[i].w != ACTIVE) {
+        return;
+    }
+    half_kick(i);
+    let p = pos_r[i];
+    let homed = rehome(params, cell_status[i].xyz, p.xyz + params.gravity_dt.w * vel_im[i].xyz);
+    pos_r[i] = vec4<f32>(homed.offset, p.w);
+    let removed = escape_status(params, absolute_position(params, homed.cell, homed.offset));
+    cell_status[i] = vec4<i32>(homed.cell, removed);
     if (removed != ACTIVE) {
-        status[i] = removed;
         vel_im[i] = vec4<f32>(0.0, 0.0, 0.0, vel_im[i].w);
         omega_ii[i] = vec4<f32>(0.0, 0.0, 0.0, omega_ii[i].w);
     }
 }
 
 @compute @workgroup_size(64)
-fn first_half(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let i = thread_index(gid, groups);
-    if (i >= params.sizes.x || status[i] != ACTIVE) {
-        return;
-    }
-    half_kick(i);
-    let p = pos_r[i];
-    pos_r[i] = vec4<f32>(p.xyz + params.gravity_dt.w * vel_im[i].xyz, p.w);
-    remove_if_escaped(i);
-}
-
-@compute @workgroup_size(64)
 fn second_half(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if (i >= params.sizes.x || status[i] != ACTIVE) {
+    if (i >= params.sizes.x || cell_status[i].w != ACTIVE) {
         return;
     }
     half_kick(i);

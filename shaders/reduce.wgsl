@@ -15,7 +15,7 @@ struct Partial {
 @group(0) @binding(1) var<storage, read> pos_r: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> vel_im: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> omega_ii: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read> status: array<u32>;
+@group(0) @binding(4) var<storage, read> cell_status: array<vec4<i32>>;
 @group(0) @binding(5) var<storage, read> force_e: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read> torque_o: array<vec4<f32>>;
 @group(0) @binding(7) var<storage, read> counts: array<vec2<u32>>;
@@ -37,19 +37,19 @@ fn reduce(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index
     var t = vec4<u32>(0u);
     if (i < params.sizes.x) {
         let mass = 1.0 / vel_im[i].w;
-        let s = status[i];
+        let s = cell_status[i].w;
         if (s == ACTIVE) {
             let v = vel_im[i].xyz;
             let w = omega_ii[i];
-            let x = pos_r[i].xyz;
+            let lifted = from_domain_min(params, cell_status[i].xyz, pos_r[i].xyz);
             e = vec4<f32>(
                 0.5 * mass * dot(v, v),
                 0.5 * dot(w.xyz, w.xyz) / w.w,
-                -mass * dot(params.gravity_dt.xyz, x - params.domain_min_cell.xyz),
+                -mass * dot(params.gravity_dt.xyz, lifted),
                 force_e[i].w,
             );
             var below = 0.0;
-            if (params.switches.z != 0u && x.z < params.extra.x) {
+            if (params.switches.z != 0u && lifted.z + params.domain_min_cell.z < params.extra.x) {
                 below = mass;
             }
             m = vec4<f32>(below, torque_o[i].w, 0.0, 0.0);

@@ -8,10 +8,11 @@
 @group(0) @binding(1) var<storage, read_write> pos_r: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read_write> vel_im: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> omega_ii: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read_write> status: array<u32>;
+@group(0) @binding(4) var<storage, read_write> cell_status: array<vec4<i32>>;
 @group(0) @binding(5) var<storage, read> grid_a: array<u32>;
 @group(0) @binding(6) var<storage, read> grid_b: array<u32>;
 @group(0) @binding(7) var<storage, read> walls: array<Wall>;
+// The position one step ago, as an offset from the current home cell.
 @group(0) @binding(8) var<storage, read_write> previous: array<vec4<f32>>;
 @group(0) @binding(9) var<storage, read_write> correction: array<vec4<f32>>;
 @group(0) @binding(10) var<storage, read_write> torque_o: array<vec4<f32>>;
@@ -19,10 +20,18 @@
 
 override GRID_SORTED: bool = false;
 
-fn remove_if_escaped(i: u32) {
-    let removed = escape_status(params, pos_r[i].xyz);
+// Moves sphere i to `offset` and re-homes it (its previous offset moves
+// along); with `remove`, removes it if it escaped (CpuEngine::remove_escaped).
+fn settle(i: u32, offset: vec3<f32>, remove: bool) {
+    let homed = rehome(params, cell_status[i].xyz, offset);
+    pos_r[i] = vec4<f32>(homed.offset, pos_r[i].w);
+    previous[i] = vec4<f32>(previous[i].xyz - homed.shift, 0.0);
+    var removed = ACTIVE;
+    if (remove) {
+        removed = escape_status(params, absolute_position(params, homed.cell, homed.offset));
+    }
+    cell_status[i] = vec4<i32>(homed.cell, removed);
     if (removed != ACTIVE) {
-        status[i] = removed;
         vel_im[i] = vec4<f32>(0.0, 0.0, 0.0, vel_im[i].w);
         omega_ii[i] = vec4<f32>(0.0, 0.0, 0.0, omega_ii[i].w);
     }
@@ -31,15 +40,14 @@ fn remove_if_escaped(i: u32) {
 @compute @workgroup_size(64)
 fn predict(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if (i >= params.sizes.x || status[i] != ACTIVE) {
+    if (i >= params.sizes.x || cell_status[i].w != ACTIVE) {
         return;
     }
     let dt = params.gravity_dt.w;
-    let x = pos_r[i];
+    let x = pos_r[i].xyz;
     let prev = previous[i].xyz;
-    previous[i] = vec4<f32>(x.xyz, 0.0);
-    pos_r[i] = vec4<f32>(2.0 * x.xyz - prev + params.gravity_dt.xyz * (dt * dt), x.w);
-    remove_if_escaped(i);
+    previous[i] = vec4<f32>(x, 0.0);
+    settle(i, 2.0 * x - prev + params.gravity_dt.xyz * (dt * dt), true);
 }
 
 struct Overlaps {
@@ -54,7 +62,7 @@ fn visit(i: u32, j: u32, acc: ptr<function, Overlaps>) {
     }
     let a = pos_r[i];
     let b = pos_r[j];
-    let delta = a.xyz - b.xyz;
+    let delta = separation(params, cell_status[i].xyz, a.xyz, cell_status[j].xyz, b.xyz);
     let radius_sum = a.w + b.w;
     let distance_sq = dot(delta, delta);
     if (distance_sq >= radius_sum * radius_sum) {
@@ -85,12 +93,13 @@ fn visit_cell(i: u32, cell: u32, acc: ptr<function, Overlaps>) {
 
 // Overlap displacements of sphere i from its neighbours and the walls.
 fn overlaps(i: u32) {
-    let x = pos_r[i].xyz;
+    let home = cell_status[i].xyz;
+    let x = absolute_position(params, home, pos_r[i].xyz);
     let r = pos_r[i].w;
     var acc = Overlaps(vec3<f32>(0.0), 0.0, 0u);
-    let c = cell_coords(params, x);
-    let lo = max(vec3<i32>(c) - vec3<i32>(1), vec3<i32>(0));
-    let hi = min(vec3<i32>(c) + vec3<i32>(1), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));
+    let c = clamp(home, vec3<i32>(0), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));
+    let lo = max(c - vec3<i32>(1), vec3<i32>(0));
+    let hi = min(c + vec3<i32>(1), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));
     for (var z = lo.z; z <= hi.z; z++) {
         for (var y = lo.y; y <= hi.y; y++) {
             for (var xc = lo.x; xc <= hi.x; xc++) {
@@ -125,7 +134,7 @@ fn corrections(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
     correction[i] = vec4<f32>(0.0);
     torque_o[i] = vec4<f32>(0.0);
     counts[i] = vec2<u32>(0u);
-    if (status[i] == ACTIVE) {
+    if (cell_status[i].w == ACTIVE) {
         overlaps(i);
     }
 }
@@ -133,20 +142,19 @@ fn corrections(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
 @compute @workgroup_size(64)
 fn apply(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if (i >= params.sizes.x || status[i] != ACTIVE) {
+    if (i >= params.sizes.x || cell_status[i].w != ACTIVE) {
         return;
     }
-    let x = pos_r[i];
-    pos_r[i] = vec4<f32>(x.xyz + params.extra.w * correction[i].xyz, x.w);
+    settle(i, pos_r[i].xyz + params.extra.w * correction[i].xyz, false);
 }
 
 @compute @workgroup_size(64)
 fn finish(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if (i >= params.sizes.x || status[i] != ACTIVE) {
+    if (i >= params.sizes.x || cell_status[i].w != ACTIVE) {
         return;
     }
     let v = (pos_r[i].xyz - previous[i].xyz) / params.gravity_dt.w;
     vel_im[i] = vec4<f32>(v, vel_im[i].w);
-    remove_if_escaped(i);
+    settle(i, pos_r[i].xyz, true);
 }

@@ -6,6 +6,7 @@ use wgpu::util::DeviceExt;
 
 use super::context::{GpuContext, GpuError};
 use super::params::{GpuParams, GpuWall};
+use crate::physics::Vec3;
 use crate::scenario::{sphere_mass_kg, GridKind, Scenario};
 
 pub const USAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE
@@ -30,14 +31,15 @@ pub fn zeroed(ctx: &GpuContext, label: &str, bytes: u64) -> wgpu::Buffer {
     })
 }
 
-/// Sphere state: position and radius, velocity and inverse mass, angular
-/// velocity and inverse moment of inertia, status (0 active, 1 discharged,
-/// 2 lost); `previous` and `correction` serve the relaxation model.
+/// Sphere state: offset from the home cell's centre and radius, velocity
+/// and inverse mass, angular velocity and inverse moment of inertia, home
+/// cell and status (0 active, 1 discharged, 2 lost); `previous` (an offset
+/// from the home cell) and `correction` serve the relaxation model.
 pub struct GpuSpheres {
     pub pos_r: wgpu::Buffer,
     pub vel_im: wgpu::Buffer,
     pub omega_ii: wgpu::Buffer,
-    pub status: wgpu::Buffer,
+    pub cell_status: wgpu::Buffer,
     pub previous: wgpu::Buffer,
     pub correction: wgpu::Buffer,
 }
@@ -80,12 +82,43 @@ pub struct GpuData {
 #[derive(Clone, Copy, Pod, Zeroable)]
 struct Vec4([f32; 4]);
 
+/// Where positions are measured from on the device: the domain's minimum
+/// corner and the cell edge, as the f32 values the kernels use.
+#[derive(Debug, Clone, Copy)]
+pub struct CellFrame {
+    pub origin_m: Vec3,
+    pub cell_m: f64,
+}
+
+impl CellFrame {
+    pub fn new(params: &GpuParams) -> Self {
+        let d = params.domain_min_cell;
+        CellFrame {
+            origin_m: Vec3::new(d[0] as f64, d[1] as f64, d[2] as f64),
+            cell_m: d[3] as f64,
+        }
+    }
+
+    /// Home cell and offset from its centre (see common.wgsl).
+    pub fn split(&self, x: &Vec3) -> ([i32; 4], Vec3) {
+        let cell = ((x - self.origin_m) / self.cell_m).map(f64::floor);
+        let centre = self.origin_m + (cell.add_scalar(0.5)) * self.cell_m;
+        ([cell.x as i32, cell.y as i32, cell.z as i32, 0], x - centre)
+    }
+
+    pub fn join(&self, cell: &[i32; 4], offset: &[f32; 4]) -> Vec3 {
+        let c = Vec3::new(cell[0] as f64, cell[1] as f64, cell[2] as f64);
+        let o = Vec3::new(offset[0] as f64, offset[1] as f64, offset[2] as f64);
+        self.origin_m + c.add_scalar(0.5) * self.cell_m + o
+    }
+}
+
 /// Bytes per sphere of the largest per-sphere buffer (a shear table), and
 /// in all, for the memory check and estimates.
 pub fn bytes_per_sphere(slots: usize, walls: usize) -> (u64, u64) {
     let shear = 16 * (slots + walls) as u64;
     let partners = 4 * slots as u64;
-    let total = 6 * 16 + 4 // spheres
+    let total = 7 * 16 // spheres
         + 2 * 16 + 8 // loads
         + 2 * (shear + partners)
         + 2 * 4; // grid per sphere
@@ -123,14 +156,18 @@ impl GpuData {
         let mut vel_im = Vec::with_capacity(n);
         let mut omega_ii = Vec::with_capacity(n);
         let mut previous = Vec::with_capacity(n);
+        let mut cell_status = Vec::with_capacity(n);
+        let frame = CellFrame::new(params);
         for s in &scenario.spheres {
             let m = sphere_mass_kg(s.radius_m, density);
             let inertia = crate::physics::integrator::sphere_inertia_kg_m2(m, s.radius_m);
             let (x, v, w) = (s.position_m, s.velocity_m_s, s.angular_velocity_rad_s);
-            pos_r.push(Vec4([f(x.x), f(x.y), f(x.z), f(s.radius_m)]));
+            let (cell, offset) = frame.split(&x);
+            cell_status.push(cell);
+            pos_r.push(Vec4([f(offset.x), f(offset.y), f(offset.z), f(s.radius_m)]));
             vel_im.push(Vec4([f(v.x), f(v.y), f(v.z), f(1.0 / m)]));
             omega_ii.push(Vec4([f(w.x), f(w.y), f(w.z), f(1.0 / inertia)]));
-            let p = x - scenario.run.dt_s * v;
+            let p = offset - scenario.run.dt_s * v;
             previous.push(Vec4([f(p.x), f(p.y), f(p.z), 0.0]));
         }
         let n64 = n as u64;
@@ -175,7 +212,7 @@ impl GpuData {
                 pos_r: storage(ctx, "pos_r", &pos_r),
                 vel_im: storage(ctx, "vel_im", &vel_im),
                 omega_ii: storage(ctx, "omega_ii", &omega_ii),
-                status: zeroed(ctx, "status", 4 * n64),
+                cell_status: storage(ctx, "cell_status", &cell_status),
                 previous: storage(ctx, "previous", &previous),
                 correction: zeroed(ctx, "correction", 16 * n64),
             },

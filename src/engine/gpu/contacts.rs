@@ -34,7 +34,7 @@ impl WgContacts {
                     &s.pos_r,
                     &s.vel_im,
                     &s.omega_ii,
-                    &s.status,
+                    &s.cell_status,
                     &g.a,
                     &g.b,
                     &data.walls,

@@ -18,7 +18,7 @@ impl WgLinkedList {
             &ctx.device,
             "grid_linked_list",
             include_str!("../../../shaders/grid_linked_list.wgsl"),
-            &[Read, Read, Read, ReadWrite, ReadWrite],
+            &[Read, Read, ReadWrite, ReadWrite],
         )?;
         let s = &data.spheres;
         Ok(WgLinkedList {
@@ -28,8 +28,7 @@ impl WgLinkedList {
                 &ctx.device,
                 &[
                     &data.params,
-                    &s.pos_r,
-                    &s.status,
+                    &s.cell_status,
                     &data.grid.a,
                     &data.grid.b,
                 ],

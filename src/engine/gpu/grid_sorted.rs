@@ -22,7 +22,7 @@ impl WgSorted {
             &ctx.device,
             "grid_sorted",
             include_str!("../../../shaders/grid_sorted.wgsl"),
-            &[Read, Read, Read, ReadWrite, ReadWrite, ReadWrite],
+            &[Read, Read, ReadWrite, ReadWrite, ReadWrite],
         )?;
         let s = &data.spheres;
         let cursor = data.grid.cursor.as_ref().expect("sorted grid has a cursor");
@@ -35,8 +35,7 @@ impl WgSorted {
                 &ctx.device,
                 &[
                     &data.params,
-                    &s.pos_r,
-                    &s.status,
+                    &s.cell_status,
                     &data.grid.a,
                     cursor,
                     &data.grid.b,

@@ -30,7 +30,7 @@ impl WgIntegrate {
                     &s.pos_r,
                     &s.vel_im,
                     &s.omega_ii,
-                    &s.status,
+                    &s.cell_status,
                     &data.loads.force_e,
                     &data.loads.torque_o,
                 ],

@@ -21,7 +21,7 @@ pub mod relaxation;
 
 use bytemuck::Pod;
 
-use self::buffers::GpuData;
+use self::buffers::{CellFrame, GpuData};
 use self::context::{GpuContext, GpuError};
 use self::params::{GpuParams, GpuWall};
 use super::cpu::grid::CellGrid;
@@ -369,20 +369,21 @@ impl Engine for GpuEngine {
             (&s.pos_r, vec4s),
             (&s.vel_im, vec4s),
             (&s.omega_ii, vec4s),
-            (&s.status, 4 * n as u64),
+            (&s.cell_status, vec4s),
         ])?;
         let pos: Vec<[f32; 4]> = cast(&parts[0]);
         let vel: Vec<[f32; 4]> = cast(&parts[1]);
         let omega: Vec<[f32; 4]> = cast(&parts[2]);
-        let status: Vec<u32> = cast(&parts[3]);
+        let cell_status: Vec<[i32; 4]> = cast(&parts[3]);
+        let frame = CellFrame::new(&self.params);
         let v3 = |v: &[f32; 4]| Vec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
         Ok((0..n)
-            .filter(|&i| status[i] == 0)
+            .filter(|&i| cell_status[i][3] == 0)
             .map(|i| {
                 (
                     i,
                     Sphere {
-                        position_m: v3(&pos[i]),
+                        position_m: frame.join(&cell_status[i], &pos[i]),
                         radius_m: pos[i][3] as f64,
                         velocity_m_s: v3(&vel[i]),
                         angular_velocity_rad_s: v3(&omega[i]),

@@ -51,7 +51,7 @@ impl WgReduce {
                     &s.pos_r,
                     &s.vel_im,
                     &s.omega_ii,
-                    &s.status,
+                    &s.cell_status,
                     &l.force_e,
                     &l.torque_o,
                     &l.counts,

@@ -44,7 +44,7 @@ impl WgRelaxation {
                     &s.pos_r,
                     &s.vel_im,
                     &s.omega_ii,
-                    &s.status,
+                    &s.cell_status,
                     &data.grid.a,
                     &data.grid.b,
                     &data.walls,
