@@ -31,7 +31,6 @@ struct Accumulator {
     torque: vec3<f32>,
     energy: f32,
     overlap_max: f32,
-    n_contacts: u32,
 }
 
 fn old_shear(i: u32, partner: u32) -> vec3<f32> {
@@ -48,19 +47,27 @@ fn old_shear(i: u32, partner: u32) -> vec3<f32> {
     return vec3<f32>(0.0);
 }
 
-fn touch(i: u32, j: u32, acc: ptr<function, Accumulator>) {
+// Pass 1 of a sphere: are i and j in contact? Only the cheap distance test
+// runs in the divergent neighbour loops; the contact law runs once per
+// contact found (pass 2), which keeps SIMD lanes busy on GPUs and lavapipe.
+fn touches(i: u32, j: u32) -> bool {
     if (j == i) {
-        return;
+        return false;
     }
     let a = pos_r[i];
     let b = pos_r[j];
     let delta = separation(params, cell_status[i].xyz, a.xyz, cell_status[j].xyz, b.xyz);
     let radius_sum = a.w + b.w;
-    let distance_sq = dot(delta, delta);
-    if (distance_sq >= radius_sum * radius_sum) {
-        return;
-    }
-    let distance = sqrt(distance_sq);
+    return dot(delta, delta) < radius_sum * radius_sum;
+}
+
+// Pass 2: the force of contact slot k, partner j.
+fn respond_to(i: u32, j: u32, k: u32, acc: ptr<function, Accumulator>) {
+    let a = pos_r[i];
+    let b = pos_r[j];
+    let delta = separation(params, cell_status[i].xyz, a.xyz, cell_status[j].xyz, b.xyz);
+    let radius_sum = a.w + b.w;
+    let distance = sqrt(dot(delta, delta));
     let overlap = radius_sum - distance;
     let lever_i = a.w - 0.5 * overlap;
     let lever_j = b.w - 0.5 * overlap;
@@ -75,24 +82,28 @@ fn touch(i: u32, j: u32, acc: ptr<function, Accumulator>) {
     (*acc).torque += r.torque;
     (*acc).energy += 0.5 * r.elastic_energy;
     (*acc).overlap_max = max((*acc).overlap_max, c.overlap / c.effective_radius);
-    let slots = params.sizes.y;
-    let k = (*acc).n_contacts;
-    if (k < slots) {
-        partners_new[i * slots + k] = j;
-        shear_new[i * (slots + params.sizes.z) + k] = vec4<f32>(r.shear, 0.0);
-    }
-    (*acc).n_contacts = k + 1u;
+    shear_new[i * (params.sizes.y + params.sizes.z) + k] = vec4<f32>(r.shear, 0.0);
 }
 
-fn visit_cell(i: u32, cell: u32, acc: ptr<function, Accumulator>) {
+// Records contact partner j of sphere i in the next free slot.
+fn record_contact(i: u32, j: u32, n: ptr<function, u32>) {
+    if (touches(i, j)) {
+        if (*n < params.sizes.y) {
+            partners_new[i * params.sizes.y + *n] = j;
+        }
+        *n += 1u;
+    }
+}
+
+fn visit_cell(i: u32, cell: u32, n: ptr<function, u32>) {
     if (GRID_SORTED) {
         for (var k = grid_a[cell]; k < grid_a[cell + 1u]; k++) {
-            touch(i, grid_b[k], acc);
+            record_contact(i, grid_b[k], n);
         }
     } else {
         var j = grid_a[cell];
         while (j != NO_PARTNER) {
-            touch(i, j, acc);
+            record_contact(i, j, n);
             j = grid_b[j];
         }
     }
@@ -107,12 +118,9 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     let slots = params.sizes.y;
     let n_walls = params.sizes.z;
     let stride = slots + n_walls;
-    for (var k = 0u; k < slots; k++) {
-        partners_new[i * slots + k] = NO_PARTNER;
-    }
-    for (var k = 0u; k < stride; k++) {
-        shear_new[i * stride + k] = vec4<f32>(0.0);
-    }
+    // Slots past the last contact are never read: readers stop at the
+    // first NO_PARTNER, written after the contacts below.
+    partners_new[i * slots] = NO_PARTNER;
     force_e[i] = vec4<f32>(0.0);
     torque_o[i] = vec4<f32>(0.0);
     counts[i] = vec2<u32>(0u);
@@ -122,29 +130,38 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     }
     let x = absolute_position(params, home.xyz, pos_r[i].xyz);
     let r_i = pos_r[i].w;
-    var acc = Accumulator(params.gravity_dt.xyz / vel_im[i].w, vec3<f32>(0.0), 0.0, 0.0, 0u);
+    var acc = Accumulator(params.gravity_dt.xyz / vel_im[i].w, vec3<f32>(0.0), 0.0, 0.0);
+    var n_contacts = 0u;
     let c = clamp(home.xyz, vec3<i32>(0), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));
     let lo = max(c - vec3<i32>(1), vec3<i32>(0));
     let hi = min(c + vec3<i32>(1), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));
     for (var z = lo.z; z <= hi.z; z++) {
         for (var y = lo.y; y <= hi.y; y++) {
             for (var xc = lo.x; xc <= hi.x; xc++) {
-                visit_cell(i, cell_index(params, vec3<u32>(vec3<i32>(xc, y, z))), &acc);
+                visit_cell(i, cell_index(params, vec3<u32>(vec3<i32>(xc, y, z))), &n_contacts);
             }
         }
     }
-    if (acc.n_contacts > slots) {
-        atomicMax(&overflow[0], acc.n_contacts);
+    if (n_contacts > slots) {
+        atomicMax(&overflow[0], n_contacts);
         atomicStore(&overflow[1], i);
+    }
+    if (n_contacts < slots) {
+        partners_new[i * slots + n_contacts] = NO_PARTNER;
+    }
+    for (var k = 0u; k < min(n_contacts, slots); k++) {
+        respond_to(i, partners_new[i * slots + k], k, &acc);
     }
     var n_wall_contacts = 0u;
     for (var w = 0u; w < n_walls; w++) {
         let wall = walls[w];
         if (wall.kind_enabled.y == 0u) {
+            shear_new[i * stride + slots + w] = vec4<f32>(0.0);
             continue;
         }
         let prox = wall_proximity(wall, x, r_i);
         if (prox.w >= r_i) {
+            shear_new[i * stride + slots + w] = vec4<f32>(0.0);
             continue;
         }
         let k = sphere_wall(x, vel_im[i].xyz, omega_ii[i].xyz, r_i, 1.0 / vel_im[i].w, prox.xyz, prox.w);
@@ -160,5 +177,5 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     }
     force_e[i] = vec4<f32>(acc.force, acc.energy);
     torque_o[i] = vec4<f32>(acc.torque, acc.overlap_max);
-    counts[i] = vec2<u32>(acc.n_contacts, n_wall_contacts);
+    counts[i] = vec2<u32>(n_contacts, n_wall_contacts);
 }

@@ -4,6 +4,7 @@
 
 pub mod engine;
 pub mod error;
+pub mod metrics;
 pub mod output;
 pub mod physics;
 pub mod scenario;

@@ -5,41 +5,10 @@
 mod common;
 
 use std::collections::BTreeSet;
-use std::path::Path;
 
 use talus::engine::cpu::CpuEngine;
 use talus::engine::Engine;
-use talus::scenario::distribution::SeededRng;
 use talus::scenario::{GridKind, Scenario};
-
-/// A scenario of 2000 spheres at random (overlapping) positions: solid
-/// fraction about 0.3, so most spheres touch several others.
-fn overlapping_cloud(dir: &Path) -> Scenario {
-    let mut rng = SeededRng::new(99);
-    let mut csv = String::from("x_m,y_m,z_m,r_m\n");
-    for _ in 0..2000 {
-        let (x, y, z) = (
-            rng.uniform_in(-0.03, 0.03),
-            rng.uniform_in(-0.03, 0.03),
-            rng.uniform_in(0.0, 0.064),
-        );
-        csv += &format!("{x},{y},{z},{}\n", rng.uniform_in(0.0016, 0.0024));
-    }
-    std::fs::write(dir.join("cloud.csv"), csv).unwrap();
-    let path = common::variant(
-        "packing-poly",
-        dir,
-        &[
-            ("count = 2000\nseed = 1\ndistribution = { kind = \"uniform\", min_m = 0.0016, max_m = 0.0024 }\n[particles.insertion]\nregion_min_m = [-0.02, -0.02, 0.01]\nregion_max_m = [0.02, 0.02, 0.16]\n", "file = \"cloud.csv\"\n"),
-            ("min_m = [-0.021, -0.021, -0.001]\nmax_m = [0.021, 0.021, 0.17]", "min_m = [-0.04, -0.04, -0.01]\nmax_m = [0.04, 0.04, 0.1]"),
-            ("min_m = [-0.02, -0.02, 0.0]\nmax_m = [0.02, 0.02, 0.17]", "min_m = [-0.03, -0.03, 0.0]\nmax_m = [0.03, 0.03, 0.1]"),
-            ("duration_s = 1.0", "duration_s = 0.002"),
-            ("snapshot_times_s = [0.5]", "snapshot_times_s = []"),
-            ("sample_interval_s = 0.01", "sample_interval_s = 0.001"),
-        ],
-    );
-    common::load(&path)
-}
 
 fn brute_force_contacts(s: &Scenario) -> Vec<(usize, usize)> {
     let mut pairs = Vec::new();
@@ -63,7 +32,7 @@ fn with_grid(s: &Scenario, grid: GridKind) -> Scenario {
 #[test]
 fn both_grids_find_every_contact_of_an_overlapping_cloud() {
     let dir = tempfile::tempdir().unwrap();
-    let cloud = overlapping_cloud(dir.path());
+    let cloud = common::overlapping_cloud(dir.path());
     let expected = brute_force_contacts(&cloud);
     assert!(
         expected.len() > 2000,
@@ -102,7 +71,7 @@ fn run_with_threads(s: &Scenario, threads: usize) -> Vec<(usize, talus::spheres:
 #[test]
 fn result_does_not_depend_on_the_thread_count() {
     let dir = tempfile::tempdir().unwrap();
-    let cloud = overlapping_cloud(dir.path());
+    let cloud = common::overlapping_cloud(dir.path());
     for grid in [GridKind::LinkedList, GridKind::Sorted] {
         let s = with_grid(&cloud, grid);
         let one = run_with_threads(&s, 1);

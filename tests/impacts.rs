@@ -1,153 +1,24 @@
-//! Head-on impacts against Hertz theory (no fitted numbers): contact time
-//! t_c = 2.868 (m*²/(R* E*² v))^(1/5) and peak overlap
-//! δ_max = (15 m* v²/(16 E* √R*))^(2/5) for e = 1; restitution = e for e = 0.5.
-//! The reference cases hold a sphere pair (ids 0, 1) closing at 1 m/s along x
-//! and a sphere (id 2) falling on the floor z = 0 at 1 m/s.
+//! Head-on impacts on the CPU engine against Hertz theory (see
+//! common/impact.rs).
 
 mod common;
 
-use talus::engine::driver::RunRecord;
-use talus::scenario::Scenario;
-
-/// Overlap history of one contact, as (t, δ) from the trajectories.
-fn overlaps(
-    record: &RunRecord,
-    overlap: impl Fn(&[&talus::spheres::Sphere]) -> f64,
-    ids: &[usize],
-) -> Vec<(f64, f64)> {
-    let mut by_time: Vec<(f64, Vec<&talus::spheres::Sphere>)> = Vec::new();
-    for p in &record.trajectories {
-        if !ids.contains(&p.id) {
-            continue;
-        }
-        match by_time.last_mut() {
-            Some((t, v)) if *t == p.t_s => v.push(&p.sphere),
-            _ => by_time.push((p.t_s, vec![&p.sphere])),
-        }
-    }
-    by_time.iter().map(|(t, s)| (*t, overlap(s))).collect()
-}
-
-struct Impact {
-    contact_time_s: f64,
-    peak_overlap_m: f64,
-}
-
-/// Contact start and end by linear interpolation of the overlap's zero crossings.
-fn impact(series: &[(f64, f64)]) -> Impact {
-    let crossing = |k: usize| {
-        let ((t0, d0), (t1, d1)) = (series[k], series[k + 1]);
-        t0 + (t1 - t0) * d0 / (d0 - d1)
-    };
-    let start = (0..series.len() - 1)
-        .find(|&k| series[k].1 <= 0.0 && series[k + 1].1 > 0.0)
-        .expect("contact starts");
-    let end = (start..series.len() - 1)
-        .find(|&k| series[k].1 > 0.0 && series[k + 1].1 <= 0.0)
-        .expect("contact ends within the run");
-    Impact {
-        contact_time_s: crossing(end) - crossing(start),
-        peak_overlap_m: series.iter().map(|s| s.1).fold(0.0, f64::max),
-    }
-}
-
-struct Theory {
-    contact_time_s: f64,
-    peak_overlap_m: f64,
-}
-
-fn hertz(m_eff: f64, r_eff: f64, e_eff: f64, v: f64) -> Theory {
-    Theory {
-        contact_time_s: 2.868 * (m_eff * m_eff / (r_eff * e_eff * e_eff * v)).powf(0.2),
-        peak_overlap_m: (15.0 * m_eff * v * v / (16.0 * e_eff * r_eff.sqrt())).powf(0.4),
-    }
-}
-
-fn pair_overlap(s: &[&talus::spheres::Sphere]) -> f64 {
-    s[0].radius_m + s[1].radius_m - (s[0].position_m - s[1].position_m).norm()
-}
-
-fn wall_overlap(s: &[&talus::spheres::Sphere]) -> f64 {
-    s[0].radius_m - s[0].position_m.z
-}
-
-fn material(s: &Scenario) -> (f64, f64) {
-    let m = &s.particle_material;
-    let e_star = m.youngs_modulus_pa / (2.0 * (1.0 - m.poisson_ratio.powi(2)));
-    let mass = m.density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * s.spheres[0].radius_m.powi(3);
-    (e_star, mass)
-}
-
-fn within(measured: f64, expected: f64, relative: f64, what: &str) {
-    let error = (measured - expected).abs() / expected;
-    eprintln!("{what}: measured {measured:.6e}, theory {expected:.6e}, relative error {error:.2e}");
-    assert!(error <= relative, "{what}: measured {measured:e}, theory {expected:e}, relative error {error:.2e} > {relative:e}");
-}
+use common::impact;
 
 #[test]
 fn elastic_sphere_pair_matches_hertz_contact_time_and_peak_overlap() {
     let s = common::load(&common::reference_scenario("collision-pair-elastic"));
-    let record = common::run_cpu(&s);
-    let (e_star, mass) = material(&s);
-    let r = s.spheres[0].radius_m;
-    let theory = hertz(mass / 2.0, r / 2.0, e_star, 1.0);
-    let measured = impact(&overlaps(&record, pair_overlap, &[0, 1]));
-    within(
-        measured.contact_time_s,
-        theory.contact_time_s,
-        5e-3,
-        "pair contact time",
-    );
-    within(
-        measured.peak_overlap_m,
-        theory.peak_overlap_m,
-        5e-3,
-        "pair peak overlap",
-    );
-    let rebound = common::final_velocity(&record, 1).x - common::final_velocity(&record, 0).x;
-    within(rebound, 1.0, 1e-3, "pair restitution (e = 1)");
+    impact::check_elastic_pair(&s, &common::run_cpu(&s));
 }
 
 #[test]
 fn elastic_sphere_wall_matches_hertz_contact_time_and_peak_overlap() {
     let s = common::load(&common::reference_scenario("collision-pair-elastic"));
-    let record = common::run_cpu(&s);
-    let (e_star, mass) = material(&s);
-    // A wall is a sphere of infinite radius and mass: R* = r, m* = m.
-    let theory = hertz(mass, s.spheres[2].radius_m, e_star, 1.0);
-    let measured = impact(&overlaps(&record, wall_overlap, &[2]));
-    within(
-        measured.contact_time_s,
-        theory.contact_time_s,
-        5e-3,
-        "wall contact time",
-    );
-    within(
-        measured.peak_overlap_m,
-        theory.peak_overlap_m,
-        5e-3,
-        "wall peak overlap",
-    );
-    within(
-        common::final_velocity(&record, 2).z,
-        1.0,
-        1e-3,
-        "wall restitution (e = 1)",
-    );
+    impact::check_elastic_wall(&s, &common::run_cpu(&s));
 }
 
 #[test]
 fn damped_impacts_restitute_e() {
     let s = common::load(&common::reference_scenario("collision-pair"));
-    let e = s.particle_material.restitution;
-    assert_eq!(e, 0.5);
-    let record = common::run_cpu(&s);
-    // Both contacts are over before the end of the run.
-    impact(&overlaps(&record, pair_overlap, &[0, 1]));
-    impact(&overlaps(&record, wall_overlap, &[2]));
-    let pair = common::final_velocity(&record, 1).x - common::final_velocity(&record, 0).x;
-    let wall = common::final_velocity(&record, 2).z;
-    eprintln!("restitution for e = {e}: pair {pair:.6}, wall {wall:.6}");
-    assert!((pair - e).abs() <= 1e-3, "pair restitution {pair}");
-    assert!((wall - e).abs() <= 1e-3, "wall restitution {wall}");
+    impact::check_damped(&s, &common::run_cpu(&s));
 }

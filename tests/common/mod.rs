@@ -1,10 +1,13 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+pub mod impact;
+
 use std::path::{Path, PathBuf};
 
 use talus::engine::cpu::CpuEngine;
 use talus::engine::driver::{self, RunRecord};
+use talus::scenario::distribution::SeededRng;
 use talus::scenario::{LoadOptions, Scenario};
 
 pub fn repo() -> &'static Path {
@@ -59,4 +62,59 @@ pub fn final_velocity(record: &RunRecord, id: usize) -> talus::physics::Vec3 {
         .find(|(i, _)| *i == id)
         .unwrap();
     sphere.velocity_m_s
+}
+
+/// A scenario of 2000 spheres at random (overlapping) positions: solid
+/// fraction about 0.3, so most spheres touch several others.
+pub fn overlapping_cloud(dir: &Path) -> Scenario {
+    let mut rng = SeededRng::new(99);
+    let mut csv = String::from("x_m,y_m,z_m,r_m\n");
+    for _ in 0..2000 {
+        let (x, y, z) = (
+            rng.uniform_in(-0.03, 0.03),
+            rng.uniform_in(-0.03, 0.03),
+            rng.uniform_in(0.0, 0.064),
+        );
+        csv += &format!("{x},{y},{z},{}\n", rng.uniform_in(0.0016, 0.0024));
+    }
+    std::fs::write(dir.join("cloud.csv"), csv).unwrap();
+    let path = variant(
+        "packing-poly",
+        dir,
+        &[
+            ("count = 2000\nseed = 1\ndistribution = { kind = \"uniform\", min_m = 0.0016, max_m = 0.0024 }\n[particles.insertion]\nregion_min_m = [-0.02, -0.02, 0.01]\nregion_max_m = [0.02, 0.02, 0.16]\n", "file = \"cloud.csv\"\n"),
+            ("min_m = [-0.021, -0.021, -0.001]\nmax_m = [0.021, 0.021, 0.17]", "min_m = [-0.04, -0.04, -0.01]\nmax_m = [0.04, 0.04, 0.1]"),
+            ("min_m = [-0.02, -0.02, 0.0]\nmax_m = [0.02, 0.02, 0.17]", "min_m = [-0.03, -0.03, 0.0]\nmax_m = [0.03, 0.03, 0.1]"),
+            ("duration_s = 1.0", "duration_s = 0.002"),
+            ("snapshot_times_s = [0.5]", "snapshot_times_s = []"),
+            ("sample_interval_s = 0.01", "sample_interval_s = 0.001"),
+        ],
+    );
+    load(&path)
+}
+
+
+/// A GPU device, or `None` (the test then skips) when there is none; with
+/// TALUS_REQUIRE_GPU=1 (as scripts/test sets) a missing adapter fails.
+pub fn gpu() -> Option<talus::engine::gpu::context::GpuContext> {
+    match talus::engine::gpu::context::GpuContext::new() {
+        Ok(ctx) => Some(ctx),
+        Err(e) if std::env::var("TALUS_REQUIRE_GPU").as_deref() == Ok("1") => {
+            panic!("TALUS_REQUIRE_GPU=1, but {e}")
+        }
+        Err(e) => {
+            eprintln!("GPU test skipped: {e}");
+            None
+        }
+    }
+}
+
+pub fn gpu_engine(scenario: &Scenario) -> Option<talus::engine::gpu::GpuEngine> {
+    let ctx = gpu()?;
+    Some(talus::engine::gpu::GpuEngine::new(ctx, scenario).unwrap_or_else(|e| panic!("{e}")))
+}
+
+pub fn run_gpu(scenario: &Scenario) -> Option<RunRecord> {
+    let mut engine = gpu_engine(scenario)?;
+    Some(driver::run(scenario, &mut engine, |_| {}).unwrap_or_else(|e| panic!("{e}")))
 }

@@ -155,6 +155,29 @@ impl NeighbourGrid {
         }
     }
 
+    /// Sphere ids per cell, each list sorted (for tests of the GPU twin).
+    pub fn cell_contents(&self) -> Vec<Vec<u32>> {
+        let mut cells = vec![Vec::new(); self.cells.n_cells()];
+        match &self.contents {
+            CellContents::LinkedList { head, next } => {
+                for (c, members) in cells.iter_mut().enumerate() {
+                    let mut j = head[c];
+                    while j != EMPTY {
+                        members.push(j);
+                        j = next[j as usize];
+                    }
+                }
+            }
+            CellContents::Sorted { cell_start, order } => {
+                for (c, members) in cells.iter_mut().enumerate() {
+                    members.extend(&order[cell_start[c] as usize..cell_start[c + 1] as usize]);
+                }
+            }
+        }
+        cells.iter_mut().for_each(|m| m.sort_unstable());
+        cells
+    }
+
     /// Calls `f` with every binned sphere in the cells around `x` (the
     /// sphere at `x` itself included), in a fixed order.
     pub fn for_each_candidate(&self, x: &Vec3, mut f: impl FnMut(usize)) {

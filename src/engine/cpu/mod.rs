@@ -439,6 +439,11 @@ impl CpuEngine {
         pairs
     }
 
+    /// Sphere ids per grid cell of the last build (for tests).
+    pub fn cell_contents(&self) -> Vec<Vec<u32>> {
+        self.grid.cell_contents()
+    }
+
     /// Forces on every sphere, in id order (for tests).
     pub fn forces_n(&self) -> Vec<Vec3> {
         self.loads.iter().map(|l| l.force_n).collect()

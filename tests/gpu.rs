@@ -1,0 +1,224 @@
+//! The GPU engine against its CPU twin, kernel by kernel, and against the
+//! same physics checks. Runs on whatever adapter wgpu finds (lavapipe in
+//! CI); skips without one unless TALUS_REQUIRE_GPU=1.
+
+mod common;
+
+use std::process::Command;
+
+use talus::engine::cpu::CpuEngine;
+use talus::engine::gpu::buffers::storage;
+use talus::engine::gpu::prefix_sum::{exclusive_scan, WgPrefixSum};
+use talus::engine::Engine;
+use talus::physics::contact::{self, Body, ContactLaw};
+use talus::physics::material::PairMaterial;
+use talus::physics::Vec3;
+use talus::scenario::distribution::SeededRng;
+use talus::scenario::{sphere_mass_kg, GridKind, Scenario};
+
+fn with_grid(s: &Scenario, grid: GridKind) -> Scenario {
+    let mut s = s.clone();
+    s.run.grid = grid;
+    s
+}
+
+fn mean_radius(s: &Scenario) -> f64 {
+    s.spheres.iter().map(|x| x.radius_m).sum::<f64>() / s.spheres.len() as f64
+}
+
+#[test]
+fn prefix_sum_matches_the_cpu_scan() {
+    let Some(ctx) = common::gpu() else { return };
+    let mut rng = SeededRng::new(4);
+    for len in [1usize, 7, 256, 257, 1000, 70_000] {
+        let patterns: [Vec<u32>; 3] = [
+            vec![1; len],
+            (0..len as u32).collect(),
+            (0..len).map(|_| (rng.uniform() * 100.0) as u32).collect(),
+        ];
+        for values in patterns {
+            let buffer = storage(&ctx, "scan test", &values);
+            let scan = WgPrefixSum::new(&ctx, &buffer, len as u32).unwrap();
+            let mut encoder = ctx.device.create_command_encoder(&Default::default());
+            {
+                let mut pass = encoder.begin_compute_pass(&Default::default());
+                scan.dispatch(&mut pass);
+            }
+            ctx.queue.submit([encoder.finish()]);
+            let bytes = ctx.read(&[(&buffer, 4 * len as u64)]).unwrap().remove(0);
+            let gpu: Vec<u32> = bytemuck::pod_collect_to_vec(&bytes);
+            assert_eq!(gpu, exclusive_scan(&values), "length {len}");
+        }
+    }
+}
+
+#[test]
+fn grid_contents_match_the_cpu_grid_as_sets_per_cell() {
+    let dir = tempfile::tempdir().unwrap();
+    let cloud = common::overlapping_cloud(dir.path());
+    for grid in [GridKind::LinkedList, GridKind::Sorted] {
+        let s = with_grid(&cloud, grid);
+        let Some(mut gpu) = common::gpu_engine(&s) else { return };
+        let cpu = CpuEngine::new(&s).unwrap();
+        assert_eq!(gpu.cell_contents().unwrap(), cpu.cell_contents(), "{} grid", grid.name());
+        assert_eq!(gpu.contact_pairs().unwrap(), cpu.contact_pairs(), "{} grid", grid.name());
+    }
+}
+
+/// ε of f32 round-to-nearest.
+const EPS: f64 = f32::EPSILON as f64 / 2.0;
+
+/// How far f32 can move a Hertz contact force F(δ) = 4/3 E* √R* δ^1.5 whose
+/// overlap is known to ±`eps_delta` and whose normal to ±`eps_delta`/`d`:
+/// F(δ + ε_δ) − F(δ), plus F ε_δ/d, plus 32 ε F for the formula's own
+/// dozen roundings.
+fn hertz_error_bound(e_star: f64, r_eff: f64, overlap: f64, eps_delta: f64, d: f64) -> f64 {
+    let hertz = |delta: f64| 4.0 / 3.0 * e_star * r_eff.sqrt() * delta.powf(1.5);
+    let f = hertz(overlap);
+    hertz(overlap + eps_delta) - f + f * (eps_delta / d + 32.0 * EPS)
+}
+
+/// The largest force error f32 allows on each sphere of a resting scenario.
+/// Between spheres, the overlap r_i + r_j − |x_i − x_j| is formed from
+/// offsets of at most half a cell from cell centres (common.wgsl), so it is
+/// off by at most ε_δ = 16 ε (r_i + r_j + cell). Against walls, distances
+/// come from absolute f32 coordinates, off by 8 ε × (largest coordinate).
+fn force_bounds(s: &Scenario) -> Vec<f64> {
+    let pm = &s.particle_material;
+    let pair = PairMaterial::between(pm, pm, pm);
+    let body = |k: usize| {
+        let x = &s.spheres[k];
+        Body {
+            position_m: x.position_m,
+            velocity_m_s: x.velocity_m_s,
+            angular_velocity_rad_s: x.angular_velocity_rad_s,
+            radius_m: x.radius_m,
+            mass_kg: sphere_mass_kg(x.radius_m, pm.density_kg_m3),
+        }
+    };
+    let cell_m = 2.0 * s.max_radius_m();
+    let extent = s.domain.min_m.abs().max().max(s.domain.max_m.abs().max());
+    (0..s.spheres.len())
+        .map(|i| {
+            let me = body(i);
+            let mut bound = 4.0 * EPS * me.mass_kg * s.gravity_m_s2.norm();
+            for j in (0..s.spheres.len()).filter(|&j| j != i) {
+                if let Some(c) = contact::sphere_sphere(&me, &body(j)) {
+                    let eps_delta = 16.0 * EPS * (me.radius_m + s.spheres[j].radius_m + cell_m);
+                    let d = me.radius_m + s.spheres[j].radius_m - c.overlap_m;
+                    bound += hertz_error_bound(pair.effective_youngs_pa, c.effective_radius_m, c.overlap_m, eps_delta, d);
+                }
+            }
+            for wall in s.walls.iter().filter(|w| w.enabled) {
+                if let Some(p) = wall.geometry.proximity(&me.position_m, me.radius_m) {
+                    let wp = PairMaterial::between(pm, &wall.material, &wall.material);
+                    let overlap = me.radius_m - p.distance_m;
+                    // Box faces have exact axis normals: no direction error.
+                    bound += hertz_error_bound(wp.effective_youngs_pa, me.radius_m, overlap, 8.0 * EPS * extent, f64::INFINITY);
+                }
+            }
+            bound
+        })
+        .collect()
+}
+
+#[test]
+fn forces_on_an_overlapping_cloud_match_within_f32_round_off() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = common::overlapping_cloud(dir.path());
+    assert!(matches!(s.run.model, talus::scenario::Model::Dem(ContactLaw::HertzMindlin)));
+    assert!(s.spheres.iter().all(|x| x.velocity_m_s == Vec3::zeros()), "at rest: no damping terms");
+    let Some(mut gpu) = common::gpu_engine(&s) else { return };
+    let cpu = CpuEngine::new(&s).unwrap();
+    let (gpu_forces, cpu_forces) = (gpu.forces_n().unwrap(), cpu.forces_n());
+    let mut worst: f64 = 0.0;
+    for (i, bound) in force_bounds(&s).into_iter().enumerate() {
+        let error = (gpu_forces[i] - cpu_forces[i]).norm();
+        assert!(error <= bound, "sphere {i}: GPU {:?}, CPU {:?}, error {error:e} > bound {bound:e}", gpu_forces[i], cpu_forces[i]);
+        worst = worst.max(error / bound);
+    }
+    eprintln!("largest force error: {worst:.3} of its f32 bound");
+}
+
+fn max_position_difference(s: &Scenario, steps: u64) -> Option<f64> {
+    let mut gpu = common::gpu_engine(s)?;
+    let mut cpu = CpuEngine::new(s).unwrap();
+    for _ in 0..steps {
+        gpu.step().unwrap();
+        cpu.step().unwrap();
+    }
+    let (g, c) = (gpu.spheres().unwrap(), cpu.spheres().unwrap());
+    assert_eq!(g.len(), c.len());
+    Some(
+        g.iter()
+            .zip(&c)
+            .map(|((gi, gs), (ci, cs))| {
+                assert_eq!(gi, ci);
+                (gs.position_m - cs.position_m).norm()
+            })
+            .fold(0.0, f64::max),
+    )
+}
+
+#[test]
+fn one_step_of_the_cloud_matches_within_1e6_of_the_mean_radius() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = common::overlapping_cloud(dir.path());
+    let Some(d) = max_position_difference(&s, 1) else { return };
+    eprintln!("one step: largest position difference {d:e} m");
+    assert!(d <= 1e-6 * mean_radius(&s), "{d:e} m");
+}
+
+/// The first 200 steps of the pour. (A contact-rich system such as the
+/// overlapping cloud is chaotic: after 200 steps f32 round-off has grown to
+/// about 5e-5 m there, so such runs are compared by their statistics, as
+/// in `packing_poly_settles_like_the_cpu_engine`.)
+#[test]
+fn two_hundred_steps_of_the_pour_match_within_1e4_of_the_mean_radius() {
+    let s = common::load(&common::reference_scenario("packing-poly"));
+    let Some(d) = max_position_difference(&s, 200) else { return };
+    eprintln!("200 steps of the pour: largest position difference {d:e} m");
+    assert!(d <= 1e-4 * mean_radius(&s), "{d:e} m");
+}
+
+#[test]
+fn impacts_match_hertz_on_the_gpu() {
+    let elastic = common::load(&common::reference_scenario("collision-pair-elastic"));
+    let Some(record) = common::run_gpu(&elastic) else { return };
+    common::impact::check_elastic_pair(&elastic, &record);
+    common::impact::check_elastic_wall(&elastic, &record);
+    let damped = common::load(&common::reference_scenario("collision-pair"));
+    common::impact::check_damped(&damped, &common::run_gpu(&damped).unwrap());
+}
+
+#[test]
+fn energy_elastic_drift_in_f32_is_small() {
+    let s = common::load(&common::reference_scenario("energy-elastic"));
+    let Some(record) = common::run_gpu(&s) else { return };
+    let e0 = record.samples[0].total_energy_j();
+    let drift = record
+        .samples
+        .iter()
+        .map(|x| (x.total_energy_j() - e0).abs() / e0)
+        .fold(0.0, f64::max);
+    eprintln!("GPU energy drift at dt = 2e-5 s: {drift:.3e}");
+    assert!(drift <= 5e-4, "drift {drift:e}");
+}
+
+#[test]
+fn gpu_engine_without_an_adapter_says_how_to_get_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    // No DX12 adapter exists on Linux: the request finds nothing.
+    let output = Command::new(env!("CARGO_BIN_EXE_talus"))
+        .env("WGPU_BACKEND", "dx12")
+        .args(["run", "--engine", "gpu", "--out"])
+        .arg(&out)
+        .arg(common::reference_scenario("collision-pair"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("lavapipe") && stderr.contains("--engine cpu"), "{stderr}");
+    assert!(!out.exists());
+}
