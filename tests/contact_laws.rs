@@ -1,10 +1,21 @@
-//! The other contact laws on the head-on impacts: Hooke against the damped
+//! The other contact laws on the head-on impacts, on the CPU engine and
+//! (when there is an adapter) the GPU engine: Hooke against the damped
 //! linear oscillator, relaxation against momentum conservation and its
 //! defining property (overlaps removed, approach velocity absorbed).
 
 mod common;
 
 use talus::engine::driver::RunRecord;
+use talus::scenario::Scenario;
+
+/// Runs of a scenario on every engine available.
+fn on_every_engine(s: &Scenario) -> Vec<(&'static str, RunRecord)> {
+    let mut runs = vec![("cpu", common::run_cpu(s))];
+    if let Some(record) = common::run_gpu(s) {
+        runs.push(("gpu", record));
+    }
+    runs
+}
 
 const HOOKE: &str = "kind = \"hooke\"\ncharacteristic_velocity_m_s = 1.0";
 
@@ -23,36 +34,40 @@ fn hooke_impacts_follow_the_damped_linear_oscillator() {
         let dir = tempfile::tempdir().unwrap();
         let path = common::variant(case, dir.path(), &[("kind = \"hertz-mindlin\"", HOOKE)]);
         let s = common::load(&path);
-        let record = common::run_cpu(&s);
-        let m = &s.particle_material;
-        let e_star = m.youngs_modulus_pa / (2.0 * (1.0 - m.poisson_ratio.powi(2)));
-        let mass = m.density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * 0.002f64.powi(3);
-        for (m_eff, r_eff, n) in [(mass / 2.0, 0.001_f64, 0), (mass, 0.002, 1)] {
-            // LIGGGHTS' Hooke stiffness for v_c = 1 m/s, and the oscillator's
-            // damped half period with ζ² = ln²e / (ln²e + π²).
-            let kn = 16.0 / 15.0
-                * r_eff.sqrt()
-                * e_star
-                * (15.0 * m_eff / (16.0 * r_eff.sqrt() * e_star)).powf(0.2);
-            let ln_e = f64::ln(e);
-            let zeta_sq = ln_e * ln_e / (ln_e * ln_e + std::f64::consts::PI.powi(2));
-            let t_c = std::f64::consts::PI / ((kn / m_eff) * (1.0 - zeta_sq)).sqrt();
-            let measured = if n == 0 {
-                contact_interval(&record, |x| x.n_contacts)
-            } else {
-                contact_interval(&record, |x| x.n_wall_contacts)
-            };
+        for (engine, record) in on_every_engine(&s) {
+            let m = &s.particle_material;
+            let e_star = m.youngs_modulus_pa / (2.0 * (1.0 - m.poisson_ratio.powi(2)));
+            let mass = m.density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * 0.002f64.powi(3);
+            for (m_eff, r_eff, n) in [(mass / 2.0, 0.001_f64, 0), (mass, 0.002, 1)] {
+                // LIGGGHTS' Hooke stiffness for v_c = 1 m/s, and the oscillator's
+                // damped half period with ζ² = ln²e / (ln²e + π²).
+                let kn = 16.0 / 15.0
+                    * r_eff.sqrt()
+                    * e_star
+                    * (15.0 * m_eff / (16.0 * r_eff.sqrt() * e_star)).powf(0.2);
+                let ln_e = f64::ln(e);
+                let zeta_sq = ln_e * ln_e / (ln_e * ln_e + std::f64::consts::PI.powi(2));
+                let t_c = std::f64::consts::PI / ((kn / m_eff) * (1.0 - zeta_sq)).sqrt();
+                let measured = if n == 0 {
+                    contact_interval(&record, |x| x.n_contacts)
+                } else {
+                    contact_interval(&record, |x| x.n_wall_contacts)
+                };
+                assert!(
+                    (measured - t_c).abs() <= 2.0 * s.run.dt_s,
+                    "{engine}, {case}, contact {n}: {measured} vs {t_c}"
+                );
+            }
+            let pair = common::final_velocity(&record, 1).x - common::final_velocity(&record, 0).x;
             assert!(
-                (measured - t_c).abs() <= 2.0 * s.run.dt_s,
-                "{case} contact {n}: {measured} vs {t_c}"
+                (pair - e).abs() <= 1e-3,
+                "{engine}, {case}: pair restitution {pair}"
+            );
+            assert!(
+                (common::final_velocity(&record, 2).z - e).abs() <= 1e-3,
+                "{engine}, {case}: wall restitution"
             );
         }
-        let pair = common::final_velocity(&record, 1).x - common::final_velocity(&record, 0).x;
-        assert!((pair - e).abs() <= 1e-3, "{case}: pair restitution {pair}");
-        assert!(
-            (common::final_velocity(&record, 2).z - e).abs() <= 1e-3,
-            "{case}: wall restitution"
-        );
     }
 }
 

@@ -58,10 +58,22 @@ fn grid_contents_match_the_cpu_grid_as_sets_per_cell() {
     let cloud = common::overlapping_cloud(dir.path());
     for grid in [GridKind::LinkedList, GridKind::Sorted] {
         let s = with_grid(&cloud, grid);
-        let Some(mut gpu) = common::gpu_engine(&s) else { return };
+        let Some(mut gpu) = common::gpu_engine(&s) else {
+            return;
+        };
         let cpu = CpuEngine::new(&s).unwrap();
-        assert_eq!(gpu.cell_contents().unwrap(), cpu.cell_contents(), "{} grid", grid.name());
-        assert_eq!(gpu.contact_pairs().unwrap(), cpu.contact_pairs(), "{} grid", grid.name());
+        assert_eq!(
+            gpu.cell_contents().unwrap(),
+            cpu.cell_contents(),
+            "{} grid",
+            grid.name()
+        );
+        assert_eq!(
+            gpu.contact_pairs().unwrap(),
+            cpu.contact_pairs(),
+            "{} grid",
+            grid.name()
+        );
     }
 }
 
@@ -106,7 +118,13 @@ fn force_bounds(s: &Scenario) -> Vec<f64> {
                 if let Some(c) = contact::sphere_sphere(&me, &body(j)) {
                     let eps_delta = 16.0 * EPS * (me.radius_m + s.spheres[j].radius_m + cell_m);
                     let d = me.radius_m + s.spheres[j].radius_m - c.overlap_m;
-                    bound += hertz_error_bound(pair.effective_youngs_pa, c.effective_radius_m, c.overlap_m, eps_delta, d);
+                    bound += hertz_error_bound(
+                        pair.effective_youngs_pa,
+                        c.effective_radius_m,
+                        c.overlap_m,
+                        eps_delta,
+                        d,
+                    );
                 }
             }
             for wall in s.walls.iter().filter(|w| w.enabled) {
@@ -114,7 +132,13 @@ fn force_bounds(s: &Scenario) -> Vec<f64> {
                     let wp = PairMaterial::between(pm, &wall.material, &wall.material);
                     let overlap = me.radius_m - p.distance_m;
                     // Box faces have exact axis normals: no direction error.
-                    bound += hertz_error_bound(wp.effective_youngs_pa, me.radius_m, overlap, 8.0 * EPS * extent, f64::INFINITY);
+                    bound += hertz_error_bound(
+                        wp.effective_youngs_pa,
+                        me.radius_m,
+                        overlap,
+                        8.0 * EPS * extent,
+                        f64::INFINITY,
+                    );
                 }
             }
             bound
@@ -126,15 +150,28 @@ fn force_bounds(s: &Scenario) -> Vec<f64> {
 fn forces_on_an_overlapping_cloud_match_within_f32_round_off() {
     let dir = tempfile::tempdir().unwrap();
     let s = common::overlapping_cloud(dir.path());
-    assert!(matches!(s.run.model, talus::scenario::Model::Dem(ContactLaw::HertzMindlin)));
-    assert!(s.spheres.iter().all(|x| x.velocity_m_s == Vec3::zeros()), "at rest: no damping terms");
-    let Some(mut gpu) = common::gpu_engine(&s) else { return };
+    assert!(matches!(
+        s.run.model,
+        talus::scenario::Model::Dem(ContactLaw::HertzMindlin)
+    ));
+    assert!(
+        s.spheres.iter().all(|x| x.velocity_m_s == Vec3::zeros()),
+        "at rest: no damping terms"
+    );
+    let Some(mut gpu) = common::gpu_engine(&s) else {
+        return;
+    };
     let cpu = CpuEngine::new(&s).unwrap();
     let (gpu_forces, cpu_forces) = (gpu.forces_n().unwrap(), cpu.forces_n());
     let mut worst: f64 = 0.0;
     for (i, bound) in force_bounds(&s).into_iter().enumerate() {
         let error = (gpu_forces[i] - cpu_forces[i]).norm();
-        assert!(error <= bound, "sphere {i}: GPU {:?}, CPU {:?}, error {error:e} > bound {bound:e}", gpu_forces[i], cpu_forces[i]);
+        assert!(
+            error <= bound,
+            "sphere {i}: GPU {:?}, CPU {:?}, error {error:e} > bound {bound:e}",
+            gpu_forces[i],
+            cpu_forces[i]
+        );
         worst = worst.max(error / bound);
     }
     eprintln!("largest force error: {worst:.3} of its f32 bound");
@@ -164,7 +201,9 @@ fn max_position_difference(s: &Scenario, steps: u64) -> Option<f64> {
 fn one_step_of_the_cloud_matches_within_1e6_of_the_mean_radius() {
     let dir = tempfile::tempdir().unwrap();
     let s = common::overlapping_cloud(dir.path());
-    let Some(d) = max_position_difference(&s, 1) else { return };
+    let Some(d) = max_position_difference(&s, 1) else {
+        return;
+    };
     eprintln!("one step: largest position difference {d:e} m");
     assert!(d <= 1e-6 * mean_radius(&s), "{d:e} m");
 }
@@ -176,7 +215,9 @@ fn one_step_of_the_cloud_matches_within_1e6_of_the_mean_radius() {
 #[test]
 fn two_hundred_steps_of_the_pour_match_within_1e4_of_the_mean_radius() {
     let s = common::load(&common::reference_scenario("packing-poly"));
-    let Some(d) = max_position_difference(&s, 200) else { return };
+    let Some(d) = max_position_difference(&s, 200) else {
+        return;
+    };
     eprintln!("200 steps of the pour: largest position difference {d:e} m");
     assert!(d <= 1e-4 * mean_radius(&s), "{d:e} m");
 }
@@ -184,17 +225,78 @@ fn two_hundred_steps_of_the_pour_match_within_1e4_of_the_mean_radius() {
 #[test]
 fn impacts_match_hertz_on_the_gpu() {
     let elastic = common::load(&common::reference_scenario("collision-pair-elastic"));
-    let Some(record) = common::run_gpu(&elastic) else { return };
+    let Some(record) = common::run_gpu(&elastic) else {
+        return;
+    };
     common::impact::check_elastic_pair(&elastic, &record);
     common::impact::check_elastic_wall(&elastic, &record);
     let damped = common::load(&common::reference_scenario("collision-pair"));
     common::impact::check_damped(&damped, &common::run_gpu(&damped).unwrap());
 }
 
+/// The relaxation model on the GPU, as its CPU test: the head-on approach
+/// is absorbed, momentum is conserved, the overlaps are removed. f32 offsets
+/// resolve ε × cell ≈ 5e-10 m, and velocities are position differences over
+/// dt = 5e-7 s: a residual speed of a few such steps per dt (~1e-3 m/s)
+/// survives the impact and moves a sphere for the rest of the run. So
+/// velocities are checked to 8 steps per dt, overlaps to 4 steps, and
+/// positions to 4 steps plus that residual speed over the run.
+#[test]
+fn relaxation_absorbs_the_approach_on_the_gpu() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = common::variant(
+        "collision-pair",
+        dir.path(),
+        &[(
+            "kind = \"hertz-mindlin\"",
+            "kind = \"relaxation\"\niterations = 8\nrelaxation_factor = 1.0",
+        )],
+    );
+    let s = common::load(&path);
+    let Some(record) = common::run_gpu(&s) else {
+        return;
+    };
+    let resolution = f32::EPSILON as f64 * 2.0 * s.max_radius_m();
+    let (overlap_tol, velocity_tol) = (4.0 * resolution, 8.0 * resolution / s.run.dt_s);
+    let position_tol = overlap_tol + velocity_tol * s.duration_s();
+    let v = |id| common::final_velocity(&record, id);
+    assert!(
+        (v(0) + v(1)).norm() < velocity_tol,
+        "momentum {:?}",
+        v(0) + v(1)
+    );
+    for id in 0..3 {
+        assert!(
+            v(id).norm() < velocity_tol,
+            "sphere {id} still moves: {:?}",
+            v(id)
+        );
+    }
+    let last = record.samples.last().unwrap();
+    // δ = (δ/R*) R*, with R* at most the radius (2 mm, a wall contact).
+    assert!(
+        last.overlap_max_rel * 0.002 < overlap_tol,
+        "overlap {}",
+        last.overlap_max_rel
+    );
+    let x = |id: usize| record.final_state.spheres[id].1.position_m;
+    assert!(
+        ((x(0) - x(1)).norm() - 0.004).abs() < position_tol,
+        "the pair is left touching: distance {:e}",
+        (x(0) - x(1)).norm()
+    );
+    assert!(
+        (x(2).z - 0.002).abs() < position_tol,
+        "the sphere rests on the floor"
+    );
+}
+
 #[test]
 fn energy_elastic_drift_in_f32_is_small() {
     let s = common::load(&common::reference_scenario("energy-elastic"));
-    let Some(record) = common::run_gpu(&s) else { return };
+    let Some(record) = common::run_gpu(&s) else {
+        return;
+    };
     let e0 = record.samples[0].total_energy_j();
     let drift = record
         .samples
@@ -219,6 +321,9 @@ fn gpu_engine_without_an_adapter_says_how_to_get_one() {
         .unwrap();
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert_eq!(output.status.code(), Some(2), "{stderr}");
-    assert!(stderr.contains("lavapipe") && stderr.contains("--engine cpu"), "{stderr}");
+    assert!(
+        stderr.contains("lavapipe") && stderr.contains("--engine cpu"),
+        "{stderr}"
+    );
     assert!(!out.exists());
 }

@@ -59,10 +59,10 @@ const GAUSS_NODES: [f64; 10] = [
     0.227_785_851_141_645_08,
     0.373_706_088_715_419_56,
     0.510_867_001_950_827_1,
-    0.636_053_680_726_515_0,
+    0.636_053_680_726_515,
     0.746_331_906_460_150_8,
     0.839_116_971_822_218_8,
-    0.912_234_428_251_325_9,
+    0.912_234_428_251_326,
     0.963_971_927_277_913_8,
     0.993_128_599_185_094_9,
 ];
@@ -120,7 +120,11 @@ pub fn sphere_box_volume(c: &Vec3, r: f64, lo: &Vec3, hi: &Vec3) -> f64 {
 }
 
 /// Solid volume fraction inside the box [lo, hi].
-pub fn packing_fraction<'a>(spheres: impl IntoIterator<Item = (&'a Vec3, f64)>, lo: &Vec3, hi: &Vec3) -> f64 {
+pub fn packing_fraction<'a>(
+    spheres: impl IntoIterator<Item = (&'a Vec3, f64)>,
+    lo: &Vec3,
+    hi: &Vec3,
+) -> f64 {
     let solid: f64 = spheres
         .into_iter()
         .map(|(c, r)| sphere_box_volume(c, r, lo, hi))
@@ -156,7 +160,9 @@ mod tests {
     fn sphere_volumes_cut_by_planes() {
         let c = Vec3::zeros();
         let big = 10.0;
-        let v = |lo: [f64; 3], hi: [f64; 3]| sphere_box_volume(&c, 1.0, &Vec3::from(lo), &Vec3::from(hi));
+        let v = |lo: [f64; 3], hi: [f64; 3]| {
+            sphere_box_volume(&c, 1.0, &Vec3::from(lo), &Vec3::from(hi))
+        };
         let ball = 4.0 / 3.0 * PI;
         assert!(relative(v([-big; 3], [big; 3]), ball) < 1e-14);
         assert!(relative(v([-big, -big, 0.0], [big; 3]), ball / 2.0) < 1e-12);
@@ -177,7 +183,11 @@ mod tests {
         let n = 2_000_000;
         let mut inside = 0;
         for _ in 0..n {
-            let p = Vec3::new(rng.uniform_in(-1.0, 1.0), rng.uniform_in(-1.0, 1.0), rng.uniform_in(-1.0, 1.0));
+            let p = Vec3::new(
+                rng.uniform_in(-1.0, 1.0),
+                rng.uniform_in(-1.0, 1.0),
+                rng.uniform_in(-1.0, 1.0),
+            );
             let x = c + p;
             if p.norm_squared() <= 1.0 && (0..3).all(|a| x[a] >= lo[a] && x[a] <= hi[a]) {
                 inside += 1;
@@ -187,6 +197,9 @@ mod tests {
         // Binomial standard error of the estimate, about 1.3e-3 here.
         let p = inside as f64 / n as f64;
         let sigma = 8.0 * (p * (1.0 - p) / n as f64).sqrt();
-        assert!((estimate - exact).abs() < 4.0 * sigma, "exact {exact}, Monte Carlo {estimate} ± {sigma}");
+        assert!(
+            (estimate - exact).abs() < 4.0 * sigma,
+            "exact {exact}, Monte Carlo {estimate} ± {sigma}"
+        );
     }
 }

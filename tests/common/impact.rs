@@ -83,7 +83,6 @@ pub fn within(measured: f64, expected: f64, relative: f64, what: &str) {
     assert!(error <= relative, "{what}: measured {measured:e}, theory {expected:e}, relative error {error:.2e} > {relative:e}");
 }
 
-
 /// The e = 1 pair against Hertz: contact time and peak overlap within
 /// 0.5 %, rebound speed within 1e-3.
 pub fn check_elastic_pair(s: &Scenario, record: &RunRecord) {
@@ -91,8 +90,18 @@ pub fn check_elastic_pair(s: &Scenario, record: &RunRecord) {
     let r = s.spheres[0].radius_m;
     let theory = hertz(mass / 2.0, r / 2.0, e_star, 1.0);
     let measured = impact(&overlaps(record, pair_overlap, &[0, 1]));
-    within(measured.contact_time_s, theory.contact_time_s, 5e-3, "pair contact time");
-    within(measured.peak_overlap_m, theory.peak_overlap_m, 5e-3, "pair peak overlap");
+    within(
+        measured.contact_time_s,
+        theory.contact_time_s,
+        5e-3,
+        "pair contact time",
+    );
+    within(
+        measured.peak_overlap_m,
+        theory.peak_overlap_m,
+        5e-3,
+        "pair peak overlap",
+    );
     let rebound = super::final_velocity(record, 1).x - super::final_velocity(record, 0).x;
     within(rebound, 1.0, 1e-3, "pair restitution (e = 1)");
 }
@@ -103,9 +112,24 @@ pub fn check_elastic_wall(s: &Scenario, record: &RunRecord) {
     let (e_star, mass) = material(s);
     let theory = hertz(mass, s.spheres[2].radius_m, e_star, 1.0);
     let measured = impact(&overlaps(record, wall_overlap, &[2]));
-    within(measured.contact_time_s, theory.contact_time_s, 5e-3, "wall contact time");
-    within(measured.peak_overlap_m, theory.peak_overlap_m, 5e-3, "wall peak overlap");
-    within(super::final_velocity(record, 2).z, 1.0, 1e-3, "wall restitution (e = 1)");
+    within(
+        measured.contact_time_s,
+        theory.contact_time_s,
+        5e-3,
+        "wall contact time",
+    );
+    within(
+        measured.peak_overlap_m,
+        theory.peak_overlap_m,
+        5e-3,
+        "wall peak overlap",
+    );
+    within(
+        super::final_velocity(record, 2).z,
+        1.0,
+        1e-3,
+        "wall restitution (e = 1)",
+    );
 }
 
 /// The e = 0.5 impacts: both contacts end within the run, restitution

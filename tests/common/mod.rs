@@ -93,7 +93,6 @@ pub fn overlapping_cloud(dir: &Path) -> Scenario {
     load(&path)
 }
 
-
 /// A GPU device, or `None` (the test then skips) when there is none; with
 /// TALUS_REQUIRE_GPU=1 (as scripts/test sets) a missing adapter fails.
 pub fn gpu() -> Option<talus::engine::gpu::context::GpuContext> {

@@ -126,6 +126,27 @@ pub fn bytes_per_sphere(slots: usize, walls: usize) -> (u64, u64) {
 }
 
 impl GpuData {
+    /// Bindings 0–4 of every kernel that reads sphere state: parameters,
+    /// offset + radius, velocity + inverse mass, angular velocity + inverse
+    /// inertia, home cell + status.
+    pub fn sphere_bindings(&self) -> Vec<&wgpu::Buffer> {
+        let s = &self.spheres;
+        vec![
+            &self.params,
+            &s.pos_r,
+            &s.vel_im,
+            &s.omega_ii,
+            &s.cell_status,
+        ]
+    }
+
+    /// `sphere_bindings` followed by a kernel's own buffers.
+    pub fn bindings<'a>(&'a self, own: &[&'a wgpu::Buffer]) -> Vec<&'a wgpu::Buffer> {
+        let mut all = self.sphere_bindings();
+        all.extend_from_slice(own);
+        all
+    }
+
     pub fn new(
         ctx: &GpuContext,
         scenario: &Scenario,

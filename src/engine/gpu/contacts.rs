@@ -25,16 +25,11 @@ impl WgContacts {
             ],
         )?;
         let sorted = (data.grid.kind == GridKind::Sorted) as u32 as f64;
-        let (s, l, h, g) = (&data.spheres, &data.loads, &data.history, &data.grid);
+        let (l, h, g) = (&data.loads, &data.history, &data.grid);
         let bind = |k: usize| {
             family.bind(
                 &ctx.device,
-                &[
-                    &data.params,
-                    &s.pos_r,
-                    &s.vel_im,
-                    &s.omega_ii,
-                    &s.cell_status,
+                &data.bindings(&[
                     &g.a,
                     &g.b,
                     &data.walls,
@@ -46,7 +41,7 @@ impl WgContacts {
                     &l.torque_o,
                     &l.counts,
                     &l.overflow,
-                ],
+                ]),
             )
         };
         Ok(WgContacts {

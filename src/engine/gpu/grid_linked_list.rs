@@ -26,12 +26,7 @@ impl WgLinkedList {
             insert: family.pipeline(&ctx.device, "insert", &[])?,
             bind_group: family.bind(
                 &ctx.device,
-                &[
-                    &data.params,
-                    &s.cell_status,
-                    &data.grid.a,
-                    &data.grid.b,
-                ],
+                &[&data.params, &s.cell_status, &data.grid.a, &data.grid.b],
             ),
         })
     }

@@ -19,21 +19,12 @@ impl WgIntegrate {
             include_str!("../../../shaders/integrate.wgsl"),
             &[Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite, Read, Read],
         )?;
-        let s = &data.spheres;
         Ok(WgIntegrate {
             first_half: family.pipeline(&ctx.device, "first_half", &[])?,
             second_half: family.pipeline(&ctx.device, "second_half", &[])?,
             bind_group: family.bind(
                 &ctx.device,
-                &[
-                    &data.params,
-                    &s.pos_r,
-                    &s.vel_im,
-                    &s.omega_ii,
-                    &s.cell_status,
-                    &data.loads.force_e,
-                    &data.loads.torque_o,
-                ],
+                &data.bindings(&[&data.loads.force_e, &data.loads.torque_o]),
             ),
         })
     }

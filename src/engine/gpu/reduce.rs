@@ -41,22 +41,12 @@ impl WgReduce {
         )?;
         let n_blocks = n.div_ceil(BLOCK);
         let partials = zeroed(ctx, "partials", 48 * n_blocks as u64);
-        let (s, l) = (&data.spheres, &data.loads);
+        let l = &data.loads;
         Ok(WgReduce {
             reduce: family.pipeline(&ctx.device, "reduce", &[])?,
             bind_group: family.bind(
                 &ctx.device,
-                &[
-                    &data.params,
-                    &s.pos_r,
-                    &s.vel_im,
-                    &s.omega_ii,
-                    &s.cell_status,
-                    &l.force_e,
-                    &l.torque_o,
-                    &l.counts,
-                    &partials,
-                ],
+                &data.bindings(&[&l.force_e, &l.torque_o, &l.counts, &partials]),
             ),
             partials,
             n_blocks,

@@ -39,12 +39,7 @@ impl WgRelaxation {
             finish: pipeline("finish")?,
             bind_group: family.bind(
                 &ctx.device,
-                &[
-                    &data.params,
-                    &s.pos_r,
-                    &s.vel_im,
-                    &s.omega_ii,
-                    &s.cell_status,
+                &data.bindings(&[
                     &data.grid.a,
                     &data.grid.b,
                     &data.walls,
@@ -52,7 +47,7 @@ impl WgRelaxation {
                     &s.correction,
                     &data.loads.torque_o,
                     &data.loads.counts,
-                ],
+                ]),
             ),
         })
     }
