@@ -327,3 +327,71 @@ fn gpu_engine_without_an_adapter_says_how_to_get_one() {
     );
     assert!(!out.exists());
 }
+
+#[test]
+fn a_scenario_too_large_for_the_device_says_how_many_spheres_fit() {
+    let Some(ctx) = common::gpu() else { return };
+    // The tangential history is the largest buffer: 16 bytes per slot, one
+    // slot per contact and per wall, for every sphere.
+    let slots = 10_000;
+    let dir = tempfile::tempdir().unwrap();
+    let path = common::variant(
+        "packing-poly",
+        dir.path(),
+        &[(
+            "[run]\n",
+            &format!("[run]\nmax_contacts_per_particle = {slots}\n"),
+        )],
+    );
+    let s = common::load(&path);
+    let limit = ctx
+        .limits
+        .max_storage_buffer_binding_size
+        .min(ctx.limits.max_buffer_size);
+    let per_sphere = 16 * (slots + s.walls.len()) as u64;
+    if per_sphere * 2000 <= limit {
+        eprintln!("skipped: this device holds {} bytes in one buffer", limit);
+        return;
+    }
+    let Err(err) = talus::engine::gpu::GpuEngine::new(ctx, &s) else {
+        panic!("a scenario larger than the device was accepted");
+    };
+    let message = err.to_string();
+    assert!(
+        message.contains(&format!("at most {} spheres fit", limit / per_sphere)),
+        "{message}"
+    );
+}
+
+#[test]
+fn contact_slot_overflow_stops_the_run_with_the_number_needed() {
+    let dir = tempfile::tempdir().unwrap();
+    let cloud = common::overlapping_cloud(dir.path());
+    let mut s = cloud.clone();
+    s.run.max_contacts_per_particle = 2;
+    let Err(needed) = CpuEngine::new(&s) else {
+        panic!("the CPU engine accepted too few slots");
+    };
+    let needed = needed.to_string();
+    assert!(
+        needed.contains("raise run.max_contacts_per_particle to at least"),
+        "{needed}"
+    );
+    let Some(mut gpu) = common::gpu_engine(&s) else {
+        return;
+    };
+    let err = gpu
+        .sample()
+        .expect_err("the GPU engine reports it at the first sample")
+        .to_string();
+    assert!(err.contains("more than the 2 history slots"), "{err}");
+    // Both engines name the same requirement: the most contacts of any sphere.
+    let most = |m: &str| {
+        m.rsplit("at least ")
+            .next()
+            .unwrap()
+            .trim_end_matches(')')
+            .to_string()
+    };
+    assert_eq!(most(&err), most(&needed));
+}

@@ -229,7 +229,15 @@ impl CpuEngine {
                     let needed = sphere_load(&ctx, i, load, partners, shear, wall_shear);
                     (needed > capacity).then_some((i, needed))
                 })
-                .reduce(|| None, |a, b| a.or(b))
+                // The sphere with the most contacts (the lowest id of a tie):
+                // the same whatever the thread count.
+                .reduce(
+                    || None,
+                    |a, b| match (a, b) {
+                        (Some(x), Some(y)) => Some(if y.1 > x.1 { y } else { x }),
+                        (x, y) => x.or(y),
+                    },
+                )
         };
         self.loads = loads;
         self.next_history = next;
@@ -238,7 +246,7 @@ impl CpuEngine {
             return Err(Error::Simulation {
                 time_s: self.time_s(),
                 message: format!(
-                    "sphere {i} has {needed} contacts, more than the {capacity} history slots"
+                    "up to {needed} contacts on one sphere (sphere {i}), more than the {capacity} history slots"
                 ),
                 fix: format!("raise run.max_contacts_per_particle to at least {needed}"),
             });

@@ -330,8 +330,8 @@ impl Engine for GpuEngine {
             return Err(Error::Simulation {
                 time_s: self.time_s(),
                 message: format!(
-                    "sphere {} has {} contacts, more than the {slots} history slots",
-                    overflow[1], overflow[0]
+                    "up to {} contacts on one sphere (sphere {} among those over), more than the {slots} history slots",
+                    overflow[0], overflow[1]
                 ),
                 fix: format!(
                     "raise run.max_contacts_per_particle to at least {}",
