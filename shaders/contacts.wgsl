@@ -10,7 +10,8 @@
 @group(0) @binding(2) var<storage, read> vel_im: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> omega_ii: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read> cell_status: array<vec4<i32>>;
-// Linked list: cell heads and next pointers. Sorted: cell starts and order.
+// Linked list: cell heads and next pointers. Sorted: cell starts (the
+// spheres are reordered by cell, so a cell is a range of slots) and order.
 @group(0) @binding(5) var<storage, read> grid_a: array<u32>;
 @group(0) @binding(6) var<storage, read> grid_b: array<u32>;
 @group(0) @binding(7) var<storage, read> walls: array<Wall>;
@@ -98,7 +99,7 @@ fn record_contact(i: u32, j: u32, n: ptr<function, u32>) {
 fn visit_cell(i: u32, cell: u32, n: ptr<function, u32>) {
     if (GRID_SORTED) {
         for (var k = grid_a[cell]; k < grid_a[cell + 1u]; k++) {
-            record_contact(i, grid_b[k], n);
+            record_contact(i, k, n);
         }
     } else {
         var j = grid_a[cell];

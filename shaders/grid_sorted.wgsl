@@ -1,7 +1,10 @@
 // Counting sort of spheres by cell: histogram into cell_start[c] (atomic),
 // exclusive prefix sum (prefix_sum.wgsl) turns counts into offsets, then
-// scatter through a copy of the offsets (cursor). Mirrors engine/cpu/grid.rs;
-// the order within a cell depends on thread timing, the set does not.
+// scatter through a copy of the offsets (`init_cursor`, `cursor`); then
+// reorder.wgsl moves the sphere data into that order. Removed spheres go to
+// an extra bin after the last cell, so `order` covers every slot. Mirrors
+// engine/cpu/grid.rs; the order within a cell depends on thread timing, the
+// set does not.
 
 @group(0) @binding(0) var<storage, read> params: Params;
 @group(0) @binding(1) var<storage, read> cell_status: array<vec4<i32>>;
@@ -12,24 +15,32 @@
 @compute @workgroup_size(64)
 fn clear_counts(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let c = thread_index(gid, groups);
-    if (c <= params.grid_dims.w) {
+    if (c <= params.grid_dims.w + 1u) {
         atomicStore(&cell_start[c], 0u);
     }
+}
+
+// The bin of slot i: its cell, or the extra bin of removed spheres.
+fn bin(i: u32) -> u32 {
+    if (cell_status[i].w != ACTIVE) {
+        return params.grid_dims.w;
+    }
+    return grid_cell(params, cell_status[i].xyz);
 }
 
 @compute @workgroup_size(64)
 fn histogram(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if (i >= params.sizes.x || cell_status[i].w != ACTIVE) {
+    if (i >= params.sizes.x) {
         return;
     }
-    atomicAdd(&cell_start[grid_cell(params, cell_status[i].xyz)], 1u);
+    atomicAdd(&cell_start[bin(i)], 1u);
 }
 
 @compute @workgroup_size(64)
 fn init_cursor(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let c = thread_index(gid, groups);
-    if (c < params.grid_dims.w) {
+    if (c <= params.grid_dims.w) {
         atomicStore(&cursor[c], atomicLoad(&cell_start[c]));
     }
 }
@@ -37,8 +48,8 @@ fn init_cursor(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
 @compute @workgroup_size(64)
 fn scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if (i >= params.sizes.x || cell_status[i].w != ACTIVE) {
+    if (i >= params.sizes.x) {
         return;
     }
-    order[atomicAdd(&cursor[grid_cell(params, cell_status[i].xyz)], 1u)] = i;
+    order[atomicAdd(&cursor[bin(i)], 1u)] = i;
 }

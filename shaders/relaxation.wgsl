@@ -9,6 +9,7 @@
 @group(0) @binding(2) var<storage, read_write> vel_im: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> omega_ii: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read_write> cell_status: array<vec4<i32>>;
+// As in contacts.wgsl.
 @group(0) @binding(5) var<storage, read> grid_a: array<u32>;
 @group(0) @binding(6) var<storage, read> grid_b: array<u32>;
 @group(0) @binding(7) var<storage, read> walls: array<Wall>;
@@ -80,7 +81,7 @@ fn visit(i: u32, j: u32, acc: ptr<function, Overlaps>) {
 fn visit_cell(i: u32, cell: u32, acc: ptr<function, Overlaps>) {
     if (GRID_SORTED) {
         for (var k = grid_a[cell]; k < grid_a[cell + 1u]; k++) {
-            visit(i, grid_b[k], acc);
+            visit(i, k, acc);
         }
     } else {
         var j = grid_a[cell];

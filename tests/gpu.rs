@@ -177,6 +177,59 @@ fn forces_on_an_overlapping_cloud_match_within_f32_round_off() {
     eprintln!("largest force error: {worst:.3} of its f32 bound");
 }
 
+/// After one step, the tangential history (built in that step, then moved
+/// between slots by the sorted grid's reorder) names the same partners as
+/// the CPU engine's, with the same spring displacements. The displacement
+/// is dt times the relative tangential velocity, which after the first half
+/// kick is dt/2 times the accelerations: each sphere's velocity is off by at
+/// most dt/2 × (its force bound)/m, so the displacement by dt times the sum
+/// of both spheres' bounds, plus f32 round-off of the displacement itself.
+#[test]
+fn tangential_history_after_a_step_matches_with_either_grid() {
+    let dir = tempfile::tempdir().unwrap();
+    let cloud = common::overlapping_cloud(dir.path());
+    let bounds = force_bounds(&cloud);
+    let dt = cloud.run.dt_s;
+    let mass = |k: usize| {
+        sphere_mass_kg(
+            cloud.spheres[k].radius_m,
+            cloud.particle_material.density_kg_m3,
+        )
+    };
+    for grid in [GridKind::LinkedList, GridKind::Sorted] {
+        let s = with_grid(&cloud, grid);
+        let Some(mut gpu) = common::gpu_engine(&s) else {
+            return;
+        };
+        let mut cpu = CpuEngine::new(&s).unwrap();
+        gpu.step().unwrap();
+        cpu.step().unwrap();
+        let (g, c) = (gpu.history_by_id().unwrap(), cpu.history_by_id());
+        let mut compared = 0;
+        for i in 0..s.spheres.len() {
+            let partners = |row: &Vec<(u32, Vec3)>| row.iter().map(|(p, _)| *p).collect::<Vec<_>>();
+            assert_eq!(
+                partners(&g[i]),
+                partners(&c[i]),
+                "{} grid, sphere {i}",
+                grid.name()
+            );
+            for ((j, gs), (_, cs)) in g[i].iter().zip(&c[i]) {
+                let j = *j as usize;
+                let velocity_bound = 0.5 * dt * (bounds[i] / mass(i) + bounds[j] / mass(j));
+                let bound = dt * velocity_bound + 8.0 * EPS * cs.norm();
+                assert!(
+                    (gs - cs).norm() <= bound,
+                    "{} grid, contact {i}-{j}: {gs:?} vs {cs:?}, bound {bound:e}",
+                    grid.name()
+                );
+                compared += 1;
+            }
+        }
+        assert!(compared > 2000, "{compared} contacts compared");
+    }
+}
+
 fn max_position_difference(s: &Scenario, steps: u64) -> Option<f64> {
     let mut gpu = common::gpu_engine(s)?;
     let mut cpu = CpuEngine::new(s).unwrap();

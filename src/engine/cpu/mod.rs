@@ -452,6 +452,25 @@ impl CpuEngine {
         self.grid.cell_contents()
     }
 
+    /// Each sphere's contact partners and tangential displacements, sorted
+    /// by partner (for tests of the GPU twin).
+    pub fn history_by_id(&self) -> Vec<Vec<(u32, Vec3)>> {
+        let cap = self.history.capacity;
+        (0..self.spheres.active.len())
+            .map(|i| {
+                let slots = i * cap..(i + 1) * cap;
+                let mut row: Vec<(u32, Vec3)> = self.history.partners[slots.clone()]
+                    .iter()
+                    .zip(&self.history.shear_m[slots])
+                    .take_while(|(&p, _)| p != NO_PARTNER)
+                    .map(|(&p, &s)| (p, s))
+                    .collect();
+                row.sort_unstable_by_key(|(p, _)| *p);
+                row
+            })
+            .collect()
+    }
+
     /// Forces on every sphere, in id order (for tests).
     pub fn forces_n(&self) -> Vec<Vec3> {
         self.loads.iter().map(|l| l.force_n).collect()

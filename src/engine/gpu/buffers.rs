@@ -42,6 +42,23 @@ pub struct GpuSpheres {
     pub cell_status: wgpu::Buffer,
     pub previous: wgpu::Buffer,
     pub correction: wgpu::Buffer,
+    /// The scenario id of the sphere in each slot (the sorted grid moves
+    /// spheres between slots).
+    pub id_of: wgpu::Buffer,
+}
+
+/// Where the sorted grid writes the reordered spheres before copying them
+/// back (see reorder.wgsl), and the inverse permutation.
+pub struct SortedCopies {
+    pub pos_r: wgpu::Buffer,
+    pub vel_im: wgpu::Buffer,
+    pub omega_ii: wgpu::Buffer,
+    pub cell_status: wgpu::Buffer,
+    pub previous: wgpu::Buffer,
+    pub id_of: wgpu::Buffer,
+    pub partners: wgpu::Buffer,
+    pub shear: wgpu::Buffer,
+    pub rank: wgpu::Buffer,
 }
 
 /// Per-sphere force (+ elastic energy share), torque (+ largest overlap
@@ -60,13 +77,15 @@ pub struct GpuHistory {
     pub shear: [wgpu::Buffer; 2],
 }
 
-/// Grid buffers: linked list (heads, next) or sorted (cell_start, cursor,
-/// order); `a` and `b` are what the contact kernel reads.
+/// Grid buffers: linked list (heads, next) or sorted (cell_start over the
+/// cells and a bin of removed spheres, cursor, order, and the reorder
+/// copies); `a` and `b` are what the contact kernel reads.
 pub struct GpuGrid {
     pub kind: GridKind,
     pub a: wgpu::Buffer,
     pub b: wgpu::Buffer,
     pub cursor: Option<wgpu::Buffer>,
+    pub copies: Option<SortedCopies>,
 }
 
 pub struct GpuData {
@@ -118,7 +137,7 @@ impl CellFrame {
 pub fn bytes_per_sphere(slots: usize, walls: usize) -> (u64, u64) {
     let shear = 16 * (slots + walls) as u64;
     let partners = 4 * slots as u64;
-    let total = 7 * 16 // spheres
+    let total = 7 * 16 + 4 // spheres
         + 2 * 16 + 8 // loads
         + 2 * (shear + partners)
         + 2 * 4; // grid per sphere
@@ -208,12 +227,24 @@ impl GpuData {
                 a: zeroed(ctx, "heads", 4 * cells),
                 b: zeroed(ctx, "next", 4 * n64),
                 cursor: None,
+                copies: None,
             },
             GridKind::Sorted => GpuGrid {
                 kind: GridKind::Sorted,
-                a: zeroed(ctx, "cell_start", 4 * (cells + 1)),
+                a: zeroed(ctx, "cell_start", 4 * (cells + 2)),
                 b: zeroed(ctx, "order", 4 * n64),
-                cursor: Some(zeroed(ctx, "cursor", 4 * cells)),
+                cursor: Some(zeroed(ctx, "cursor", 4 * (cells + 1))),
+                copies: Some(SortedCopies {
+                    pos_r: zeroed(ctx, "pos_r sorted", 16 * n64),
+                    vel_im: zeroed(ctx, "vel_im sorted", 16 * n64),
+                    omega_ii: zeroed(ctx, "omega_ii sorted", 16 * n64),
+                    cell_status: zeroed(ctx, "cell_status sorted", 16 * n64),
+                    previous: zeroed(ctx, "previous sorted", 16 * n64),
+                    id_of: zeroed(ctx, "id_of sorted", 4 * n64),
+                    partners: zeroed(ctx, "partners sorted", 4 * n64 * slots as u64),
+                    shear: zeroed(ctx, "shear sorted", 16 * n64 * stride),
+                    rank: zeroed(ctx, "rank", 4 * n64),
+                }),
             },
         };
         Ok(GpuData {
@@ -236,6 +267,7 @@ impl GpuData {
                 cell_status: storage(ctx, "cell_status", &cell_status),
                 previous: storage(ctx, "previous", &previous),
                 correction: zeroed(ctx, "correction", 16 * n64),
+                id_of: storage(ctx, "id_of", &(0..n as u32).collect::<Vec<u32>>()),
             },
             loads: GpuLoads {
                 force_e: zeroed(ctx, "force_e", 16 * n64),

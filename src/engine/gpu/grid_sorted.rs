@@ -1,10 +1,13 @@
 //! Host side of shaders/grid_sorted.wgsl: counting sort of spheres by cell
-//! (histogram, exclusive prefix sum, scatter).
+//! (histogram, exclusive prefix sum, scatter), then the reorder of the
+//! sphere data into that order (reorder.rs, reorder_history.rs).
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
 use super::kernel::{dispatch, Binding, KernelFamily};
 use super::prefix_sum::WgPrefixSum;
+use super::reorder::WgReorder;
+use super::reorder_history::WgReorderHistory;
 
 pub struct WgSorted {
     clear_counts: wgpu::ComputePipeline,
@@ -13,6 +16,8 @@ pub struct WgSorted {
     scatter: wgpu::ComputePipeline,
     bind_group: wgpu::BindGroup,
     scan: WgPrefixSum,
+    reorder: WgReorder,
+    reorder_history: WgReorderHistory,
 }
 
 impl WgSorted {
@@ -41,15 +46,29 @@ impl WgSorted {
                     &data.grid.b,
                 ],
             ),
-            scan: WgPrefixSum::new(ctx, &data.grid.a, n_cells + 1)?,
+            // The cells, the bin of removed spheres, and the total.
+            scan: WgPrefixSum::new(ctx, &data.grid.a, n_cells + 2)?,
+            reorder: WgReorder::new(ctx, data)?,
+            reorder_history: WgReorderHistory::new(ctx, data)?,
         })
     }
 
-    pub fn build(&self, pass: &mut wgpu::ComputePass, n_spheres: u32, n_cells: u32) {
-        dispatch(pass, &self.clear_counts, &self.bind_group, n_cells + 1, 64);
+    /// Sorts, then reorders the spheres and history table `history` (the
+    /// one the next force pass reads).
+    pub fn build(
+        &self,
+        pass: &mut wgpu::ComputePass,
+        n_spheres: u32,
+        n_cells: u32,
+        history: usize,
+    ) {
+        dispatch(pass, &self.clear_counts, &self.bind_group, n_cells + 2, 64);
         dispatch(pass, &self.histogram, &self.bind_group, n_spheres, 64);
         self.scan.dispatch(pass);
-        dispatch(pass, &self.init_cursor, &self.bind_group, n_cells, 64);
+        dispatch(pass, &self.init_cursor, &self.bind_group, n_cells + 1, 64);
         dispatch(pass, &self.scatter, &self.bind_group, n_spheres, 64);
+        self.reorder.permute(pass, n_spheres);
+        self.reorder_history.reorder(pass, n_spheres, history);
+        self.reorder.copy_back(pass, n_spheres);
     }
 }

@@ -4,7 +4,9 @@
 //!
 //! One host file per kernel family, paired with `shaders/<name>.wgsl`:
 //! `integrate`, `grid_linked_list`, `grid_sorted` (+ `prefix_sum`),
-//! `contacts`, `relaxation`, `reduce`. Buffers live in `buffers`, the uniform
+//! `contacts`, `relaxation`, `reduce`, and for the sorted grid `reorder` +
+//! `reorder_history` (the spheres move between slots; `id_of` keeps their
+//! scenario ids, and everything read back is put in id order). Buffers live in `buffers`, the uniform
 //! and wall layouts in `params`, device acquisition in `context`.
 
 pub mod buffers;
@@ -18,6 +20,8 @@ pub mod params;
 pub mod prefix_sum;
 pub mod reduce;
 pub mod relaxation;
+pub mod reorder;
+pub mod reorder_history;
 
 use bytemuck::Pod;
 
@@ -118,7 +122,7 @@ impl GpuEngine {
             dt_s: scenario.run.dt_s,
         };
         engine.record(|e, pass| {
-            e.build_grid(pass);
+            e.build_grid(pass, e.history_read);
             match e.model {
                 Model::Dem(_) => e.contacts.compute_loads(pass, e.n, e.history_read),
                 Model::Relaxation { .. } => e.relaxation.corrections(pass, e.n),
@@ -180,28 +184,30 @@ impl GpuEngine {
         match self.model {
             Model::Dem(_) => {
                 self.integrate.first_half(pass, self.n);
-                self.build_grid(pass);
+                self.build_grid(pass, history_read);
                 self.contacts.compute_loads(pass, self.n, history_read);
                 self.integrate.second_half(pass, self.n);
             }
             Model::Relaxation { iterations, .. } => {
                 self.relaxation.predict(pass, self.n);
                 for _ in 0..iterations {
-                    self.build_grid(pass);
+                    self.build_grid(pass, history_read);
                     self.relaxation.corrections(pass, self.n);
                     self.relaxation.apply(pass, self.n);
                 }
                 self.relaxation.finish(pass, self.n);
-                self.build_grid(pass);
+                self.build_grid(pass, history_read);
                 self.relaxation.corrections(pass, self.n);
             }
         }
     }
 
-    fn build_grid(&self, pass: &mut wgpu::ComputePass) {
+    /// Bins the spheres; the sorted grid also reorders them and history
+    /// table `history`.
+    fn build_grid(&self, pass: &mut wgpu::ComputePass, history: usize) {
         match &self.grid {
             GridKernels::LinkedList(g) => g.build(pass, self.n, self.n_cells),
-            GridKernels::Sorted(g) => g.build(pass, self.n, self.n_cells),
+            GridKernels::Sorted(g) => g.build(pass, self.n, self.n_cells, history),
         }
     }
 
@@ -218,24 +224,36 @@ impl GpuEngine {
         (self.step_index + self.unrecorded_steps as u64) as f64 * self.dt_s
     }
 
-    /// Forces on every sphere, in id order (for tests against the CPU engine).
-    pub fn forces_n(&mut self) -> Result<Vec<Vec3>> {
-        let f: Vec<[f32; 4]> = self.read(&self.data.loads.force_e.clone(), self.n as usize)?;
-        Ok(f.iter()
-            .map(|v| Vec3::new(v[0] as f64, v[1] as f64, v[2] as f64))
-            .collect())
+    /// The scenario id of the sphere in each slot.
+    fn ids(&mut self) -> Result<Vec<u32>> {
+        let id_of = self.data.spheres.id_of.clone();
+        self.read(&id_of, self.n as usize)
     }
 
-    /// Sphere–sphere contacts as (i, j), i < j, from the history slots.
+    /// Forces on every sphere, in id order (for tests against the CPU engine).
+    pub fn forces_n(&mut self) -> Result<Vec<Vec3>> {
+        let ids = self.ids()?;
+        let f: Vec<[f32; 4]> = self.read(&self.data.loads.force_e.clone(), self.n as usize)?;
+        let mut forces = vec![Vec3::zeros(); f.len()];
+        for (slot, v) in f.iter().enumerate() {
+            forces[ids[slot] as usize] = Vec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
+        }
+        Ok(forces)
+    }
+
+    /// Sphere–sphere contacts as id pairs (i, j), i < j, from the history
+    /// slots.
     pub fn contact_pairs(&mut self) -> Result<Vec<(usize, usize)>> {
+        let ids = self.ids()?;
         let slots = self.params.sizes[1] as usize;
         let table = self.data.history.partners[self.history_read].clone();
         let partners: Vec<u32> = self.read(&table, self.n as usize * slots)?;
         let mut pairs = Vec::new();
-        for (i, row) in partners.chunks(slots).enumerate() {
-            for &j in row.iter().take_while(|&&p| p != u32::MAX) {
-                if (i as u32) < j {
-                    pairs.push((i, j as usize));
+        for (slot, row) in partners.chunks(slots).enumerate() {
+            for &other in row.iter().take_while(|&&p| p != u32::MAX) {
+                let (i, j) = (ids[slot] as usize, ids[other as usize] as usize);
+                if i < j {
+                    pairs.push((i, j));
                 }
             }
         }
@@ -243,12 +261,44 @@ impl GpuEngine {
         Ok(pairs)
     }
 
+    /// Each sphere's contact partners and tangential displacements by id,
+    /// sorted by partner (for tests against the CPU engine).
+    pub fn history_by_id(&mut self) -> Result<Vec<Vec<(u32, Vec3)>>> {
+        let ids = self.ids()?;
+        let n = self.n as usize;
+        let slots = self.params.sizes[1] as usize;
+        let stride = slots + self.params.sizes[2] as usize;
+        let (partners, shear) = (
+            self.data.history.partners[self.history_read].clone(),
+            self.data.history.shear[self.history_read].clone(),
+        );
+        let partners: Vec<u32> = self.read(&partners, n * slots)?;
+        let shear: Vec<[f32; 4]> = self.read(&shear, n * stride)?;
+        let mut rows = vec![Vec::new(); n];
+        for slot in 0..n {
+            let mut row: Vec<(u32, Vec3)> = (0..slots)
+                .take_while(|&k| partners[slot * slots + k] != u32::MAX)
+                .map(|k| {
+                    let s = shear[slot * stride + k];
+                    (
+                        ids[partners[slot * slots + k] as usize],
+                        Vec3::new(s[0] as f64, s[1] as f64, s[2] as f64),
+                    )
+                })
+                .collect();
+            row.sort_unstable_by_key(|(p, _)| *p);
+            rows[ids[slot] as usize] = row;
+        }
+        Ok(rows)
+    }
+
     /// Sphere ids per cell of the last grid build, each list sorted.
     pub fn cell_contents(&mut self) -> Result<Vec<Vec<u32>>> {
+        let ids = self.ids()?;
         let cells = self.n_cells as usize;
         let n = self.n as usize;
         let (a, b) = (self.data.grid.a.clone(), self.data.grid.b.clone());
-        let mut contents = match self.data.grid.kind {
+        let slots_per_cell: Vec<Vec<u32>> = match self.data.grid.kind {
             GridKind::LinkedList => {
                 let heads: Vec<u32> = self.read(&a, cells)?;
                 let next: Vec<u32> = self.read(&b, n)?;
@@ -263,18 +313,24 @@ impl GpuEngine {
                         }
                         members
                     })
-                    .collect::<Vec<_>>()
+                    .collect()
             }
+            // Reordered: cell c holds the slots cell_start[c]..cell_start[c + 1].
             GridKind::Sorted => {
                 let start: Vec<u32> = self.read(&a, cells + 1)?;
-                let order: Vec<u32> = self.read(&b, n)?;
                 (0..cells)
-                    .map(|c| order[start[c] as usize..start[c + 1] as usize].to_vec())
+                    .map(|c| (start[c]..start[c + 1]).collect())
                     .collect()
             }
         };
-        contents.iter_mut().for_each(|c| c.sort_unstable());
-        Ok(contents)
+        Ok(slots_per_cell
+            .into_iter()
+            .map(|slots| {
+                let mut members: Vec<u32> = slots.iter().map(|&k| ids[k as usize]).collect();
+                members.sort_unstable();
+                members
+            })
+            .collect())
     }
 }
 
@@ -326,12 +382,13 @@ impl Engine for GpuEngine {
         let partials: Vec<reduce::GpuPartial> = cast(&parts[0]);
         let overflow: Vec<u32> = cast(&parts[1]);
         if overflow[0] > 0 {
+            let sphere = self.ids()?[overflow[1] as usize];
             let slots = self.params.sizes[1];
             return Err(Error::Simulation {
                 time_s: self.time_s(),
                 message: format!(
                     "up to {} contacts on one sphere (sphere {} among those over), more than the {slots} history slots",
-                    overflow[0], overflow[1]
+                    overflow[0], sphere
                 ),
                 fix: format!(
                     "raise run.max_contacts_per_particle to at least {}",
@@ -370,26 +427,30 @@ impl Engine for GpuEngine {
             (&s.vel_im, vec4s),
             (&s.omega_ii, vec4s),
             (&s.cell_status, vec4s),
+            (&s.id_of, 4 * n as u64),
         ])?;
         let pos: Vec<[f32; 4]> = cast(&parts[0]);
         let vel: Vec<[f32; 4]> = cast(&parts[1]);
         let omega: Vec<[f32; 4]> = cast(&parts[2]);
         let cell_status: Vec<[i32; 4]> = cast(&parts[3]);
+        let ids: Vec<u32> = cast(&parts[4]);
         let frame = CellFrame::new(&self.params);
         let v3 = |v: &[f32; 4]| Vec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
-        Ok((0..n)
-            .filter(|&i| cell_status[i][3] == 0)
-            .map(|i| {
+        let mut spheres: Vec<(usize, Sphere)> = (0..n)
+            .filter(|&k| cell_status[k][3] == 0)
+            .map(|k| {
                 (
-                    i,
+                    ids[k] as usize,
                     Sphere {
-                        position_m: frame.join(&cell_status[i], &pos[i]),
-                        radius_m: pos[i][3] as f64,
-                        velocity_m_s: v3(&vel[i]),
-                        angular_velocity_rad_s: v3(&omega[i]),
+                        position_m: frame.join(&cell_status[k], &pos[k]),
+                        radius_m: pos[k][3] as f64,
+                        velocity_m_s: v3(&vel[k]),
+                        angular_velocity_rad_s: v3(&omega[k]),
                     },
                 )
             })
-            .collect())
+            .collect();
+        spheres.sort_unstable_by_key(|(id, _)| *id);
+        Ok(spheres)
     }
 }

@@ -1,0 +1,57 @@
+// Reorders the spheres by cell after the counting sort (grid_sorted.wgsl):
+// slot k receives the sphere in order[k], so each cell's spheres (and mostly
+// its neighbours') sit together in memory and the contact kernel reads cell
+// ranges directly. `rank` is the inverse permutation; it renames the contact
+// partners of the tangential history. Each permute kernel writes into the
+// `*_sorted` buffers and each copy_back kernel makes them current. `id_of`
+// travels with the spheres, so they keep their scenario ids.
+// The tangential history is permuted by reorder_history.wgsl (one kernel
+// binds at most 16 buffers).
+
+@group(0) @binding(0) var<storage, read> params: Params;
+@group(0) @binding(1) var<storage, read> order: array<u32>;
+@group(0) @binding(2) var<storage, read_write> rank: array<u32>;
+@group(0) @binding(3) var<storage, read_write> a0: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read_write> a1: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read_write> a2: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read_write> a3: array<vec4<i32>>;
+@group(0) @binding(7) var<storage, read_write> a4: array<vec4<f32>>;
+@group(0) @binding(8) var<storage, read_write> a5: array<u32>;
+@group(0) @binding(9) var<storage, read_write> b0: array<vec4<f32>>;
+@group(0) @binding(10) var<storage, read_write> b1: array<vec4<f32>>;
+@group(0) @binding(11) var<storage, read_write> b2: array<vec4<f32>>;
+@group(0) @binding(12) var<storage, read_write> b3: array<vec4<i32>>;
+@group(0) @binding(13) var<storage, read_write> b4: array<vec4<f32>>;
+@group(0) @binding(14) var<storage, read_write> b5: array<u32>;
+
+// a0..a5: offset + radius, velocity + inverse mass, angular velocity +
+// inverse inertia, home cell + status, previous offset, id; b*: their copies.
+@compute @workgroup_size(64)
+fn permute_state(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let k = thread_index(gid, groups);
+    if (k >= params.sizes.x) {
+        return;
+    }
+    let old = order[k];
+    rank[old] = k;
+    b0[k] = a0[old];
+    b1[k] = a1[old];
+    b2[k] = a2[old];
+    b3[k] = a3[old];
+    b4[k] = a4[old];
+    b5[k] = a5[old];
+}
+
+@compute @workgroup_size(64)
+fn copy_back_state(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let k = thread_index(gid, groups);
+    if (k >= params.sizes.x) {
+        return;
+    }
+    a0[k] = b0[k];
+    a1[k] = b1[k];
+    a2[k] = b2[k];
+    a3[k] = b3[k];
+    a4[k] = b4[k];
+    a5[k] = b5[k];
+}

@@ -1,0 +1,65 @@
+//! Host side of shaders/reorder.wgsl: moves the sphere state into the order
+//! of the counting sort (the sorted grid's last stage).
+
+use super::buffers::GpuData;
+use super::context::{GpuContext, GpuError};
+use super::kernel::{dispatch, Binding, KernelFamily};
+
+pub struct WgReorder {
+    permute_state: wgpu::ComputePipeline,
+    copy_back_state: wgpu::ComputePipeline,
+    bind_group: wgpu::BindGroup,
+}
+
+impl WgReorder {
+    pub fn new(ctx: &GpuContext, data: &GpuData) -> Result<Self, GpuError> {
+        use Binding::*;
+        let mut bindings = vec![Read, Read];
+        bindings.extend([ReadWrite; 13]);
+        let family = KernelFamily::new(
+            &ctx.device,
+            "reorder",
+            include_str!("../../../shaders/reorder.wgsl"),
+            &bindings,
+        )?;
+        let c = data
+            .grid
+            .copies
+            .as_ref()
+            .expect("sorted grid has reorder copies");
+        let s = &data.spheres;
+        Ok(WgReorder {
+            permute_state: family.pipeline(&ctx.device, "permute_state", &[])?,
+            copy_back_state: family.pipeline(&ctx.device, "copy_back_state", &[])?,
+            bind_group: family.bind(
+                &ctx.device,
+                &[
+                    &data.params,
+                    &data.grid.b,
+                    &c.rank,
+                    &s.pos_r,
+                    &s.vel_im,
+                    &s.omega_ii,
+                    &s.cell_status,
+                    &s.previous,
+                    &s.id_of,
+                    &c.pos_r,
+                    &c.vel_im,
+                    &c.omega_ii,
+                    &c.cell_status,
+                    &c.previous,
+                    &c.id_of,
+                ],
+            ),
+        })
+    }
+
+    /// Permutes the state (and fills `rank`, which the history needs).
+    pub fn permute(&self, pass: &mut wgpu::ComputePass, n: u32) {
+        dispatch(pass, &self.permute_state, &self.bind_group, n, 64);
+    }
+
+    pub fn copy_back(&self, pass: &mut wgpu::ComputePass, n: u32) {
+        dispatch(pass, &self.copy_back_state, &self.bind_group, n, 64);
+    }
+}

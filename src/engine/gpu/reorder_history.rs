@@ -1,0 +1,63 @@
+//! Host side of shaders/reorder_history.wgsl: moves the tangential history
+//! into the order of the counting sort, renaming partners; one bind group
+//! per history table.
+
+use super::buffers::GpuData;
+use super::context::{GpuContext, GpuError};
+use super::kernel::{dispatch, Binding, KernelFamily};
+
+pub struct WgReorderHistory {
+    permute_history: wgpu::ComputePipeline,
+    copy_back_history: wgpu::ComputePipeline,
+    /// [k]: reorders history table k.
+    bind_groups: [wgpu::BindGroup; 2],
+}
+
+impl WgReorderHistory {
+    pub fn new(ctx: &GpuContext, data: &GpuData) -> Result<Self, GpuError> {
+        use Binding::*;
+        let family = KernelFamily::new(
+            &ctx.device,
+            "reorder_history",
+            include_str!("../../../shaders/reorder_history.wgsl"),
+            &[Read, Read, Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite],
+        )?;
+        let c = data
+            .grid
+            .copies
+            .as_ref()
+            .expect("sorted grid has reorder copies");
+        let h = &data.history;
+        let bind = |k: usize| {
+            family.bind(
+                &ctx.device,
+                &[
+                    &data.params,
+                    &data.grid.b,
+                    &c.rank,
+                    &h.partners[k],
+                    &h.shear[k],
+                    &c.partners,
+                    &c.shear,
+                ],
+            )
+        };
+        Ok(WgReorderHistory {
+            permute_history: family.pipeline(&ctx.device, "permute_history", &[])?,
+            copy_back_history: family.pipeline(&ctx.device, "copy_back_history", &[])?,
+            bind_groups: [bind(0), bind(1)],
+        })
+    }
+
+    /// Reorders history table `table` (after the state's permute, for `rank`).
+    pub fn reorder(&self, pass: &mut wgpu::ComputePass, n: u32, table: usize) {
+        dispatch(pass, &self.permute_history, &self.bind_groups[table], n, 64);
+        dispatch(
+            pass,
+            &self.copy_back_history,
+            &self.bind_groups[table],
+            n,
+            64,
+        );
+    }
+}
