@@ -6,7 +6,10 @@
 //! CPU and GPU engines' tests.
 
 use talus::engine::driver::RunRecord;
+use talus::metrics::impact::{first_impact, hertz_impact, overlap_history, Impact};
 use talus::scenario::Scenario;
+
+pub use talus::metrics::impact::{floor_overlap as wall_overlap, pair_overlap};
 
 /// Overlap history of one contact, as (t, δ) from the trajectories.
 pub fn overlaps(
@@ -14,60 +17,15 @@ pub fn overlaps(
     overlap: impl Fn(&[&talus::spheres::Sphere]) -> f64,
     ids: &[usize],
 ) -> Vec<(f64, f64)> {
-    let mut by_time: Vec<(f64, Vec<&talus::spheres::Sphere>)> = Vec::new();
-    for p in &record.trajectories {
-        if !ids.contains(&p.id) {
-            continue;
-        }
-        match by_time.last_mut() {
-            Some((t, v)) if *t == p.t_s => v.push(&p.sphere),
-            _ => by_time.push((p.t_s, vec![&p.sphere])),
-        }
-    }
-    by_time.iter().map(|(t, s)| (*t, overlap(s))).collect()
+    overlap_history(&record.trajectories, ids, overlap)
 }
 
-pub struct Impact {
-    pub contact_time_s: f64,
-    pub peak_overlap_m: f64,
-}
-
-/// Contact start and end by linear interpolation of the overlap's zero crossings.
 pub fn impact(series: &[(f64, f64)]) -> Impact {
-    let crossing = |k: usize| {
-        let ((t0, d0), (t1, d1)) = (series[k], series[k + 1]);
-        t0 + (t1 - t0) * d0 / (d0 - d1)
-    };
-    let start = (0..series.len() - 1)
-        .find(|&k| series[k].1 <= 0.0 && series[k + 1].1 > 0.0)
-        .expect("contact starts");
-    let end = (start..series.len() - 1)
-        .find(|&k| series[k].1 > 0.0 && series[k + 1].1 <= 0.0)
-        .expect("contact ends within the run");
-    Impact {
-        contact_time_s: crossing(end) - crossing(start),
-        peak_overlap_m: series.iter().map(|s| s.1).fold(0.0, f64::max),
-    }
+    first_impact(series).expect("a contact starts and ends within the run")
 }
 
-pub struct Theory {
-    pub contact_time_s: f64,
-    pub peak_overlap_m: f64,
-}
-
-pub fn hertz(m_eff: f64, r_eff: f64, e_eff: f64, v: f64) -> Theory {
-    Theory {
-        contact_time_s: 2.868 * (m_eff * m_eff / (r_eff * e_eff * e_eff * v)).powf(0.2),
-        peak_overlap_m: (15.0 * m_eff * v * v / (16.0 * e_eff * r_eff.sqrt())).powf(0.4),
-    }
-}
-
-pub fn pair_overlap(s: &[&talus::spheres::Sphere]) -> f64 {
-    s[0].radius_m + s[1].radius_m - (s[0].position_m - s[1].position_m).norm()
-}
-
-pub fn wall_overlap(s: &[&talus::spheres::Sphere]) -> f64 {
-    s[0].radius_m - s[0].position_m.z
+pub fn hertz(m_eff: f64, r_eff: f64, e_eff: f64, v: f64) -> Impact {
+    hertz_impact(m_eff, r_eff, e_eff, v)
 }
 
 pub fn material(s: &Scenario) -> (f64, f64) {
