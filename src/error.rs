@@ -85,6 +85,13 @@ pub enum Error {
     },
     #[error("GPU engine: {0}")]
     Gpu(String),
+    /// An external program (a reference code) is missing or failed.
+    #[error("{program}: {message} (fix: {fix})")]
+    Tool {
+        program: String,
+        message: String,
+        fix: String,
+    },
     #[error("simulation stopped at t = {time_s:.6} s: {message} (fix: {fix})")]
     Simulation {
         time_s: f64,

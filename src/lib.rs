@@ -7,6 +7,7 @@ pub mod error;
 pub mod metrics;
 pub mod output;
 pub mod physics;
+pub mod refcodes;
 pub mod scenario;
 pub mod spheres;
 

@@ -14,6 +14,7 @@ use talus::engine::gpu::context::GpuContext;
 use talus::engine::gpu::GpuEngine;
 use talus::engine::Engine;
 use talus::output;
+use talus::refcodes::{self, reference as stored, Code};
 use talus::scenario::{GridKind, LoadOptions, Scenario};
 
 #[derive(Parser)]
@@ -50,6 +51,34 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Write a scenario's input for a reference code (LIGGGHTS or YADE).
+    Export {
+        scenario: PathBuf,
+        #[arg(long, value_enum)]
+        to: Code,
+        /// Output folder (created).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Run the reference codes on a case and store their results in
+    /// reference/<case>/<code>/.
+    Reference {
+        /// A case name under reference/ (e.g. collision-pair), a case folder,
+        /// or a scenario file.
+        case: PathBuf,
+        #[arg(long, value_enum, default_value_t = CodeChoice::All)]
+        code: CodeChoice,
+        /// MPI ranks for LIGGGHTS (runs it under mpirun when above 1).
+        #[arg(long, default_value_t = 1)]
+        np: usize,
+    },
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum CodeChoice {
+    Liggghts,
+    Yade,
+    All,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -84,6 +113,8 @@ impl Command {
                 threads,
                 force,
             } => run(&scenario, engine, &out, grid, threads, force),
+            Command::Export { scenario, to, out } => export(&scenario, to, &out),
+            Command::Reference { case, code, np } => reference(&case, code, np),
         }
     }
 }
@@ -177,6 +208,91 @@ fn run(
     bar.finish_and_clear();
     output::write_run(out, &scenario, &record)?;
     summarize(&scenario, &record, out);
+    Ok(())
+}
+
+fn export(path: &Path, to: Code, out: &Path) -> Result<()> {
+    let scenario = load(path, false)?;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    match to {
+        Code::Liggghts => refcodes::liggghts::export(&scenario, out)?,
+        Code::Yade => refcodes::yade::export(&scenario, out)?,
+    }
+    let run = match to {
+        Code::Liggghts => format!("liggghts -in {}", refcodes::liggghts::SCRIPT),
+        Code::Yade => format!(
+            "TALUS_EXPORT_DIR=. yade -n -x -j1 {}",
+            refcodes::yade::SCRIPT
+        ),
+    };
+    println!(
+        "talus export: {} for {} in {} (run there: {run})",
+        scenario.name,
+        to.name(),
+        out.display()
+    );
+    Ok(())
+}
+
+/// A case name, a case folder or a scenario file, as a scenario path.
+fn case_scenario(case: &Path) -> Result<PathBuf> {
+    let candidates = [
+        case.to_path_buf(),
+        case.join("scenario.toml"),
+        Path::new("reference").join(case).join("scenario.toml"),
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("reference")
+            .join(case)
+            .join("scenario.toml"),
+    ];
+    candidates
+        .into_iter()
+        .find(|p| p.is_file())
+        .with_context(|| {
+            format!(
+                "no case `{}`: give a case name under reference/, a case folder or a scenario file",
+                case.display()
+            )
+        })
+}
+
+fn reference(case: &Path, choice: CodeChoice, np: usize) -> Result<()> {
+    let scenario = load(&case_scenario(case)?, false)?;
+    let codes = match choice {
+        CodeChoice::Liggghts => vec![Code::Liggghts],
+        CodeChoice::Yade => vec![Code::Yade],
+        CodeChoice::All => Code::ALL.to_vec(),
+    };
+    // Every binary first, so a missing one stops the job before any run.
+    for &code in &codes {
+        stored::locate(code)?;
+    }
+    for code in codes {
+        let bar = ProgressBar::new(scenario.run.steps).with_style(
+            ProgressStyle::with_template(&format!(
+                "{} {{elapsed_precise}} [{{bar:40}}] {{pos}}/{{len}} steps, eta {{eta}}",
+                code.name()
+            ))
+            .expect("valid template")
+            .progress_chars("=> "),
+        );
+        let (record, meta) =
+            stored::run_and_store(&scenario, code, np, &|step| bar.set_position(step))?;
+        bar.finish_and_clear();
+        let last = record.samples.last().expect("a reference samples its end");
+        println!(
+            "talus reference: {} with {} ({}) in {:.1} s: {} steps, final kinetic energy {:.4e} J, {} contacts, {} spheres; stored in {}",
+            scenario.name,
+            code.name(),
+            meta.version,
+            meta.wall_time_s,
+            meta.steps,
+            last.kinetic_energy_j(),
+            last.n_contacts,
+            last.n_spheres,
+            stored::reference_dir(&scenario, code).display()
+        );
+    }
     Ok(())
 }
 

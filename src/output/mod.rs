@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 use sha2::{Digest, Sha256};
 
-use crate::engine::driver::{RunRecord, Snapshot};
+use crate::engine::driver::{RunRecord, Snapshot, TrajectoryPoint};
 use crate::engine::Sample;
 use crate::error::{Error, Result};
 use crate::scenario::Scenario;
@@ -88,6 +88,27 @@ pub fn write_snapshot(dir: &Path, stem: &str, snapshot: &Snapshot) -> Result<()>
     })
 }
 
+/// `t_s` and the sphere columns, one row per tracked sphere and sample.
+pub fn write_trajectories(path: &Path, points: &[TrajectoryPoint]) -> Result<()> {
+    write_atomically(path, |w| {
+        let mut csv = csv::Writer::from_writer(w);
+        let mut header = vec!["t_s"];
+        header.extend(spheres::HEADER);
+        csv.write_record(&header)?;
+        for p in points {
+            let s = &p.sphere;
+            let (x, v, o) = (s.position_m, s.velocity_m_s, s.angular_velocity_rad_s);
+            let values = [
+                p.t_s, x.x, x.y, x.z, s.radius_m, v.x, v.y, v.z, o.x, o.y, o.z,
+            ];
+            let mut row: Vec<String> = values.iter().map(f64::to_string).collect();
+            row.insert(1, p.id.to_string());
+            csv.write_record(&row)?;
+        }
+        csv.flush()
+    })
+}
+
 /// Provenance of a run, written as run.toml.
 #[derive(Debug, Serialize)]
 pub struct RunMeta {
@@ -120,23 +141,7 @@ pub fn write_run(dir: &Path, scenario: &Scenario, record: &RunRecord) -> Result<
         }
     }
     if !record.trajectories.is_empty() {
-        write_atomically(&dir.join("trajectories.csv"), |w| {
-            let mut csv = csv::Writer::from_writer(w);
-            let mut header = vec!["t_s"];
-            header.extend(spheres::HEADER);
-            csv.write_record(&header)?;
-            for p in &record.trajectories {
-                let s = &p.sphere;
-                let (x, v, o) = (s.position_m, s.velocity_m_s, s.angular_velocity_rad_s);
-                let values = [
-                    p.t_s, x.x, x.y, x.z, s.radius_m, v.x, v.y, v.z, o.x, o.y, o.z,
-                ];
-                let mut row: Vec<String> = values.iter().map(f64::to_string).collect();
-                row.insert(1, p.id.to_string());
-                csv.write_record(&row)?;
-            }
-            csv.flush()
-        })?;
+        write_trajectories(&dir.join("trajectories.csv"), &record.trajectories)?;
     }
     let meta = RunMeta {
         talus_version: env!("CARGO_PKG_VERSION").to_string(),

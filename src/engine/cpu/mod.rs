@@ -168,15 +168,57 @@ impl CpuEngine {
             removed_discharged_kg: 0.0,
             n_lost: 0,
         };
-        // Setup: forces of the initial state, no history advance (as LIGGGHTS).
-        engine
-            .grid
-            .build(&engine.spheres.position_m, &engine.spheres.active);
-        match engine.model {
-            Model::Dem(law) => engine.compute_loads(law, false)?,
-            Model::Relaxation { .. } => engine.tally_overlaps(),
-        }
+        engine.setup_loads()?;
         Ok(engine)
+    }
+
+    /// Setup: forces of the current state, no history advance (as LIGGGHTS).
+    fn setup_loads(&mut self) -> Result<()> {
+        self.grid
+            .build(&self.spheres.position_m, &self.spheres.active);
+        match self.model {
+            Model::Dem(law) => self.compute_loads(law, false),
+            Model::Relaxation { .. } => {
+                self.tally_overlaps();
+                Ok(())
+            }
+        }
+    }
+
+    /// The `series.csv` row of a state another engine dumped (a reference
+    /// code), so that every engine's series comes from this one code. Spheres
+    /// absent from `present` were removed: discharged when the scenario has a
+    /// removal plane, else lost. A dump holds no tangential springs, so
+    /// `e_elastic_j` is the normal spring energy alone; contacts are the
+    /// geometric overlaps of the dumped positions.
+    pub fn sample_of_state(
+        scenario: &Scenario,
+        step: u64,
+        present: &[(usize, Sphere)],
+        walls_enabled: &[bool],
+    ) -> Result<Sample> {
+        let mut setup = scenario.clone();
+        let mut seen = vec![false; setup.spheres.len()];
+        for &(id, sphere) in present {
+            setup.spheres[id] = sphere;
+            seen[id] = true;
+        }
+        for (wall, &enabled) in setup.walls.iter_mut().zip(walls_enabled) {
+            wall.enabled = enabled;
+        }
+        let mut engine = CpuEngine::new(&setup)?;
+        for (i, _) in seen.iter().enumerate().filter(|(_, &seen)| !seen) {
+            engine.spheres.active[i] = false;
+            if engine.discharge.is_some() {
+                engine.removed_discharged_kg += engine.spheres.mass_kg[i];
+            } else {
+                engine.n_lost += 1;
+            }
+        }
+        engine.remove_escaped();
+        engine.setup_loads()?;
+        engine.step_index = step;
+        engine.sample()
     }
 
     /// Bytes the engine holds per sphere, for memory estimates.

@@ -1,0 +1,249 @@
+//! The reference codes, LIGGGHTS and YADE, reached only through files: an
+//! exporter writes each code's input from the scenario (never a hand-kept
+//! copy), the real binary runs it, and a parser turns its state dumps into
+//! talus's own series, final state and trajectories. The series of a
+//! reference is computed from the dumped states by the CPU engine's contact
+//! detection (`CpuEngine::sample_of_state`), so every engine's numbers come
+//! from one code.
+//!
+//! `plan` holds what both exporters share: the atom types of the materials
+//! and the form each wall takes (an axis plane, a cylinder, or a mesh).
+
+pub mod liggghts;
+pub mod mesh;
+pub mod reference;
+pub mod state;
+pub mod yade;
+
+use std::path::Path;
+
+use crate::error::{Error, InputError, Result};
+use crate::physics::material::Material;
+use crate::physics::walls::WallGeometry;
+use crate::physics::Vec3;
+use crate::scenario::{Model, Scenario};
+use mesh::Triangle;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Code {
+    Liggghts,
+    Yade,
+}
+
+impl Code {
+    pub const ALL: [Code; 2] = [Code::Liggghts, Code::Yade];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Code::Liggghts => "liggghts",
+            Code::Yade => "yade",
+        }
+    }
+
+    pub fn binary(self) -> &'static str {
+        self.name()
+    }
+
+    /// The Debian package that provides the binary.
+    pub fn package(self) -> &'static str {
+        self.name()
+    }
+}
+
+/// How one talus wall primitive is written for a reference code.
+#[derive(Debug, Clone, PartialEq)]
+pub enum WallForm {
+    /// The plane `x[axis] = value`, solid from both sides (both codes' plane
+    /// walls are two-sided; talus's half-space differs only for a sphere whose
+    /// centre has crossed the plane, which no standard case comes near).
+    AxisPlane {
+        axis: usize,
+        value_m: f64,
+    },
+    /// An infinite vertical cylinder (it spans the whole domain).
+    ZCylinder {
+        center_xy_m: [f64; 2],
+        radius_m: f64,
+    },
+    Mesh(Vec<Triangle>),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannedWall {
+    /// Index into `Scenario::walls`.
+    pub index: usize,
+    pub name: String,
+    pub form: WallForm,
+    /// 1-based material type (LIGGGHTS atom type; 1 is the spheres').
+    pub material_type: usize,
+    pub enabled_at_start: bool,
+}
+
+/// The switches of one event step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannedEvent {
+    pub step: u64,
+    /// (wall index, enabled).
+    pub switches: Vec<(usize, bool)>,
+}
+
+/// What both exporters write, derived from the scenario.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// Type k + 1 is `materials[k]`; type 1 is the spheres' material.
+    pub materials: Vec<Material>,
+    pub walls: Vec<PlannedWall>,
+    pub events: Vec<PlannedEvent>,
+    /// Steps at which the state is dumped: every sample, the snapshots and
+    /// the end.
+    pub dump_every_steps: u64,
+}
+
+impl Plan {
+    pub fn new(scenario: &Scenario, code: Code) -> Result<Plan> {
+        let refuse = |key: &str, message: String, fix: &str| {
+            Error::Input(InputError::key(&scenario.path, key, message, fix))
+        };
+        if let Model::Relaxation { .. } = scenario.run.model {
+            return Err(refuse(
+                "run.model.kind",
+                format!("{} has no relaxation model to compare with", code.name()),
+                "export a hertz-mindlin or hooke scenario",
+            ));
+        }
+        let every = scenario.output.sample_every_steps;
+        for &s in scenario
+            .output
+            .snapshot_steps
+            .iter()
+            .chain([&scenario.run.steps])
+        {
+            if s % every != 0 {
+                return Err(refuse(
+                    "output.snapshot_times_s",
+                    format!(
+                        "step {s} (a snapshot or the end) is not a multiple of the sample interval ({every} steps); the reference codes dump at a fixed interval"
+                    ),
+                    "make snapshot times and the duration multiples of output.sample_interval_s",
+                ));
+            }
+        }
+        let mut materials = vec![scenario.particle_material.clone()];
+        let mut walls = Vec::new();
+        for (index, wall) in scenario.walls.iter().enumerate() {
+            let material_type = match materials.iter().position(|m| m.name == wall.material.name) {
+                Some(k) => k + 1,
+                None => {
+                    materials.push(wall.material.clone());
+                    materials.len()
+                }
+            };
+            let form = wall_form(scenario, &wall.geometry).ok_or_else(|| {
+                refuse(
+                    &format!("walls (`{}`)", wall.name),
+                    "a plane whose normal is not along x, y or z has no export".to_string(),
+                    "use an axis-aligned plane, or a box",
+                )
+            })?;
+            walls.push(PlannedWall {
+                index,
+                name: wall.name.clone(),
+                form,
+                material_type,
+                enabled_at_start: wall.enabled,
+            });
+        }
+        let mut events: Vec<PlannedEvent> = Vec::new();
+        for e in &scenario.events {
+            let switches = e.wall_indices.iter().map(|&w| (w, e.enabled));
+            match events.last_mut() {
+                Some(last) if last.step == e.step => last.switches.extend(switches),
+                _ => events.push(PlannedEvent {
+                    step: e.step,
+                    switches: switches.collect(),
+                }),
+            }
+        }
+        Ok(Plan {
+            materials,
+            walls,
+            events,
+            dump_every_steps: every,
+        })
+    }
+
+    /// Restitution and friction of a contact between material types `a` and
+    /// `b` (1-based): the wall's rules for a sphere–wall contact, as talus.
+    pub fn pair_rules(&self, a: usize, b: usize) -> (f64, f64) {
+        let rules = &self.materials[a.max(b) - 1];
+        (rules.restitution, rules.friction)
+    }
+}
+
+fn wall_form(scenario: &Scenario, geometry: &WallGeometry) -> Option<WallForm> {
+    let domain = &scenario.domain;
+    Some(match *geometry {
+        WallGeometry::HalfSpace { point_m, normal } => {
+            let axis = (0..3).find(|&a| normal[a].abs() == 1.0)?;
+            WallForm::AxisPlane {
+                axis,
+                value_m: point_m[axis],
+            }
+        }
+        WallGeometry::HoledPlate { center_m, hole } => WallForm::Mesh(mesh::holed_plate(
+            center_m,
+            hole,
+            [domain.min_m.x, domain.min_m.y],
+            [domain.max_m.x, domain.max_m.y],
+        )),
+        WallGeometry::Revolution {
+            center_xy_m,
+            z_bottom_m,
+            radius_bottom_m,
+            z_top_m,
+            radius_top_m,
+        } => {
+            let spans = z_bottom_m <= domain.min_m.z && z_top_m >= domain.max_m.z;
+            if radius_bottom_m == radius_top_m && spans {
+                WallForm::ZCylinder {
+                    center_xy_m,
+                    radius_m: radius_bottom_m,
+                }
+            } else {
+                WallForm::Mesh(mesh::revolution(
+                    center_xy_m,
+                    z_bottom_m,
+                    radius_bottom_m,
+                    z_top_m,
+                    radius_top_m,
+                ))
+            }
+        }
+    })
+}
+
+/// Writes `text` to `dir/name` atomically.
+pub(crate) fn write_text(dir: &Path, name: &str, text: &str) -> Result<()> {
+    crate::output::write_atomically(&dir.join(name), |w| {
+        std::io::Write::write_all(w, text.as_bytes())
+    })
+}
+
+/// A float literal both Python and LIGGGHTS read back exactly.
+pub(crate) fn num(v: f64) -> String {
+    format!("{v:e}")
+}
+
+pub(crate) fn vec_literal(v: &Vec3) -> String {
+    format!("({}, {}, {})", num(v.x), num(v.y), num(v.z))
+}
+
+/// A reference scenario, for the exporters' unit tests.
+#[cfg(test)]
+pub(crate) fn reference_scenario(case: &str) -> Scenario {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("reference")
+        .join(case)
+        .join("scenario.toml");
+    Scenario::load(&path, crate::scenario::LoadOptions::default()).unwrap()
+}

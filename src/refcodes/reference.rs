@@ -1,0 +1,483 @@
+//! Stored references: running a reference code on a scenario
+//! (`talus reference`), the files kept in `reference/<case>/<code>/`, and
+//! reading them back, refusing any that is stale (made from another scenario
+//! or other initial spheres) or malformed.
+//!
+//! Kept files: `series.csv` (talus's columns), `final.csv` (sphere CSV with
+//! ids), `trajectories.csv` when the scenario tracks spheres, `meta.toml`.
+
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use super::{liggghts, state, yade, Code};
+use crate::engine::driver::{RunRecord, Snapshot, TrajectoryPoint};
+use crate::engine::Sample;
+use crate::error::{Error, InputError, Location, Result};
+use crate::output::{self, sha256_hex};
+use crate::physics::Vec3;
+use crate::scenario::Scenario;
+use crate::spheres::{self, Sphere};
+
+/// Provenance of a stored reference (`meta.toml`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceMeta {
+    pub code: String,
+    pub version: String,
+    pub command: String,
+    /// UTC, RFC 3339.
+    pub date: String,
+    pub wall_time_s: f64,
+    pub steps: u64,
+    pub dt_s: f64,
+    pub spheres: usize,
+    pub scenario_sha256: String,
+    pub initial_csv_sha256: String,
+    /// SHA-256 of the two hashes above: what staleness is judged by.
+    pub setup_sha256: String,
+    pub talus_version: String,
+}
+
+/// The fingerprint of a scenario and the spheres it starts from.
+pub fn setup_sha256(scenario: &Scenario) -> (String, String, String) {
+    let initial = sha256_hex(&output::initial_csv_bytes(scenario));
+    let setup = sha256_hex(format!("{}\n{initial}\n", scenario.file_sha256).as_bytes());
+    (scenario.file_sha256.clone(), initial, setup)
+}
+
+/// `reference/<case>/<code>/` for a scenario at `reference/<case>/scenario.toml`.
+pub fn reference_dir(scenario: &Scenario, code: Code) -> PathBuf {
+    scenario
+        .path
+        .parent()
+        .unwrap_or(Path::new("."))
+        .join(code.name())
+}
+
+/// Runs one code on a scenario and stores the result beside the scenario.
+/// The new files replace the old ones only once all are written.
+pub fn run_and_store(
+    scenario: &Scenario,
+    code: Code,
+    np: usize,
+    progress: &dyn Fn(u64),
+) -> Result<(RunRecord, ReferenceMeta)> {
+    let program = locate(code)?;
+    let work = tempfile::Builder::new()
+        .prefix(&format!("talus-{}-", code.name()))
+        .tempdir()
+        .map_err(|e| Error::io(&std::env::temp_dir(), e))?;
+    let dir = work.path();
+    let (mut command, shown) = match code {
+        Code::Liggghts => {
+            liggghts::export(scenario, dir)?;
+            // The command as run; it is shown (and kept in meta.toml) with
+            // programs by name.
+            let mut argv: Vec<String> = Vec::new();
+            // LIGGGHTS prints its errors to a buffered stdout, then aborts
+            // through MPI, which loses the message: line-buffer it.
+            if let Ok(stdbuf) = locate_program("stdbuf", "coreutils") {
+                argv.extend([stdbuf.display().to_string(), "-oL".to_string()]);
+            }
+            if np > 1 {
+                let mpirun = locate_program("mpirun", "openmpi-bin")?;
+                argv.extend([mpirun.display().to_string(), "--allow-run-as-root".into()]);
+                argv.extend(["-np".to_string(), np.to_string()]);
+            }
+            argv.push(program.display().to_string());
+            argv.extend(["-in", liggghts::SCRIPT, "-log", "log.liggghts"].map(String::from));
+            let mut c = Command::new(&argv[0]);
+            c.args(&argv[1..]);
+            let shown = argv
+                .iter()
+                .map(|a| match Path::new(a).file_name() {
+                    Some(name) if a.starts_with('/') => name.to_string_lossy().into_owned(),
+                    _ => a.clone(),
+                })
+                .collect::<Vec<_>>()
+                .join(" ");
+            (c, shown)
+        }
+        Code::Yade => {
+            yade::export(scenario, dir)?;
+            let home = dir.join("home");
+            std::fs::create_dir_all(&home).map_err(|e| Error::io(&home, e))?;
+            let mut c = Command::new(&program);
+            c.args(["-n", "-x", "-j1", yade::SCRIPT])
+                .env("HOME", &home)
+                .env("TALUS_EXPORT_DIR", dir);
+            (c, format!("yade -n -x -j1 {}", yade::SCRIPT))
+        }
+    };
+    let stderr_path = dir.join("stderr.txt");
+    let stderr = std::fs::File::create(&stderr_path).map_err(|e| Error::io(&stderr_path, e))?;
+    let started = Instant::now();
+    let mut child = command
+        .current_dir(dir)
+        .stdout(Stdio::piped())
+        .stderr(stderr)
+        .spawn()
+        .map_err(|e| tool_error(code, format!("cannot start {}: {e}", program.display())))?;
+    let mut tail: Vec<String> = Vec::new();
+    let mut version = String::new();
+    for line in BufReader::new(child.stdout.take().expect("piped")).lines() {
+        let line = line.unwrap_or_default();
+        if let Some(step) = progress_step(code, &line) {
+            progress(step);
+        }
+        if version.is_empty() && line.starts_with("LIGGGHTS (Version") {
+            version = line.trim().to_string();
+        }
+        tail.push(line);
+        if tail.len() > 40 {
+            tail.remove(0);
+        }
+    }
+    let status = child.wait().map_err(|e| tool_error(code, e.to_string()))?;
+    let wall_time_s = started.elapsed().as_secs_f64();
+    let finished =
+        status.success() && (code != Code::Yade || tail.iter().any(|l| l.trim() == "talus-done"));
+    if !finished {
+        let errors = std::fs::read_to_string(&stderr_path).unwrap_or_default();
+        let last_errors: Vec<&str> = errors.lines().rev().take(15).collect();
+        return Err(tool_error(
+            code,
+            format!(
+                "`{shown}` failed ({status}); last output:\n{}\n{}",
+                tail.join("\n"),
+                last_errors.into_iter().rev().collect::<Vec<_>>().join("\n")
+            ),
+        ));
+    }
+    let (dump_file, dumps) = match code {
+        Code::Liggghts => {
+            let file = dir.join(liggghts::DUMP);
+            let text = read(&file)?;
+            let dumps = liggghts::parse_dump(&file, &text, scenario)?;
+            (file, dumps)
+        }
+        Code::Yade => {
+            let file = dir.join(yade::STATES);
+            let text = read(&file)?;
+            let dumps = yade::parse_states(&file, &text, scenario)?;
+            version = yade_version(&program);
+            (file, dumps)
+        }
+    };
+    let device = if np > 1 {
+        format!("{np} MPI ranks")
+    } else {
+        "1 core".to_string()
+    };
+    let record = state::record_from_states(
+        scenario,
+        dumps,
+        &dump_file,
+        code.name(),
+        &device,
+        wall_time_s,
+    )?;
+    let (scenario_sha256, initial_csv_sha256, setup) = setup_sha256(scenario);
+    let meta = ReferenceMeta {
+        code: code.name().to_string(),
+        version,
+        command: shown,
+        date: humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string(),
+        wall_time_s,
+        steps: scenario.run.steps,
+        dt_s: scenario.run.dt_s,
+        spheres: scenario.spheres.len(),
+        scenario_sha256,
+        initial_csv_sha256,
+        setup_sha256: setup,
+        talus_version: env!("CARGO_PKG_VERSION").to_string(),
+    };
+    store(&reference_dir(scenario, code), &record, &meta)?;
+    Ok((record, meta))
+}
+
+fn progress_step(code: Code, line: &str) -> Option<u64> {
+    match code {
+        // Thermo rows: "step atoms ke".
+        Code::Liggghts => {
+            let mut fields = line.split_whitespace();
+            let step = fields.next()?.parse().ok()?;
+            (fields.count() == 2).then_some(step)
+        }
+        Code::Yade => line.strip_prefix("talus-step ")?.trim().parse().ok(),
+    }
+}
+
+fn yade_version(program: &Path) -> String {
+    Command::new(program)
+        .arg("--version")
+        .env("HOME", std::env::temp_dir())
+        .output()
+        .ok()
+        .and_then(|o| {
+            String::from_utf8_lossy(&o.stdout)
+                .lines()
+                .find(|l| l.to_ascii_lowercase().contains("yade"))
+                .map(|l| l.trim().to_string())
+        })
+        .unwrap_or_else(|| "yade (version unknown)".to_string())
+}
+
+fn tool_error(code: Code, message: String) -> Error {
+    Error::Tool {
+        program: code.binary().to_string(),
+        message,
+        fix: format!(
+            "check that `{}` runs; reinstall with `apt-get install -y {}`",
+            code.binary(),
+            code.package()
+        ),
+    }
+}
+
+/// The binary of a reference code on PATH, or an error with the apt-get line.
+pub fn locate(code: Code) -> Result<PathBuf> {
+    locate_program(code.binary(), code.package())
+}
+
+fn locate_program(binary: &str, package: &str) -> Result<PathBuf> {
+    let path = std::env::var_os("PATH").unwrap_or_default();
+    std::env::split_paths(&path)
+        .map(|d| d.join(binary))
+        .find(|p| p.is_file())
+        .ok_or_else(|| Error::Tool {
+            program: binary.to_string(),
+            message: "not found on PATH".to_string(),
+            fix: format!("install it: sudo apt-get install -y {package}"),
+        })
+}
+
+fn read(file: &Path) -> Result<String> {
+    std::fs::read_to_string(file).map_err(|e| Error::io(file, e))
+}
+
+/// Writes the files into `<dir>.partial`, then swaps the folder into place.
+fn store(dir: &Path, record: &RunRecord, meta: &ReferenceMeta) -> Result<()> {
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy())
+        .unwrap_or_default();
+    let staging = dir.with_file_name(format!(".{name}.partial"));
+    let old = dir.with_file_name(format!(".{name}.old"));
+    for d in [&staging, &old] {
+        if d.exists() {
+            std::fs::remove_dir_all(d).map_err(|e| Error::io(d, e))?;
+        }
+    }
+    std::fs::create_dir_all(&staging).map_err(|e| Error::io(&staging, e))?;
+    output::write_series(&staging.join("series.csv"), &record.samples)?;
+    output::write_atomically(&staging.join("final.csv"), |w| {
+        spheres::write_csv(w, &record.final_state.spheres)
+    })?;
+    if !record.trajectories.is_empty() {
+        output::write_trajectories(&staging.join("trajectories.csv"), &record.trajectories)?;
+    }
+    let text = toml::to_string(meta).expect("reference metadata serialises");
+    output::write_atomically(&staging.join("meta.toml"), |w| w.write_all(text.as_bytes()))?;
+    if dir.exists() {
+        std::fs::rename(dir, &old).map_err(|e| Error::io(dir, e))?;
+    }
+    std::fs::rename(&staging, dir).map_err(|e| Error::io(dir, e))?;
+    if old.exists() {
+        std::fs::remove_dir_all(&old).map_err(|e| Error::io(&old, e))?;
+    }
+    Ok(())
+}
+
+/// A stored reference, read back as a run record.
+#[derive(Debug, Clone)]
+pub struct Reference {
+    pub meta: ReferenceMeta,
+    pub record: RunRecord,
+}
+
+/// Reads `reference/<case>/<code>/` for `scenario`. A reference made from
+/// another scenario file or other initial spheres is refused as stale, and
+/// every malformed or truncated file is named with its line.
+pub fn load(scenario: &Scenario, code: Code) -> Result<Reference> {
+    let dir = reference_dir(scenario, code);
+    let meta_file = dir.join("meta.toml");
+    let text = read(&meta_file)?;
+    let meta: ReferenceMeta = toml::from_str(&text).map_err(|e| {
+        let line = e
+            .span()
+            .map_or(0, |s| text[..s.start].matches('\n').count() as u64 + 1);
+        Error::Input(InputError::line(
+            &meta_file,
+            line,
+            e.message().trim().to_string(),
+            "restore the file, or run `talus reference` again",
+        ))
+    })?;
+    let (_, _, setup) = setup_sha256(scenario);
+    if meta.setup_sha256 != setup {
+        return Err(Error::Input(InputError::key(
+            &meta_file,
+            "setup_sha256",
+            format!(
+                "stale: this {} reference was made from another version of {} or other initial spheres",
+                code.name(),
+                scenario.path.display()
+            ),
+            format!(
+                "run `talus reference {} --code {}`",
+                scenario.path.parent().unwrap_or(Path::new(".")).display(),
+                code.name()
+            ),
+        )));
+    }
+    let samples = read_series(&dir.join("series.csv"))?;
+    let final_spheres = read_spheres_with_ids(&dir.join("final.csv"), scenario.spheres.len())?;
+    let trajectory_file = dir.join("trajectories.csv");
+    let trajectories = if trajectory_file.exists() {
+        read_trajectories(&trajectory_file)?
+    } else {
+        Vec::new()
+    };
+    let last_t = samples.last().map_or(0.0, |s| s.t_s);
+    let end_t = scenario.duration_s();
+    if (last_t - end_t).abs() > 0.5 * scenario.run.dt_s {
+        return Err(Error::Input(InputError::new(
+            &dir.join("series.csv"),
+            Location::File,
+            format!("ends at t = {last_t} s, the scenario at {end_t} s"),
+            "the series is truncated: run `talus reference` again",
+        )));
+    }
+    let record = RunRecord {
+        engine: meta.code.clone(),
+        device: meta.command.clone(),
+        samples,
+        snapshots: Vec::new(),
+        final_state: Snapshot {
+            step: meta.steps,
+            t_s: end_t,
+            spheres: final_spheres,
+        },
+        trajectories,
+        steps: meta.steps,
+        wall_time_s: meta.wall_time_s,
+    };
+    Ok(Reference { meta, record })
+}
+
+/// Rows of a CSV with exactly `header`, as numbers, with their line numbers.
+fn numeric_rows(file: &Path, header: &[&str]) -> Result<Vec<(u64, Vec<f64>)>> {
+    let text = read(file)?;
+    let bad = |line: u64, message: String| {
+        Error::Input(InputError::line(
+            file,
+            line,
+            message,
+            "the file is truncated or edited: restore it, or run `talus reference` again",
+        ))
+    };
+    if !text.ends_with('\n') {
+        return Err(bad(
+            text.lines().count() as u64,
+            "the last line is cut off".into(),
+        ));
+    }
+    let mut lines = text.lines().enumerate().map(|(k, l)| (k as u64 + 1, l));
+    let expected = header.join(",");
+    match lines.next() {
+        Some((_, h)) if h == expected => {}
+        Some((k, h)) => return Err(bad(k, format!("header `{h}`, expected `{expected}`"))),
+        None => return Err(bad(1, "the file is empty".into())),
+    }
+    let mut rows = Vec::new();
+    for (k, line) in lines {
+        let fields: Vec<&str> = line.split(',').collect();
+        if fields.len() != header.len() {
+            return Err(bad(
+                k,
+                format!("{} fields, expected {}", fields.len(), header.len()),
+            ));
+        }
+        let mut values = Vec::with_capacity(fields.len());
+        for (f, name) in fields.iter().zip(header) {
+            let v: f64 = f
+                .parse()
+                .ok()
+                .filter(|v: &f64| v.is_finite())
+                .ok_or_else(|| bad(k, format!("column `{name}`: `{f}` is not a finite number")))?;
+            values.push(v);
+        }
+        rows.push((k, values));
+    }
+    if rows.is_empty() {
+        return Err(bad(2, "no rows below the header".into()));
+    }
+    Ok(rows)
+}
+
+pub fn read_series(file: &Path) -> Result<Vec<Sample>> {
+    Ok(numeric_rows(file, &Sample::HEADER)?
+        .into_iter()
+        .map(|(_, v)| Sample {
+            t_s: v[0],
+            ke_trans_j: v[1],
+            ke_rot_j: v[2],
+            pe_grav_j: v[3],
+            e_elastic_j: v[4],
+            n_contacts: v[5] as u64,
+            n_wall_contacts: v[6] as u64,
+            overlap_max_rel: v[7],
+            discharged_kg: v[8],
+            n_spheres: v[9] as u64,
+            n_lost: v[10] as u64,
+        })
+        .collect())
+}
+
+fn sphere_of(v: &[f64]) -> Sphere {
+    Sphere {
+        position_m: Vec3::new(v[0], v[1], v[2]),
+        radius_m: v[3],
+        velocity_m_s: Vec3::new(v[4], v[5], v[6]),
+        angular_velocity_rad_s: Vec3::new(v[7], v[8], v[9]),
+    }
+}
+
+fn id_of(file: &Path, line: u64, v: f64, n: usize) -> Result<usize> {
+    if v.fract() != 0.0 {
+        return Err(Error::Input(InputError::line(
+            file,
+            line,
+            format!("id {v} is not a whole number"),
+            "restore the file, or run `talus reference` again",
+        )));
+    }
+    state::check_id(file, line, v as i64, n)
+}
+
+pub fn read_spheres_with_ids(file: &Path, n: usize) -> Result<Vec<(usize, Sphere)>> {
+    numeric_rows(file, &spheres::HEADER)?
+        .into_iter()
+        .map(|(k, v)| Ok((id_of(file, k, v[0], n)?, sphere_of(&v[1..]))))
+        .collect()
+}
+
+pub fn read_trajectories(file: &Path) -> Result<Vec<TrajectoryPoint>> {
+    let mut header = vec!["t_s"];
+    header.extend(spheres::HEADER);
+    numeric_rows(file, &header)?
+        .into_iter()
+        .map(|(k, v)| {
+            Ok(TrajectoryPoint {
+                t_s: v[0],
+                id: id_of(file, k, v[1], usize::MAX)?,
+                sphere: sphere_of(&v[2..]),
+            })
+        })
+        .collect()
+}
