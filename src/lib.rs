@@ -8,7 +8,9 @@ pub mod metrics;
 pub mod output;
 pub mod physics;
 pub mod refcodes;
+pub mod report;
 pub mod scenario;
 pub mod spheres;
+pub mod validate;
 
 pub use error::{Error, InputError, Result};

@@ -16,6 +16,7 @@ use talus::engine::Engine;
 use talus::output;
 use talus::refcodes::{self, reference as stored, Code};
 use talus::scenario::{GridKind, LoadOptions, Scenario};
+use talus::validate::{self as validation, EngineSetup, Perturbation, Suite};
 
 #[derive(Parser)]
 #[command(name = "talus", version, about = "Granular-physics validation harness")]
@@ -72,6 +73,17 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         np: usize,
     },
+    /// Run the cases, compare every metric with the stored LIGGGHTS and YADE
+    /// references, and exit 1 on a regression (0: all pass, 2: an error).
+    Validate(ValidateArgs),
+    /// Re-render a report folder written by `validate --report`, without
+    /// running anything.
+    Report {
+        dir: PathBuf,
+        /// A history to plot the trends of.
+        #[arg(long)]
+        history: Option<PathBuf>,
+    },
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -93,7 +105,7 @@ enum EngineChoice {
 
 fn main() -> ExitCode {
     match Cli::parse().command.execute() {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::from(2)
@@ -102,7 +114,15 @@ fn main() -> ExitCode {
 }
 
 impl Command {
-    fn execute(self) -> Result<()> {
+    fn execute(self) -> Result<ExitCode> {
+        match self {
+            Command::Validate(args) => validate(args),
+            other => other.execute_plain().map(|()| ExitCode::SUCCESS),
+        }
+    }
+
+    /// The commands that succeed or fail, without a verdict.
+    fn execute_plain(self) -> Result<()> {
         match self {
             Command::Check { scenario, force } => check(&scenario, force),
             Command::Run {
@@ -115,6 +135,8 @@ impl Command {
             } => run(&scenario, engine, &out, grid, threads, force),
             Command::Export { scenario, to, out } => export(&scenario, to, &out),
             Command::Reference { case, code, np } => reference(&case, code, np),
+            Command::Report { dir, history } => report(&dir, history.as_deref()),
+            Command::Validate(_) => unreachable!("validate has a verdict"),
         }
     }
 }
@@ -293,6 +315,156 @@ fn reference(case: &Path, choice: CodeChoice, np: usize) -> Result<()> {
             stored::reference_dir(&scenario, code).display()
         );
     }
+    Ok(())
+}
+
+/// The options of `talus validate`.
+#[derive(clap::Args)]
+struct ValidateArgs {
+    #[arg(long, value_enum, default_value_t = Suite::Ci)]
+    suite: Suite,
+    /// Comma-separated case names (instead of the suite's).
+    #[arg(long, value_delimiter = ',')]
+    cases: Option<Vec<String>>,
+    #[arg(long, value_enum, default_value_t = EngineChoice::Auto)]
+    engine: EngineChoice,
+    /// Write index.html, PNG plots, summary.json and the data here.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// Write a JUnit XML file (one test case per metric).
+    #[arg(long)]
+    junit: Option<PathBuf>,
+    /// Append this run to a CSV history (and plot the trends in the report).
+    #[arg(long)]
+    history: Option<PathBuf>,
+    /// Print the summary as JSON instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// A deliberate fault in talus's run, e.g. friction=0.1 or
+    /// restitution=0.9, to see the gate fail (the references are untouched).
+    #[arg(long)]
+    perturb: Option<Perturbation>,
+    /// The folder of the cases and thresholds.toml (default: reference/).
+    #[arg(long)]
+    references: Option<PathBuf>,
+    /// Worker threads of the CPU engine (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+fn reference_folder(given: Option<PathBuf>) -> PathBuf {
+    given.unwrap_or_else(|| {
+        let here = PathBuf::from("reference");
+        if here.join("thresholds.toml").is_file() {
+            here
+        } else {
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("reference")
+        }
+    })
+}
+
+fn validate(a: ValidateArgs) -> Result<ExitCode> {
+    let engine = match a.engine {
+        EngineChoice::Cpu => EngineSetup::Cpu {
+            threads: a.threads.unwrap_or(0),
+        },
+        EngineChoice::Gpu => {
+            let ctx = GpuContext::new()?;
+            eprintln!("talus: GPU adapter {}", ctx.describe());
+            EngineSetup::Gpu
+        }
+        EngineChoice::Auto => match GpuContext::new() {
+            Ok(ctx) => {
+                eprintln!("talus: GPU adapter {}", ctx.describe());
+                EngineSetup::Gpu
+            }
+            Err(e) => {
+                eprintln!("talus: {e}; using the CPU engine");
+                EngineSetup::Cpu {
+                    threads: a.threads.unwrap_or(0),
+                }
+            }
+        },
+    };
+    if let Some(p) = a.perturb {
+        eprintln!("talus: talus's runs are perturbed ({p:?}); the references are not: this run should fail");
+    }
+    let cases = a
+        .cases
+        .unwrap_or_else(|| a.suite.cases().iter().map(|c| c.to_string()).collect());
+    let references = reference_folder(a.references);
+    let options = validation::Options {
+        reference_dir: std::fs::canonicalize(&references)
+            .with_context(|| format!("no reference folder {}", references.display()))?,
+        cases,
+        engine,
+        perturbation: a.perturb,
+    };
+    let bar = ProgressBar::new(1).with_style(
+        ProgressStyle::with_template("{msg} {elapsed_precise} [{bar:40}] {pos}/{len} steps")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    let (summary, runs) = validation::validate(&options, &|case, step, steps| {
+        bar.set_message(case.to_string());
+        bar.set_length(steps);
+        bar.set_position(step);
+    })?;
+    bar.finish_and_clear();
+    if let Some(file) = &a.history {
+        validation::history::append(file, &summary)?;
+    }
+    if let Some(dir) = &a.report {
+        let history = a
+            .history
+            .as_deref()
+            .map(validation::history::read)
+            .transpose()?;
+        talus::report::write(dir, &summary, &runs, history.as_ref())?;
+    }
+    if let Some(file) = &a.junit {
+        let xml = talus::report::junit::junit_xml(&summary);
+        output::write_atomically(file, |w| std::io::Write::write_all(w, xml.as_bytes()))?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        print!("{}", talus::report::table_text(&summary));
+        let failed = summary
+            .results
+            .iter()
+            .filter(|r| r.verdict == validation::Verdict::Fail)
+            .count();
+        println!(
+            "talus validate: {} on {} [{}], {} cases, {} metrics, {failed} failed, {:.1} s{}",
+            if summary.passed() { "PASS" } else { "FAIL" },
+            summary.engine,
+            summary.device,
+            summary.cases.len(),
+            summary.results.len(),
+            summary.wall_time_s,
+            a.report.as_ref().map_or(String::new(), |d| format!(
+                "; report in {}",
+                d.join("index.html").display()
+            ))
+        );
+    }
+    Ok(if summary.passed() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
+fn report(dir: &Path, history: Option<&Path>) -> Result<()> {
+    let history = history.map(validation::history::read).transpose()?;
+    let summary = talus::report::rerender(dir, history.as_ref())?;
+    println!(
+        "talus report: {} ({} metrics) re-rendered in {}",
+        if summary.passed() { "PASS" } else { "FAIL" },
+        summary.results.len(),
+        dir.join("index.html").display()
+    );
     Ok(())
 }
 

@@ -154,8 +154,13 @@ fn gpu_engine_settles_to_the_cpu_packing_fraction_with_either_grid() {
         );
         fractions.push(phi);
     }
+    // A pour is chaotic and the GPU's atomics make every run a different
+    // realization: over seven runs of this box (CPU, both grids) φ spread
+    // with σ ≈ 0.0021, and two grids once differed by 0.0055. Each grid is
+    // held to the CPU within 0.005 above; their agreement with each other is
+    // judged at 3σ of a difference of two realizations.
     assert!(
-        (fractions[0] - fractions[1]).abs() <= 0.005,
+        (fractions[0] - fractions[1]).abs() <= 3.0 * 0.0021 * 2f64.sqrt(),
         "the two grids: {fractions:?}"
     );
 }

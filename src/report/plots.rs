@@ -1,0 +1,255 @@
+//! PNG plots with plotters: line plots (optionally log y, with a shaded
+//! band) and histograms. Text is drawn with DejaVu Sans from the system
+//! (Debian `fonts-dejavu-core`), registered once.
+
+use std::path::Path;
+use std::sync::OnceLock;
+
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+
+use crate::error::{Error, Result};
+
+const FONT_FILES: [&str; 3] = [
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+];
+
+fn register_font() -> Result<()> {
+    static REGISTERED: OnceLock<std::result::Result<(), String>> = OnceLock::new();
+    REGISTERED
+        .get_or_init(|| {
+            let bytes = FONT_FILES
+                .iter()
+                .find_map(|f| std::fs::read(f).ok())
+                .ok_or("DejaVu Sans not found")?;
+            // plotters keeps a font for the whole process.
+            let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+            plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
+                .map_err(|_| "DejaVu Sans could not be read".to_string())
+        })
+        .clone()
+        .map_err(|message| Error::Tool {
+            program: "talus report".into(),
+            message,
+            fix: "install the font: sudo apt-get install -y fonts-dejavu-core".into(),
+        })
+}
+
+/// The colour of an engine's curves, the same in every plot.
+pub fn colour(engine: &str) -> RGBColor {
+    match engine {
+        "liggghts" => RGBColor(31, 119, 180),
+        "yade" => RGBColor(44, 160, 44),
+        "theory" | "Beverloo" | "Hertz" => RGBColor(0, 0, 0),
+        _ => RGBColor(214, 39, 40),
+    }
+}
+
+pub struct Curve {
+    pub name: String,
+    pub points: Vec<(f64, f64)>,
+}
+
+pub struct LinePlot<'a> {
+    pub title: &'a str,
+    pub x_label: &'a str,
+    pub y_label: &'a str,
+    pub log_y: bool,
+    pub curves: Vec<Curve>,
+    /// A horizontal band (y from, y to), e.g. a threshold's pass region.
+    pub band: Option<(f64, f64)>,
+    /// Draw markers instead of lines (sparse data such as a history).
+    pub markers: bool,
+}
+
+fn plot_error(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::io(path, std::io::Error::other(e.to_string()))
+}
+
+fn padded(lo: f64, hi: f64, log: bool) -> (f64, f64) {
+    if log {
+        let (lo, hi) = (lo.max(f64::MIN_POSITIVE), hi.max(f64::MIN_POSITIVE));
+        if hi <= lo {
+            (lo / 2.0, lo * 2.0)
+        } else {
+            (lo / 1.5, hi * 1.5)
+        }
+    } else if hi <= lo {
+        let d = lo.abs().max(1e-12) * 0.01;
+        (lo - d, hi + d)
+    } else {
+        let d = 0.05 * (hi - lo);
+        (lo - d, hi + d)
+    }
+}
+
+pub fn line_plot(path: &Path, plot: &LinePlot) -> Result<()> {
+    register_font()?;
+    let keep = |y: f64| y.is_finite() && (!plot.log_y || y > 0.0);
+    let points: Vec<(f64, f64)> = plot
+        .curves
+        .iter()
+        .flat_map(|c| c.points.iter().copied())
+        .filter(|p| p.0.is_finite() && keep(p.1))
+        .chain(
+            plot.band
+                .into_iter()
+                .flat_map(|(a, b)| [(f64::NAN, a), (f64::NAN, b)]),
+        )
+        .collect();
+    let xs = points.iter().map(|p| p.0).filter(|x| x.is_finite());
+    let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+        (a.min(x), b.max(x))
+    });
+    let ys = points.iter().map(|p| p.1).filter(|&y| keep(y));
+    let (y0, y1) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
+        (a.min(y), b.max(y))
+    });
+    if !(x0.is_finite() && y0.is_finite()) {
+        return Err(plot_error(
+            path,
+            format!("nothing to plot in `{}`", plot.title),
+        ));
+    }
+    let (x0, x1) = padded(x0, x1, false);
+    let (y0, y1) = padded(y0, y1, plot.log_y);
+    let root = BitMapBackend::new(path, (900, 540)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| plot_error(path, e))?;
+    let mut builder = ChartBuilder::on(&root);
+    builder
+        .caption(plot.title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(48)
+        .y_label_area_size(90);
+    let result = if plot.log_y {
+        let mut chart = builder
+            .build_cartesian_2d(x0..x1, (y0..y1).log_scale())
+            .map_err(|e| plot_error(path, e))?;
+        chart
+            .configure_mesh()
+            .x_desc(plot.x_label)
+            .y_desc(plot.y_label)
+            .y_label_formatter(&|y| format!("{y:.1e}"))
+            .draw()
+            .map_err(|e| plot_error(path, e))?;
+        draw_curves(&mut chart, plot, &keep, (x0, x1))
+    } else {
+        let mut chart = builder
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(|e| plot_error(path, e))?;
+        chart
+            .configure_mesh()
+            .x_desc(plot.x_label)
+            .y_desc(plot.y_label)
+            .y_label_formatter(&|y| format!("{y:.3e}"))
+            .draw()
+            .map_err(|e| plot_error(path, e))?;
+        draw_curves(&mut chart, plot, &keep, (x0, x1))
+    };
+    result.map_err(|e| plot_error(path, e))?;
+    root.present().map_err(|e| plot_error(path, e))
+}
+
+type Chart<'a, Y> =
+    ChartContext<'a, BitMapBackend<'a>, Cartesian2d<plotters::coord::types::RangedCoordf64, Y>>;
+
+fn draw_curves<'a, Y>(
+    chart: &mut Chart<'a, Y>,
+    plot: &LinePlot,
+    keep: &dyn Fn(f64) -> bool,
+    (x0, x1): (f64, f64),
+) -> std::result::Result<(), String>
+where
+    Y: Ranged<ValueType = f64>,
+{
+    if let Some((a, b)) = plot.band {
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(x0, a), (x1, b)],
+                RGBColor(120, 120, 120).mix(0.2).filled(),
+            )))
+            .map_err(|e| e.to_string())?
+            .label("pass band")
+            .legend(|(x, y)| {
+                Rectangle::new(
+                    [(x, y - 5), (x + 20, y + 5)],
+                    RGBColor(120, 120, 120).mix(0.2).filled(),
+                )
+            });
+    }
+    for c in &plot.curves {
+        let colour = colour(&c.name);
+        let points: Vec<(f64, f64)> = c.points.iter().copied().filter(|p| keep(p.1)).collect();
+        let drawn = if plot.markers {
+            chart
+                .draw_series(points.iter().map(|&p| Circle::new(p, 4, colour.filled())))
+                .map_err(|e| e.to_string())?
+        } else {
+            chart
+                .draw_series(LineSeries::new(points, colour.stroke_width(2)))
+                .map_err(|e| e.to_string())?
+        };
+        drawn.label(c.name.as_str()).legend(move |(x, y)| {
+            PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+        });
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(|e| e.to_string())
+}
+
+/// Histograms of several samples on shared bins, as step outlines.
+pub fn histogram(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    samples: &[(String, Vec<f64>)],
+    bins: usize,
+) -> Result<()> {
+    let all = samples.iter().flat_map(|(_, v)| v.iter().copied());
+    let (lo, hi) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+        (a.min(x), b.max(x))
+    });
+    if !lo.is_finite() || hi <= lo {
+        return Err(plot_error(path, format!("nothing to plot in `{title}`")));
+    }
+    let width = (hi - lo) / bins as f64;
+    let curves = samples
+        .iter()
+        .map(|(name, values)| {
+            let mut counts = vec![0usize; bins];
+            for &v in values {
+                counts[(((v - lo) / width) as usize).min(bins - 1)] += 1;
+            }
+            // A step outline: each bin's count held across its width.
+            let mut points = Vec::with_capacity(2 * bins);
+            for (k, &c) in counts.iter().enumerate() {
+                let fraction = c as f64 / values.len().max(1) as f64;
+                points.push((lo + k as f64 * width, fraction));
+                points.push((lo + (k + 1) as f64 * width, fraction));
+            }
+            Curve {
+                name: name.clone(),
+                points,
+            }
+        })
+        .collect();
+    line_plot(
+        path,
+        &LinePlot {
+            title,
+            x_label,
+            y_label: "fraction of contacts",
+            log_y: false,
+            curves,
+            band: None,
+            markers: false,
+        },
+    )
+}

@@ -1,0 +1,176 @@
+//! The metrics a case can be judged by, computed from one engine's run
+//! record (talus's own, or a stored reference read back), the same code for
+//! every engine.
+
+use crate::engine::driver::RunRecord;
+use crate::metrics::bed::{bed_statistics, BedStatistics, SamplingBox};
+use crate::metrics::contacts::Contacts;
+use crate::metrics::{discharge, energy, impact};
+use crate::physics::Vec3;
+use crate::scenario::Scenario;
+use crate::spheres::Sphere;
+
+macro_rules! metrics {
+    ($($variant:ident => $name:literal, $unit:literal, $about:literal;)*) => {
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+        pub enum Metric { $($variant),* }
+
+        impl Metric {
+            pub const ALL: &'static [Metric] = &[$(Metric::$variant),*];
+
+            pub fn name(self) -> &'static str {
+                match self { $(Metric::$variant => $name),* }
+            }
+
+            /// Unit for tables and axis labels ("1" for a ratio).
+            pub fn unit(self) -> &'static str {
+                match self { $(Metric::$variant => $unit),* }
+            }
+
+            pub fn about(self) -> &'static str {
+                match self { $(Metric::$variant => $about),* }
+            }
+        }
+    };
+}
+
+metrics! {
+    RestitutionPair => "restitution_pair", "1", "separation / approach speed of spheres 0 and 1";
+    RestitutionWall => "restitution_wall", "1", "rebound / impact speed of sphere 2 on the floor";
+    ContactTimePair => "contact_time_pair_s", "s", "duration of the 0–1 contact";
+    ContactTimeWall => "contact_time_wall_s", "s", "duration of sphere 2's floor contact";
+    PeakOverlapPair => "peak_overlap_pair_m", "m", "largest 0–1 overlap";
+    PeakOverlapWall => "peak_overlap_wall_m", "m", "largest overlap of sphere 2 with the floor";
+    EnergyDrift => "energy_drift", "1", "max |E(t) − E(0)| / E(0)";
+    PhiCentral => "phi_central", "1", "packing fraction in the sampling box (exact volumes)";
+    CoordinationCentral => "coordination_central", "1", "mean contacts of spheres in the sampling box";
+    CoordinationNoRattlers => "coordination_central_no_rattlers", "1", "the same without spheres of < 2 contacts";
+    CoordinationAll => "coordination_all", "1", "mean contacts of all spheres";
+    OverlapMeanRel => "overlap_mean_rel", "1", "mean δ/R* of sphere–sphere contacts";
+    OverlapP95Rel => "overlap_p95_rel", "1", "95th percentile of δ/R*";
+    OverlapMaxRel => "overlap_max_rel", "1", "largest δ/R*";
+    WallOverlapMaxRel => "wall_overlap_max_rel", "1", "largest δ/r of sphere–wall contacts";
+    FinalKineticEnergy => "ke_final_J", "J", "kinetic energy at the end";
+    DischargeRate => "discharge_rate_kg_s", "kg/s", "least-squares slope of discharged mass in the steady window";
+    DischargedMass => "discharged_kg", "kg", "mass discharged by the end";
+}
+
+impl Metric {
+    pub fn from_name(name: &str) -> Option<Metric> {
+        Metric::ALL.iter().copied().find(|m| m.name() == name)
+    }
+
+    pub fn names() -> Vec<&'static str> {
+        Metric::ALL.iter().map(|m| m.name()).collect()
+    }
+
+    pub fn needs_sampling_box(self) -> bool {
+        matches!(
+            self,
+            Metric::PhiCentral | Metric::CoordinationCentral | Metric::CoordinationNoRattlers
+        )
+    }
+}
+
+/// One engine's run of a case, with what its metrics are computed from.
+pub struct Evaluated<'a> {
+    pub scenario: &'a Scenario,
+    pub record: &'a RunRecord,
+    pub bed: Option<BedStatistics>,
+}
+
+impl<'a> Evaluated<'a> {
+    pub fn new(
+        scenario: &'a Scenario,
+        record: &'a RunRecord,
+        sampling: Option<SamplingBox>,
+        slab_m: f64,
+    ) -> Self {
+        let spheres: Vec<Sphere> = record.final_state.spheres.iter().map(|(_, s)| *s).collect();
+        let bed = sampling.map(|b| {
+            let contacts = Contacts::find(&spheres, &final_walls(scenario));
+            bed_statistics(&spheres, &contacts, &b, slab_m)
+        });
+        Evaluated {
+            scenario,
+            record,
+            bed,
+        }
+    }
+
+    /// The metric's value, or why it cannot be computed for this run.
+    pub fn value(&self, metric: Metric) -> Result<f64, String> {
+        let last = self.record.samples.last().ok_or("the run has no samples")?;
+        let bed = || self.bed.as_ref().ok_or("no sampling box".to_string());
+        let velocity = |id: usize| -> Result<Vec3, String> {
+            self.record
+                .final_state
+                .spheres
+                .iter()
+                .find(|(i, _)| *i == id)
+                .map(|(_, s)| s.velocity_m_s)
+                .ok_or(format!("sphere {id} is not in the final state"))
+        };
+        let initial_velocity = |id: usize| -> Result<Vec3, String> {
+            self.scenario
+                .spheres
+                .get(id)
+                .map(|s| s.velocity_m_s)
+                .ok_or(format!("the scenario has no sphere {id}"))
+        };
+        let impact_of = |ids: &[usize], wall: bool| -> Result<impact::Impact, String> {
+            let history = if wall {
+                impact::overlap_history(&self.record.trajectories, ids, impact::floor_overlap)
+            } else {
+                impact::overlap_history(&self.record.trajectories, ids, impact::pair_overlap)
+            };
+            impact::first_impact(&history).ok_or(format!(
+                "no complete contact of spheres {ids:?} in the trajectories"
+            ))
+        };
+        Ok(match metric {
+            Metric::RestitutionPair => {
+                let approach = (initial_velocity(1)? - initial_velocity(0)?).x;
+                (velocity(1)? - velocity(0)?).x / -approach
+            }
+            Metric::RestitutionWall => velocity(2)?.z / -initial_velocity(2)?.z,
+            Metric::ContactTimePair => impact_of(&[0, 1], false)?.contact_time_s,
+            Metric::ContactTimeWall => impact_of(&[2], true)?.contact_time_s,
+            Metric::PeakOverlapPair => impact_of(&[0, 1], false)?.peak_overlap_m,
+            Metric::PeakOverlapWall => impact_of(&[2], true)?.peak_overlap_m,
+            Metric::EnergyDrift => energy::max_relative_drift(&self.record.samples),
+            Metric::PhiCentral => bed()?.packing_fraction,
+            Metric::CoordinationCentral => bed()?.coordination_central,
+            Metric::CoordinationNoRattlers => bed()?.coordination_central_no_rattlers,
+            Metric::CoordinationAll => bed()?.coordination_all,
+            Metric::OverlapMeanRel => bed()?.overlap_rel.mean,
+            Metric::OverlapP95Rel => bed()?.overlap_rel.p95,
+            Metric::OverlapMaxRel => bed()?.overlap_rel.max,
+            Metric::WallOverlapMaxRel => bed()?.wall_overlap_rel.max,
+            Metric::FinalKineticEnergy => last.kinetic_energy_j(),
+            Metric::DischargeRate => {
+                discharge::flow_rate(&self.record.samples)
+                    .ok_or("too few samples in the steady discharge window")?
+                    .rate_kg_s
+            }
+            Metric::DischargedMass => last.discharged_kg,
+        })
+    }
+}
+
+/// The wall geometries switched on at the end of the run.
+pub fn final_walls(scenario: &Scenario) -> Vec<crate::physics::walls::WallGeometry> {
+    let mut enabled: Vec<bool> = scenario.walls.iter().map(|w| w.enabled).collect();
+    for e in &scenario.events {
+        for &w in &e.wall_indices {
+            enabled[w] = e.enabled;
+        }
+    }
+    scenario
+        .walls
+        .iter()
+        .zip(enabled)
+        .filter(|(_, on)| *on)
+        .map(|(w, _)| w.geometry)
+        .collect()
+}

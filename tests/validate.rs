@@ -1,0 +1,306 @@
+//! `talus validate` and its report: the gate can be seen to fail, the packing
+//! fraction of the stored references agrees with an independent Monte Carlo
+//! estimate, the report's PNGs are real images, the HTML renders in headless
+//! Chromium, and `talus report` re-renders a saved folder.
+
+mod common;
+
+use std::path::Path;
+use std::process::Command;
+
+use talus::physics::Vec3;
+use talus::refcodes::{reference, Code};
+use talus::scenario::distribution::SeededRng;
+use talus::validate::thresholds::Thresholds;
+
+fn talus(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_talus"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn lowered_friction_on_packing_poly_fails_the_gate_and_junit_names_the_metric() {
+    let dir = tempfile::tempdir().unwrap();
+    let junit = dir.path().join("junit.xml");
+    let o = talus(&[
+        "validate",
+        "--cases",
+        "packing-poly",
+        "--engine",
+        "cpu",
+        "--perturb",
+        "friction=0.1",
+        "--junit",
+        junit.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    eprintln!("{stdout}");
+    assert_eq!(o.status.code(), Some(1), "a regression exits 1: {stdout}");
+    let xml = std::fs::read_to_string(&junit).unwrap();
+    // Frictionless-ish spheres pack denser: the packing fraction must be
+    // among the failures, named in the JUnit file.
+    assert!(xml.contains("<failure message=\"phi_central:"), "{xml}");
+    assert!(stdout.contains("FAIL"), "{stdout}");
+}
+
+/// φ of the central box by counting random points inside spheres: 4e6
+/// points give a standard error of 2.5e-4 at φ = 0.6.
+fn monte_carlo_packing_fraction(spheres: &[talus::spheres::Sphere], lo: Vec3, hi: Vec3) -> f64 {
+    let cell = 0.005;
+    let key = |x: &Vec3| {
+        (
+            (x.x / cell).floor() as i64,
+            (x.y / cell).floor() as i64,
+            (x.z / cell).floor() as i64,
+        )
+    };
+    let mut grid: std::collections::HashMap<(i64, i64, i64), Vec<usize>> = Default::default();
+    for (i, s) in spheres.iter().enumerate() {
+        grid.entry(key(&s.position_m)).or_default().push(i);
+    }
+    let mut rng = SeededRng::new(12345);
+    let n = 4_000_000;
+    let mut inside = 0u64;
+    for _ in 0..n {
+        let p = Vec3::new(
+            rng.uniform_in(lo.x, hi.x),
+            rng.uniform_in(lo.y, hi.y),
+            rng.uniform_in(lo.z, hi.z),
+        );
+        let (cx, cy, cz) = key(&p);
+        let hit = (-1..=1).any(|dx| {
+            (-1..=1).any(|dy| {
+                (-1..=1).any(|dz| {
+                    grid.get(&(cx + dx, cy + dy, cz + dz)).is_some_and(|m| {
+                        m.iter()
+                            .any(|&i| (spheres[i].position_m - p).norm() < spheres[i].radius_m)
+                    })
+                })
+            })
+        });
+        inside += hit as u64;
+    }
+    inside as f64 / n as f64
+}
+
+#[test]
+fn exact_packing_fraction_of_the_references_agrees_with_monte_carlo() {
+    let thresholds = Thresholds::load(&common::repo().join("reference/thresholds.toml")).unwrap();
+    let (lo, hi) = thresholds.cases["packing-poly"].sampling_box.unwrap();
+    let s = common::load(&common::reference_scenario("packing-poly"));
+    for code in Code::ALL {
+        let r = reference::load(&s, code).unwrap();
+        let spheres: Vec<_> = r
+            .record
+            .final_state
+            .spheres
+            .iter()
+            .map(|(_, s)| *s)
+            .collect();
+        let exact = talus::metrics::packing::packing_fraction(
+            spheres.iter().map(|s| (&s.position_m, s.radius_m)),
+            &lo,
+            &hi,
+        );
+        let estimate = monte_carlo_packing_fraction(&spheres, lo, hi);
+        eprintln!(
+            "packing-poly/{}: φ exact {exact:.5}, Monte Carlo {estimate:.5}",
+            code.name()
+        );
+        assert!(
+            (exact - estimate).abs() < 1e-3,
+            "{}: {exact} vs {estimate}",
+            code.name()
+        );
+    }
+}
+
+/// Share of pixels that are not (near) white, and the number of distinct
+/// colours.
+fn image_content(path: &Path) -> (u32, u32, f64, usize) {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let channels = info.color_type.samples();
+    let pixels: Vec<&[u8]> = buf[..info.buffer_size()].chunks(channels).collect();
+    let inked = pixels
+        .iter()
+        .filter(|p| p[..3].iter().any(|&c| c < 200))
+        .count();
+    let colours: std::collections::HashSet<Vec<u8>> =
+        pixels.iter().map(|p| p[..3].to_vec()).collect();
+    (
+        info.width,
+        info.height,
+        inked as f64 / pixels.len() as f64,
+        colours.len(),
+    )
+}
+
+#[test]
+fn the_report_has_real_plots_renders_in_chromium_and_re_renders() {
+    let dir = tempfile::tempdir().unwrap();
+    let report = dir.path().join("report");
+    let history = dir.path().join("history.csv");
+    for _ in 0..2 {
+        let o = talus(&[
+            "validate",
+            "--cases",
+            "collision-pair,energy-elastic,packing-small",
+            "--engine",
+            "cpu",
+            "--report",
+            report.to_str().unwrap(),
+            "--history",
+            history.to_str().unwrap(),
+        ]);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stdout)
+        );
+    }
+    let rows = std::fs::read_to_string(&history).unwrap().lines().count();
+    assert_eq!(rows, 3, "a header and one row per run");
+
+    let pngs: Vec<_> = std::fs::read_dir(&report)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "png"))
+        .collect();
+    for kind in [
+        "kinetic_energy",
+        "impact_force",
+        "energy_drift",
+        "phi_profile",
+        "overlaps",
+        "trend_",
+    ] {
+        assert!(
+            pngs.iter()
+                .any(|p| p.file_name().unwrap().to_string_lossy().contains(kind)),
+            "a {kind} plot"
+        );
+    }
+    for p in &pngs {
+        let (w, h, inked, colours) = image_content(p);
+        assert!(w >= 600 && h >= 400, "{}", p.display());
+        assert!(
+            inked > 0.01 && colours > 8,
+            "{} looks blank: {inked} inked, {colours} colours",
+            p.display()
+        );
+    }
+    let html = std::fs::read_to_string(report.join("index.html")).unwrap();
+    for p in &pngs {
+        let name = p.file_name().unwrap().to_string_lossy().into_owned();
+        assert!(
+            html.contains(&format!("src=\"{name}\"")),
+            "index.html shows {name}"
+        );
+    }
+
+    // Headless Chromium (Debian `chromium`, installed by scripts/test).
+    let shot = dir.path().join("screenshot.png");
+    let status = Command::new("chromium")
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--hide-scrollbars",
+            "--window-size=1280,2400",
+        ])
+        .arg(format!("--screenshot={}", shot.display()))
+        .arg(format!("file://{}", report.join("index.html").display()))
+        .env("HOME", dir.path())
+        .output()
+        .expect("chromium runs (scripts/test installs it)");
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let (w, h, inked, colours) = image_content(&shot);
+    eprintln!(
+        "screenshot {w}×{h}: {:.1} % inked, {colours} colours",
+        100.0 * inked
+    );
+    // A blank page is one colour with nothing inked; the report is text, a
+    // table and plots (measured: 4.6 % of the pixels inked, ~5000 colours).
+    assert!(
+        w == 1280 && inked > 0.02 && colours > 50,
+        "the page rendered with content"
+    );
+
+    // Re-render from the saved folder alone.
+    for p in &pngs {
+        std::fs::remove_file(p).unwrap();
+    }
+    std::fs::remove_file(report.join("index.html")).unwrap();
+    let o = talus(&[
+        "report",
+        report.to_str().unwrap(),
+        "--history",
+        history.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for p in &pngs {
+        assert!(p.exists(), "{} re-rendered", p.display());
+    }
+    assert_eq!(
+        std::fs::read_to_string(report.join("index.html")).unwrap(),
+        html
+    );
+}
+
+#[test]
+fn a_stale_reference_stops_validate_with_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let refs = dir.path().join("reference");
+    std::fs::create_dir_all(refs.join("collision-pair/liggghts")).unwrap();
+    std::fs::create_dir_all(refs.join("collision-pair/yade")).unwrap();
+    let source = common::repo().join("reference");
+    std::fs::copy(source.join("thresholds.toml"), refs.join("thresholds.toml")).unwrap();
+    for f in [
+        "spheres.csv",
+        "liggghts/meta.toml",
+        "liggghts/series.csv",
+        "liggghts/final.csv",
+        "liggghts/trajectories.csv",
+        "yade/meta.toml",
+        "yade/series.csv",
+        "yade/final.csv",
+        "yade/trajectories.csv",
+    ] {
+        std::fs::copy(
+            source.join("collision-pair").join(f),
+            refs.join("collision-pair").join(f),
+        )
+        .unwrap();
+    }
+    let scenario = std::fs::read_to_string(source.join("collision-pair/scenario.toml")).unwrap();
+    std::fs::write(
+        refs.join("collision-pair/scenario.toml"),
+        scenario.replace("duration_s = 1.0e-3", "duration_s = 1.1e-3"),
+    )
+    .unwrap();
+    let o = talus(&[
+        "validate",
+        "--cases",
+        "collision-pair",
+        "--engine",
+        "cpu",
+        "--references",
+        refs.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("stale") && stderr.contains("liggghts/meta.toml"),
+        "{stderr}"
+    );
+}
