@@ -2,6 +2,7 @@
 //! spheres run in talus's own engines (CPU reference; GPU), and the same
 //! setups in YADE and LIGGGHTS; one metrics code compares them.
 
+pub mod bench;
 pub mod engine;
 pub mod error;
 pub mod metrics;

@@ -7,6 +7,7 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 
+use talus::bench::{self as benchmark, BenchEngine, Psd};
 use talus::engine::cpu::grid::CellGrid;
 use talus::engine::cpu::CpuEngine;
 use talus::engine::driver;
@@ -76,6 +77,28 @@ enum Command {
     /// Run the cases, compare every metric with the stored LIGGGHTS and YADE
     /// references, and exit 1 on a regression (0: all pass, 2: an error).
     Validate(ValidateArgs),
+    /// Time the packing pour scaled to each N in each engine, side by side
+    /// with LIGGGHTS (serial and mpirun -np 2) and YADE.
+    Bench {
+        #[arg(long, value_enum, value_delimiter = ',', default_values = ["cpu", "gpu", "liggghts"])]
+        engines: Vec<BenchEngine>,
+        /// Sphere counts.
+        #[arg(long, value_delimiter = ',', default_values_t = vec![1000, 8000])]
+        n: Vec<usize>,
+        #[arg(long, value_enum, value_delimiter = ',', default_values = ["linked-list"])]
+        grid: Vec<GridKind>,
+        #[arg(long, value_enum, value_delimiter = ',', default_values = ["narrow"])]
+        psd: Vec<Psd>,
+        /// Steps timed per run (from the start of the pour).
+        #[arg(long, default_value_t = 2000)]
+        steps: u64,
+        /// Write bench.csv, bench.md and throughput.png here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads of the CPU engine (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
     /// Re-render a report folder written by `validate --report`, without
     /// running anything.
     Report {
@@ -136,6 +159,15 @@ impl Command {
             Command::Export { scenario, to, out } => export(&scenario, to, &out),
             Command::Reference { case, code, np } => reference(&case, code, np),
             Command::Report { dir, history } => report(&dir, history.as_deref()),
+            Command::Bench {
+                engines,
+                n,
+                grid,
+                psd,
+                steps,
+                out,
+                threads,
+            } => bench(&engines, &n, &grid, &psd, steps, out.as_deref(), threads),
             Command::Validate(_) => unreachable!("validate has a verdict"),
         }
     }
@@ -454,6 +486,80 @@ fn validate(a: ValidateArgs) -> Result<ExitCode> {
     } else {
         ExitCode::from(1)
     })
+}
+
+fn bench(
+    engines: &[BenchEngine],
+    sizes: &[usize],
+    grids: &[GridKind],
+    psds: &[Psd],
+    steps: u64,
+    out: Option<&Path>,
+    threads: Option<usize>,
+) -> Result<()> {
+    for &engine in engines {
+        match engine {
+            BenchEngine::Liggghts => drop(stored::locate(Code::Liggghts)?),
+            BenchEngine::Yade => drop(stored::locate(Code::Yade)?),
+            BenchEngine::Gpu => eprintln!("talus: GPU adapter {}", GpuContext::new()?.describe()),
+            BenchEngine::Cpu => {}
+        }
+    }
+    let work = tempfile::tempdir().context("cannot make a temporary folder")?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .context("cannot start the worker threads")?;
+    let rows = pool.install(|| {
+        benchmark::run(engines, sizes, psds, grids, steps, work.path(), &|line| {
+            eprintln!("talus bench: {line}")
+        })
+    })?;
+    let table = benchmark::markdown(&rows);
+    print!("{table}");
+    if let Some(dir) = out {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let csv = benchmark::csv(&rows);
+        output::write_atomically(&dir.join("bench.csv"), |w| {
+            std::io::Write::write_all(w, csv.as_bytes())
+        })?;
+        output::write_atomically(&dir.join("bench.md"), |w| {
+            std::io::Write::write_all(w, table.as_bytes())
+        })?;
+        let mut names: Vec<String> = rows
+            .iter()
+            .map(|r| format!("{} {:?} {}", r.engine, r.psd, r.grid))
+            .collect();
+        names.dedup();
+        let curves = names
+            .iter()
+            .map(|name| talus::report::plots::Curve {
+                name: name.clone(),
+                points: rows
+                    .iter()
+                    .filter(|r| &format!("{} {:?} {}", r.engine, r.psd, r.grid) == name)
+                    .map(|r| (r.n as f64, r.sphere_steps_per_s))
+                    .collect(),
+            })
+            .collect();
+        talus::report::plots::line_plot(
+            &dir.join("throughput.png"),
+            &talus::report::plots::LinePlot {
+                title: &format!("throughput over {steps} steps of the pour"),
+                x_label: "spheres N",
+                y_label: "sphere-steps per second",
+                log_y: true,
+                curves,
+                band: None,
+                markers: true,
+            },
+        )?;
+        println!(
+            "talus bench: wrote {}/{{bench.csv, bench.md, throughput.png}}",
+            dir.display()
+        );
+    }
+    Ok(())
 }
 
 fn report(dir: &Path, history: Option<&Path>) -> Result<()> {

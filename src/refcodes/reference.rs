@@ -32,6 +32,10 @@ pub struct ReferenceMeta {
     /// UTC, RFC 3339.
     pub date: String,
     pub wall_time_s: f64,
+    /// Time in the time-stepping loop alone (LIGGGHTS' "Loop time", YADE's
+    /// O.run), without start-up and input: what `talus bench` compares.
+    #[serde(default)]
+    pub loop_time_s: Option<f64>,
     pub steps: u64,
     pub dt_s: f64,
     pub spheres: usize,
@@ -61,6 +65,19 @@ pub fn reference_dir(scenario: &Scenario, code: Code) -> PathBuf {
 /// Runs one code on a scenario and stores the result beside the scenario.
 /// The new files replace the old ones only once all are written.
 pub fn run_and_store(
+    scenario: &Scenario,
+    code: Code,
+    np: usize,
+    progress: &dyn Fn(u64),
+) -> Result<(RunRecord, ReferenceMeta)> {
+    let (record, meta) = run_code(scenario, code, np, progress)?;
+    store(&reference_dir(scenario, code), &record, &meta)?;
+    Ok((record, meta))
+}
+
+/// Exports a scenario, runs one code on it in a temporary folder and parses
+/// its output; nothing is stored.
+pub fn run_code(
     scenario: &Scenario,
     code: Code,
     np: usize,
@@ -168,6 +185,26 @@ pub fn run_and_store(
             (file, dumps)
         }
     };
+    let loop_time_s = match code {
+        // One "Loop time of T on P procs for K steps" per `run` command.
+        Code::Liggghts => {
+            let log = std::fs::read_to_string(dir.join("log.liggghts")).unwrap_or_default();
+            let times: Vec<f64> = log
+                .lines()
+                .filter_map(|l| {
+                    l.strip_prefix("Loop time of ")?
+                        .split_whitespace()
+                        .next()?
+                        .parse()
+                        .ok()
+                })
+                .collect();
+            (!times.is_empty()).then(|| times.iter().sum())
+        }
+        Code::Yade => tail
+            .iter()
+            .find_map(|l| l.strip_prefix("talus-loop-time ")?.trim().parse().ok()),
+    };
     let device = if np > 1 {
         format!("{np} MPI ranks")
     } else {
@@ -188,6 +225,7 @@ pub fn run_and_store(
         command: shown,
         date: humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string(),
         wall_time_s,
+        loop_time_s,
         steps: scenario.run.steps,
         dt_s: scenario.run.dt_s,
         spheres: scenario.spheres.len(),
@@ -196,7 +234,6 @@ pub fn run_and_store(
         setup_sha256: setup,
         talus_version: env!("CARGO_PKG_VERSION").to_string(),
     };
-    store(&reference_dir(scenario, code), &record, &meta)?;
     Ok((record, meta))
 }
 

@@ -132,7 +132,7 @@ fn script(scenario: &Scenario, plan: &Plan, walls: &[String]) -> String {
         r##"# YADE 2023.02a script written by talus from {path} ({name}).
 # Do not edit: regenerate with `talus export SCENARIO --to yade`.
 # Run: TALUS_EXPORT_DIR=<this folder> yade -n -x -j1 {SCRIPT}
-import csv, math, os, sys
+import csv, math, os, sys, time
 
 HERE = os.environ.get("TALUS_EXPORT_DIR", os.getcwd())
 DT = {dt}
@@ -241,7 +241,9 @@ O.engines = [
     PyRunner(command="observe()", iterPeriod=1, initRun=True),
     NewtonIntegrator(damping=0.0, gravity=GRAVITY),
 ]
+started = time.time()
 O.run(STEPS + 1, True)
+print("talus-loop-time %r" % (time.time() - started), flush=True)
 out.close()
 print("talus-done", flush=True)
 "##,

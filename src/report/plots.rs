@@ -39,9 +39,11 @@ fn register_font() -> Result<()> {
 
 /// The colour of an engine's curves, the same in every plot.
 pub fn colour(engine: &str) -> RGBColor {
-    match engine {
+    match engine.split_whitespace().next().unwrap_or("") {
         "liggghts" => RGBColor(31, 119, 180),
+        "liggghts-np2" => RGBColor(148, 103, 189),
         "yade" => RGBColor(44, 160, 44),
+        "gpu" => RGBColor(255, 127, 14),
         "theory" | "Beverloo" | "Hertz" => RGBColor(0, 0, 0),
         _ => RGBColor(214, 39, 40),
     }

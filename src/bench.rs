@@ -1,0 +1,297 @@
+//! `talus bench`: the packing pour scaled to N spheres (footprint ∝ √N, the
+//! same column), run for a fixed number of steps in each engine, timed the
+//! same way: the time-stepping loop alone (talus's steps; LIGGGHTS' "Loop
+//! time"; YADE's `O.run`), not start-up or input, as sphere-steps per
+//! second, with memory per sphere where talus knows it and the ratio to
+//! serial LIGGGHTS.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::engine::cpu::CpuEngine;
+use crate::engine::gpu::context::GpuContext;
+use crate::engine::gpu::GpuEngine;
+use crate::engine::Engine;
+use crate::error::{Error, Result};
+use crate::refcodes::{reference, Code};
+use crate::scenario::{GridKind, LoadOptions, Scenario};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Psd {
+    /// r uniform in [1.6, 2.4] mm (1 : 1.5), as packing-poly.
+    Narrow,
+    /// r uniform in [0.8, 3.2] mm (1 : 4): the uniform grid's hard case,
+    /// its cell is the largest diameter.
+    Wide,
+}
+
+impl Psd {
+    fn radii_m(self) -> (f64, f64) {
+        match self {
+            Psd::Narrow => (0.0016, 0.0024),
+            Psd::Wide => (0.0008, 0.0032),
+        }
+    }
+
+    /// E[r³] of the uniform distribution, for the footprint at equal height.
+    fn mean_cubed_radius_m3(self) -> f64 {
+        let (a, b) = self.radii_m();
+        (b.powi(4) - a.powi(4)) / (4.0 * (b - a))
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BenchEngine {
+    Cpu,
+    Gpu,
+    /// Serial, and again under `mpirun -np 2`.
+    Liggghts,
+    Yade,
+}
+
+/// The pour of packing-poly with N spheres: the insertion column of 150 mm
+/// over a square footprint that holds the same solid fraction (about 0.29)
+/// at any N, so the bed and its contacts per sphere are the same; `steps`
+/// steps, sampled only at both ends.
+pub fn scaled_packing(
+    n: usize,
+    psd: Psd,
+    grid: GridKind,
+    steps: u64,
+    dir: &Path,
+) -> Result<PathBuf> {
+    let (r_min, r_max) = psd.radii_m();
+    let scale = (n as f64 / 2000.0 * psd.mean_cubed_radius_m3()
+        / Psd::Narrow.mean_cubed_radius_m3())
+    .sqrt();
+    let half = 0.02 * scale;
+    let dt = 2.0e-5;
+    let text = format!(
+        r#"# talus bench: packing-poly scaled to {n} spheres ({psd:?} size distribution).
+name = "bench-{n}"
+gravity_m_s2 = [0.0, 0.0, -9.81]
+[domain]
+min_m = [{lo}, {lo}, -0.001]
+max_m = [{hi}, {hi}, 0.17]
+[materials.standard]
+density_kg_m3 = 2500.0
+youngs_modulus_pa = 5.0e6
+poisson_ratio = 0.3
+restitution = 0.5
+friction = 0.5
+[particles]
+material = "standard"
+count = {n}
+seed = 1
+distribution = {{ kind = "uniform", min_m = {r_min:e}, max_m = {r_max:e} }}
+[particles.insertion]
+region_min_m = [{m}, {m}, 0.01]
+region_max_m = [{h}, {h}, 0.16]
+[[walls]]
+name = "box"
+[walls.shape]
+kind = "box"
+min_m = [{m}, {m}, 0.0]
+max_m = [{h}, {h}, 0.17]
+open_faces = ["+z"]
+[run]
+dt_s = {dt:e}
+duration_s = {duration:e}
+grid = "{grid}"
+[run.model]
+kind = "hertz-mindlin"
+[output]
+sample_interval_s = {duration:e}
+"#,
+        lo = -(half + 0.001),
+        hi = half + 0.001,
+        m = -half,
+        h = half,
+        duration = steps as f64 * dt,
+        grid = grid.name(),
+    );
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let path = dir.join(format!("bench-{n}-{psd:?}-{}.toml", grid.name()).to_lowercase());
+    std::fs::write(&path, text).map_err(|e| Error::io(&path, e))?;
+    Ok(path)
+}
+
+/// One row of the table.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchRow {
+    pub engine: String,
+    pub n: usize,
+    pub psd: Psd,
+    pub grid: String,
+    pub steps: u64,
+    pub wall_time_s: f64,
+    pub sphere_steps_per_s: f64,
+    /// What talus allocates per sphere (state, history, grid); None for
+    /// the reference codes.
+    pub bytes_per_sphere: Option<u64>,
+    /// Throughput relative to serial LIGGGHTS at the same N and PSD.
+    pub ratio_to_liggghts: Option<f64>,
+}
+
+fn time_talus(scenario: &Scenario, engine: BenchEngine) -> Result<(f64, u64, String)> {
+    let mut e: Box<dyn Engine> = match engine {
+        BenchEngine::Cpu => Box::new(CpuEngine::new(scenario)?),
+        _ => Box::new(GpuEngine::new(
+            GpuContext::new().map_err(|e| Error::Gpu(e.to_string()))?,
+            scenario,
+        )?),
+    };
+    let bytes = match engine {
+        BenchEngine::Cpu => CpuEngine::bytes_per_sphere(scenario) as u64,
+        _ => GpuEngine::bytes_per_sphere(scenario),
+    };
+    let started = Instant::now();
+    for _ in 0..scenario.run.steps {
+        e.step()?;
+    }
+    // The GPU works asynchronously: a sample waits for every step.
+    e.sample()?;
+    Ok((started.elapsed().as_secs_f64(), bytes, e.device()))
+}
+
+/// Runs every engine on every (N, PSD, grid) and returns the rows.
+pub fn run(
+    engines: &[BenchEngine],
+    sizes: &[usize],
+    psds: &[Psd],
+    grids: &[GridKind],
+    steps: u64,
+    work: &Path,
+    log: &(dyn Fn(&str) + Sync),
+) -> Result<Vec<BenchRow>> {
+    let mut rows = Vec::new();
+    for &psd in psds {
+        for &n in sizes {
+            let mut group: Vec<BenchRow> = Vec::new();
+            for &grid in grids {
+                let path = scaled_packing(n, psd, grid, steps, work)?;
+                let scenario = Scenario::load(&path, LoadOptions::default())?;
+                for &engine in engines {
+                    let runs: Vec<(String, f64, Option<u64>)> = match engine {
+                        BenchEngine::Cpu | BenchEngine::Gpu => {
+                            let (wall, bytes, device) = time_talus(&scenario, engine)?;
+                            let name = if engine == BenchEngine::Cpu {
+                                "cpu"
+                            } else {
+                                "gpu"
+                            };
+                            log(&format!("{name} [{device}]"));
+                            vec![(name.to_string(), wall, Some(bytes))]
+                        }
+                        // The reference codes do not have talus's grids.
+                        BenchEngine::Liggghts if grid == grids[0] => {
+                            let mut v = Vec::new();
+                            for np in [1, 2] {
+                                let (_, meta) =
+                                    reference::run_code(&scenario, Code::Liggghts, np, &|_| {})?;
+                                let name = if np == 1 {
+                                    "liggghts".to_string()
+                                } else {
+                                    "liggghts-np2".to_string()
+                                };
+                                v.push((name, meta.loop_time_s.unwrap_or(meta.wall_time_s), None));
+                            }
+                            v
+                        }
+                        BenchEngine::Yade if grid == grids[0] => {
+                            let (_, meta) = reference::run_code(&scenario, Code::Yade, 1, &|_| {})?;
+                            vec![(
+                                "yade".to_string(),
+                                meta.loop_time_s.unwrap_or(meta.wall_time_s),
+                                None,
+                            )]
+                        }
+                        _ => Vec::new(),
+                    };
+                    for (name, wall, bytes) in runs {
+                        let rate = n as f64 * steps as f64 / wall;
+                        log(&format!(
+                            "N = {n} {psd:?} {}: {name} {wall:.2} s, {rate:.3e} sphere-steps/s",
+                            grid.name()
+                        ));
+                        group.push(BenchRow {
+                            engine: name,
+                            n,
+                            psd,
+                            grid: if bytes.is_some() {
+                                grid.name().to_string()
+                            } else {
+                                "-".to_string()
+                            },
+                            steps,
+                            wall_time_s: wall,
+                            sphere_steps_per_s: rate,
+                            bytes_per_sphere: bytes,
+                            ratio_to_liggghts: None,
+                        });
+                    }
+                }
+            }
+            let serial = group
+                .iter()
+                .find(|r| r.engine == "liggghts")
+                .map(|r| r.sphere_steps_per_s);
+            for r in &mut group {
+                r.ratio_to_liggghts = serial.map(|l| r.sphere_steps_per_s / l);
+            }
+            rows.extend(group);
+        }
+    }
+    Ok(rows)
+}
+
+pub fn csv(rows: &[BenchRow]) -> String {
+    let mut out = String::from(
+        "engine,n_spheres,psd,grid,steps,wall_time_s,sphere_steps_per_s,bytes_per_sphere,ratio_to_liggghts_serial\n",
+    );
+    for r in rows {
+        let _ = writeln!(
+            out,
+            "{},{},{:?},{},{},{},{},{},{}",
+            r.engine,
+            r.n,
+            r.psd,
+            r.grid,
+            r.steps,
+            r.wall_time_s,
+            r.sphere_steps_per_s,
+            r.bytes_per_sphere.map_or(String::new(), |b| b.to_string()),
+            r.ratio_to_liggghts.map_or(String::new(), |x| x.to_string())
+        );
+    }
+    out.to_lowercase()
+}
+
+pub fn markdown(rows: &[BenchRow]) -> String {
+    let mut out = String::from(
+        "| engine | N | PSD | grid | steps | wall time (s) | sphere-steps/s | bytes/sphere | × LIGGGHTS serial |\n|---|---:|---|---|---:|---:|---:|---:|---:|\n",
+    );
+    for r in rows {
+        let _ = writeln!(
+            out,
+            "| {} | {} | {:?} | {} | {} | {:.2} | {:.3e} | {} | {} |",
+            r.engine,
+            r.n,
+            r.psd,
+            r.grid,
+            r.steps,
+            r.wall_time_s,
+            r.sphere_steps_per_s,
+            r.bytes_per_sphere
+                .map_or("–".to_string(), |b| b.to_string()),
+            r.ratio_to_liggghts
+                .map_or("–".to_string(), |x| format!("{x:.2}"))
+        );
+    }
+    out
+}

@@ -1,0 +1,50 @@
+//! `talus bench` end to end on a tiny pour: every engine asked for gives a
+//! row with a throughput, LIGGGHTS runs serial and under mpirun, the ratios
+//! are to serial LIGGGHTS, and the CSV, Markdown and plot are written.
+
+use std::process::Command;
+
+#[test]
+fn a_tiny_bench_writes_rows_for_talus_and_liggghts() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_talus"))
+        .args([
+            "bench",
+            "--engines",
+            "cpu,liggghts",
+            "--n",
+            "300",
+            "--steps",
+            "50",
+            "--out",
+        ])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let csv = std::fs::read_to_string(dir.path().join("bench.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    let engines: Vec<&str> = rows.iter().map(|r| r[0]).collect();
+    assert_eq!(engines, ["cpu", "liggghts", "liggghts-np2"], "{csv}");
+    for r in &rows {
+        assert_eq!(r[1], "300");
+        let rate: f64 = r[6].parse().unwrap();
+        assert!(rate > 0.0 && rate.is_finite(), "{csv}");
+    }
+    let liggghts_ratio: f64 = rows[1][8].parse().unwrap();
+    assert_eq!(liggghts_ratio, 1.0, "ratios are to serial LIGGGHTS");
+    let cpu_bytes: u64 = rows[0][7].parse().unwrap();
+    assert!(cpu_bytes > 100, "{csv}");
+    assert!(stdout.contains("| cpu | 300 |"), "{stdout}");
+    assert!(dir.path().join("throughput.png").exists());
+    assert!(dir.path().join("bench.md").exists());
+}
