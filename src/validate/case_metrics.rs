@@ -47,8 +47,12 @@ metrics! {
     CoordinationNoRattlers => "coordination_central_no_rattlers", "1", "the same without spheres of < 2 contacts";
     CoordinationAll => "coordination_all", "1", "mean contacts of all spheres";
     OverlapMeanRel => "overlap_mean_rel", "1", "mean δ/R* of sphere–sphere contacts";
+    OverlapMedianRel => "overlap_median_rel", "1", "median δ/R*";
     OverlapP95Rel => "overlap_p95_rel", "1", "95th percentile of δ/R*";
     OverlapMaxRel => "overlap_max_rel", "1", "largest δ/R*";
+    OverlapMeanOverMeanRadius => "overlap_mean_over_mean_radius", "1", "mean δ/⟨r⟩ of sphere–sphere contacts";
+    OverlapMaxOverMeanRadius => "overlap_max_over_mean_radius", "1", "largest δ/⟨r⟩";
+    WallOverlapMeanRel => "wall_overlap_mean_rel", "1", "mean δ/r of sphere–wall contacts";
     WallOverlapMaxRel => "wall_overlap_max_rel", "1", "largest δ/r of sphere–wall contacts";
     FinalKineticEnergy => "ke_final_J", "J", "kinetic energy at the end";
     DischargeRate => "discharge_rate_kg_s", "kg/s", "least-squares slope of discharged mass in the steady window";
@@ -64,10 +68,23 @@ impl Metric {
         Metric::ALL.iter().map(|m| m.name()).collect()
     }
 
+    /// The bed metrics: computed from the final snapshot with the case's
+    /// sampling box.
     pub fn needs_sampling_box(self) -> bool {
         matches!(
             self,
-            Metric::PhiCentral | Metric::CoordinationCentral | Metric::CoordinationNoRattlers
+            Metric::PhiCentral
+                | Metric::CoordinationCentral
+                | Metric::CoordinationNoRattlers
+                | Metric::CoordinationAll
+                | Metric::OverlapMeanRel
+                | Metric::OverlapMedianRel
+                | Metric::OverlapP95Rel
+                | Metric::OverlapMaxRel
+                | Metric::OverlapMeanOverMeanRadius
+                | Metric::OverlapMaxOverMeanRadius
+                | Metric::WallOverlapMeanRel
+                | Metric::WallOverlapMaxRel
         )
     }
 }
@@ -144,6 +161,10 @@ impl<'a> Evaluated<'a> {
             Metric::CoordinationNoRattlers => bed()?.coordination_central_no_rattlers,
             Metric::CoordinationAll => bed()?.coordination_all,
             Metric::OverlapMeanRel => bed()?.overlap_rel.mean,
+            Metric::OverlapMedianRel => bed()?.overlap_rel.median,
+            Metric::OverlapMeanOverMeanRadius => bed()?.overlap_mean_radius_rel.mean,
+            Metric::OverlapMaxOverMeanRadius => bed()?.overlap_mean_radius_rel.max,
+            Metric::WallOverlapMeanRel => bed()?.wall_overlap_rel.mean,
             Metric::OverlapP95Rel => bed()?.overlap_rel.p95,
             Metric::OverlapMaxRel => bed()?.overlap_rel.max,
             Metric::WallOverlapMaxRel => bed()?.wall_overlap_rel.max,

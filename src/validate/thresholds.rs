@@ -154,3 +154,36 @@ impl Thresholds {
         Ok(Thresholds { cases })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn refusal(text: &str) -> String {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("thresholds.toml");
+        std::fs::write(&path, text).unwrap();
+        Thresholds::load(&path).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn bad_thresholds_are_refused_naming_the_key() {
+        let e = refusal("[cases.a.metrics]\nphi = { floor = 0.1, factor = 3.0 }\n");
+        assert!(e.contains("cases.a.metrics.phi") && e.contains("phi_central"), "{e}");
+        let e = refusal("[cases.a.metrics]\noverlap_mean_rel = { floor = 0.1, factor = 3.0 }\n");
+        assert!(e.contains("sampling box"), "{e}");
+        let e = refusal("[cases.a.metrics]\nenergy_drift = { floor = -1.0, factor = 3.0 }\n");
+        assert!(e.contains("cases.a.metrics.energy_drift") && e.contains(">= 0"), "{e}");
+        let e = refusal("[cases.a.metrics]\nenergy_drift = { floor = 1.0 }\n");
+        assert!(e.contains("thresholds.toml:2:") && e.contains("factor"), "{e}");
+    }
+
+    #[test]
+    fn the_stored_thresholds_load() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("reference/thresholds.toml");
+        let t = Thresholds::load(&path).unwrap();
+        for case in super::super::Suite::Full.cases() {
+            assert!(t.cases.contains_key(*case), "{case}");
+        }
+    }
+}
