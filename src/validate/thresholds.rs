@@ -169,13 +169,22 @@ mod tests {
     #[test]
     fn bad_thresholds_are_refused_naming_the_key() {
         let e = refusal("[cases.a.metrics]\nphi = { floor = 0.1, factor = 3.0 }\n");
-        assert!(e.contains("cases.a.metrics.phi") && e.contains("phi_central"), "{e}");
+        assert!(
+            e.contains("cases.a.metrics.phi") && e.contains("phi_central"),
+            "{e}"
+        );
         let e = refusal("[cases.a.metrics]\noverlap_mean_rel = { floor = 0.1, factor = 3.0 }\n");
         assert!(e.contains("sampling box"), "{e}");
         let e = refusal("[cases.a.metrics]\nenergy_drift = { floor = -1.0, factor = 3.0 }\n");
-        assert!(e.contains("cases.a.metrics.energy_drift") && e.contains(">= 0"), "{e}");
+        assert!(
+            e.contains("cases.a.metrics.energy_drift") && e.contains(">= 0"),
+            "{e}"
+        );
         let e = refusal("[cases.a.metrics]\nenergy_drift = { floor = 1.0 }\n");
-        assert!(e.contains("thresholds.toml:2:") && e.contains("factor"), "{e}");
+        assert!(
+            e.contains("thresholds.toml:2:") && e.contains("factor"),
+            "{e}"
+        );
     }
 
     #[test]
