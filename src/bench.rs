@@ -250,26 +250,46 @@ pub fn run(
     Ok(rows)
 }
 
+/// A row's cells, numbers in full (`precise`) or rounded for reading.
+fn cells(r: &BenchRow, precise: bool) -> [String; 9] {
+    let (missing, wall, rate, ratio) = if precise {
+        (
+            String::new(),
+            r.wall_time_s.to_string(),
+            r.sphere_steps_per_s.to_string(),
+            r.ratio_to_liggghts.map(|x| x.to_string()),
+        )
+    } else {
+        (
+            "–".to_string(),
+            format!("{:.2}", r.wall_time_s),
+            format!("{:.3e}", r.sphere_steps_per_s),
+            r.ratio_to_liggghts.map(|x| format!("{x:.2}")),
+        )
+    };
+    let psd = format!("{:?}", r.psd);
+    [
+        r.engine.clone(),
+        r.n.to_string(),
+        if precise { psd.to_lowercase() } else { psd },
+        r.grid.clone(),
+        r.steps.to_string(),
+        wall,
+        rate,
+        r.bytes_per_sphere
+            .map_or(missing.clone(), |b| b.to_string()),
+        ratio.unwrap_or(missing),
+    ]
+}
+
 pub fn csv(rows: &[BenchRow]) -> String {
     let mut out = String::from(
         "engine,n_spheres,psd,grid,steps,wall_time_s,sphere_steps_per_s,bytes_per_sphere,ratio_to_liggghts_serial\n",
     );
     for r in rows {
-        let _ = writeln!(
-            out,
-            "{},{},{:?},{},{},{},{},{},{}",
-            r.engine,
-            r.n,
-            r.psd,
-            r.grid,
-            r.steps,
-            r.wall_time_s,
-            r.sphere_steps_per_s,
-            r.bytes_per_sphere.map_or(String::new(), |b| b.to_string()),
-            r.ratio_to_liggghts.map_or(String::new(), |x| x.to_string())
-        );
+        let _ = writeln!(out, "{}", cells(r, true).join(","));
     }
-    out.to_lowercase()
+    out
 }
 
 pub fn markdown(rows: &[BenchRow]) -> String {
@@ -277,21 +297,7 @@ pub fn markdown(rows: &[BenchRow]) -> String {
         "| engine | N | PSD | grid | steps | wall time (s) | sphere-steps/s | bytes/sphere | × LIGGGHTS serial |\n|---|---:|---|---|---:|---:|---:|---:|---:|\n",
     );
     for r in rows {
-        let _ = writeln!(
-            out,
-            "| {} | {} | {:?} | {} | {} | {:.2} | {:.3e} | {} | {} |",
-            r.engine,
-            r.n,
-            r.psd,
-            r.grid,
-            r.steps,
-            r.wall_time_s,
-            r.sphere_steps_per_s,
-            r.bytes_per_sphere
-                .map_or("–".to_string(), |b| b.to_string()),
-            r.ratio_to_liggghts
-                .map_or("–".to_string(), |x| format!("{x:.2}"))
-        );
+        let _ = writeln!(out, "| {} |", cells(r, false).join(" | "));
     }
     out
 }

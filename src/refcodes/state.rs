@@ -4,7 +4,7 @@
 use crate::engine::cpu::CpuEngine;
 use crate::engine::driver::{RunRecord, Snapshot, TrajectoryPoint};
 use crate::error::{Error, InputError, Result};
-use crate::scenario::Scenario;
+use crate::scenario::{escape, Scenario};
 use crate::spheres::Sphere;
 use std::path::Path;
 
@@ -52,11 +52,7 @@ pub fn record_from_states(
     let present = |spheres: &[(usize, Sphere)]| -> Vec<(usize, Sphere)> {
         spheres
             .iter()
-            .filter(|(_, s)| {
-                let x = &s.position_m;
-                scenario.domain.contains(x)
-                    && scenario.discharge.is_none_or(|d| x.z >= d.remove_below_z_m)
-            })
+            .filter(|(_, s)| escape(&scenario.domain, scenario.discharge, &s.position_m).is_none())
             .copied()
             .collect()
     };

@@ -78,6 +78,27 @@ pub struct Discharge {
     pub remove_below_z_m: f64,
 }
 
+/// How a sphere leaves a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Escape {
+    /// Below the removal plane: removed and counted as discharged.
+    Discharged,
+    /// Out of the domain another way: removed and counted as lost.
+    Lost,
+}
+
+/// Whether a sphere centred at `x` leaves the run, and how. The one rule for
+/// every engine and for the reference codes' dumps.
+pub fn escape(domain: &Domain, discharge: Option<Discharge>, x: &Vec3) -> Option<Escape> {
+    if discharge.is_some_and(|d| x.z < d.remove_below_z_m) {
+        Some(Escape::Discharged)
+    } else if !domain.contains(x) {
+        Some(Escape::Lost)
+    } else {
+        None
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Model {
     /// Soft-sphere DEM with velocity Verlet.

@@ -19,7 +19,7 @@ use crate::physics::material::PairMaterial;
 use crate::physics::relaxation;
 use crate::physics::walls::WallGeometry;
 use crate::physics::Vec3;
-use crate::scenario::{sphere_mass_kg, Discharge, Domain, Model, Scenario};
+use crate::scenario::{escape, sphere_mass_kg, Discharge, Domain, Escape, Model, Scenario};
 use crate::spheres::Sphere;
 
 /// Sphere state, one entry per sphere id (removed spheres stay, inactive).
@@ -306,17 +306,14 @@ impl CpuEngine {
             if !s.active[i] {
                 continue;
             }
-            let x = s.position_m[i];
-            let discharged = self.discharge.is_some_and(|d| x.z < d.remove_below_z_m);
-            if discharged || !self.domain.contains(&x) {
+            if let Some(how) = escape(&self.domain, self.discharge, &s.position_m[i]) {
                 s.active[i] = false;
                 s.velocity_m_s[i] = Vec3::zeros();
                 s.angular_velocity_rad_s[i] = Vec3::zeros();
                 self.loads[i] = Load::default();
-                if discharged {
-                    self.removed_discharged_kg += s.mass_kg[i];
-                } else {
-                    self.n_lost += 1;
+                match how {
+                    Escape::Discharged => self.removed_discharged_kg += s.mass_kg[i],
+                    Escape::Lost => self.n_lost += 1,
                 }
             }
         }
