@@ -63,6 +63,7 @@ pub fn scaled_packing(
     psd: Psd,
     grid: GridKind,
     steps: u64,
+    skin_per_max_radius: Option<f64>,
     dir: &Path,
 ) -> Result<PathBuf> {
     let (r_min, r_max) = psd.radii_m();
@@ -103,6 +104,7 @@ open_faces = ["+z"]
 dt_s = {dt:e}
 duration_s = {duration:e}
 grid = "{grid}"
+{skin}
 [run.model]
 kind = "hertz-mindlin"
 [output]
@@ -114,6 +116,9 @@ sample_interval_s = {duration:e}
         h = half,
         duration = steps as f64 * dt,
         grid = grid.name(),
+        skin = skin_per_max_radius
+            .map(|f| format!("neighbour_skin_m = {:e}", f * r_max))
+            .unwrap_or_default(),
     );
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let path = dir.join(format!("bench-{n}-{psd:?}-{}.toml", grid.name()).to_lowercase());
@@ -138,43 +143,69 @@ pub struct BenchRow {
     pub ratio_to_liggghts: Option<f64>,
 }
 
+/// Times the steps; returns wall time, bytes per sphere and a description
+/// of the device (with the CPU engine's neighbour-list statistics).
 fn time_talus(scenario: &Scenario, engine: BenchEngine) -> Result<(f64, u64, String)> {
-    let mut e: Box<dyn Engine> = match engine {
-        BenchEngine::Cpu => Box::new(CpuEngine::new(scenario)?),
-        _ => Box::new(GpuEngine::new(
-            GpuContext::new().map_err(|e| Error::Gpu(e.to_string()))?,
-            scenario,
-        )?),
-    };
-    let bytes = match engine {
-        BenchEngine::Cpu => CpuEngine::bytes_per_sphere(scenario) as u64,
-        _ => GpuEngine::bytes_per_sphere(scenario),
-    };
-    let started = Instant::now();
-    for _ in 0..scenario.run.steps {
-        e.step()?;
+    fn steps(e: &mut dyn Engine, n: u64) -> Result<f64> {
+        let started = Instant::now();
+        for _ in 0..n {
+            e.step()?;
+        }
+        // The GPU works asynchronously: a sample waits for every step.
+        e.sample()?;
+        Ok(started.elapsed().as_secs_f64())
     }
-    // The GPU works asynchronously: a sample waits for every step.
-    e.sample()?;
-    Ok((started.elapsed().as_secs_f64(), bytes, e.device()))
+    Ok(match engine {
+        BenchEngine::Cpu => {
+            let mut e = CpuEngine::new(scenario)?;
+            let wall = steps(&mut e, scenario.run.steps)?;
+            let (builds, listed) = e.neighbour_stats();
+            let about = format!(
+                "{}; skin {:e} m: {builds} neighbour-list builds, {listed:.1} listed partners per sphere",
+                e.device(),
+                scenario.run.neighbour_skin_m
+            );
+            (wall, CpuEngine::bytes_per_sphere(scenario) as u64, about)
+        }
+        _ => {
+            let ctx = GpuContext::new().map_err(|e| Error::Gpu(e.to_string()))?;
+            let mut e = GpuEngine::new(ctx, scenario)?;
+            let wall = steps(&mut e, scenario.run.steps)?;
+            (wall, GpuEngine::bytes_per_sphere(scenario), e.device())
+        }
+    })
 }
 
-/// Runs every engine on every (N, PSD, grid) and returns the rows.
-pub fn run(
-    engines: &[BenchEngine],
-    sizes: &[usize],
-    psds: &[Psd],
-    grids: &[GridKind],
-    steps: u64,
-    work: &Path,
-    log: &(dyn Fn(&str) + Sync),
-) -> Result<Vec<BenchRow>> {
+/// What to run: every engine on every (N, PSD, grid).
+#[derive(Debug, Clone)]
+pub struct BenchPlan {
+    pub engines: Vec<BenchEngine>,
+    pub sizes: Vec<usize>,
+    pub psds: Vec<Psd>,
+    pub grids: Vec<GridKind>,
+    pub steps: u64,
+    /// The CPU engine's Verlet skin as a fraction of the largest radius
+    /// (None: the scenario default).
+    pub skin_per_max_radius: Option<f64>,
+}
+
+/// Runs the plan and returns the rows.
+pub fn run(plan: &BenchPlan, work: &Path, log: &(dyn Fn(&str) + Sync)) -> Result<Vec<BenchRow>> {
+    let BenchPlan {
+        engines,
+        sizes,
+        psds,
+        grids,
+        steps,
+        skin_per_max_radius,
+    } = plan;
+    let (steps, skin) = (*steps, *skin_per_max_radius);
     let mut rows = Vec::new();
     for &psd in psds {
         for &n in sizes {
             let mut group: Vec<BenchRow> = Vec::new();
             for &grid in grids {
-                let path = scaled_packing(n, psd, grid, steps, work)?;
+                let path = scaled_packing(n, psd, grid, steps, skin, work)?;
                 let scenario = Scenario::load(&path, LoadOptions::default())?;
                 for &engine in engines {
                     let runs: Vec<(String, f64, Option<u64>)> = match engine {

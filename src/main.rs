@@ -98,6 +98,11 @@ enum Command {
         /// Worker threads of the CPU engine (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
+        /// The CPU engine's Verlet-list skin as a fraction of the largest
+        /// radius (default: the scenario default, 0.25; 0 rebuilds the list
+        /// every step).
+        #[arg(long)]
+        skin: Option<f64>,
     },
     /// Re-render a report folder written by `validate --report`, without
     /// running anything.
@@ -167,7 +172,19 @@ impl Command {
                 steps,
                 out,
                 threads,
-            } => bench(&engines, &n, &grid, &psd, steps, out.as_deref(), threads),
+                skin,
+            } => bench(
+                &benchmark::BenchPlan {
+                    engines,
+                    sizes: n,
+                    psds: psd,
+                    grids: grid,
+                    steps,
+                    skin_per_max_radius: skin,
+                },
+                out.as_deref(),
+                threads,
+            ),
             Command::Validate(_) => unreachable!("validate has a verdict"),
         }
     }
@@ -488,16 +505,13 @@ fn validate(a: ValidateArgs) -> Result<ExitCode> {
     })
 }
 
-fn bench(
-    engines: &[BenchEngine],
-    sizes: &[usize],
-    grids: &[GridKind],
-    psds: &[Psd],
-    steps: u64,
-    out: Option<&Path>,
-    threads: Option<usize>,
-) -> Result<()> {
-    for &engine in engines {
+fn bench(plan: &benchmark::BenchPlan, out: Option<&Path>, threads: Option<usize>) -> Result<()> {
+    if let Some(skin) = plan.skin_per_max_radius {
+        if !(skin.is_finite() && skin >= 0.0) {
+            anyhow::bail!("--skin {skin}: give a fraction of the largest radius >= 0, e.g. 0.25");
+        }
+    }
+    for &engine in &plan.engines {
         match engine {
             BenchEngine::Liggghts => drop(stored::locate(Code::Liggghts)?),
             BenchEngine::Yade => drop(stored::locate(Code::Yade)?),
@@ -510,11 +524,8 @@ fn bench(
         .num_threads(threads.unwrap_or(0))
         .build()
         .context("cannot start the worker threads")?;
-    let rows = pool.install(|| {
-        benchmark::run(engines, sizes, psds, grids, steps, work.path(), &|line| {
-            eprintln!("talus bench: {line}")
-        })
-    })?;
+    let rows = pool
+        .install(|| benchmark::run(plan, work.path(), &|line| eprintln!("talus bench: {line}")))?;
     let table = benchmark::markdown(&rows);
     print!("{table}");
     if let Some(dir) = out {
@@ -545,7 +556,7 @@ fn bench(
         talus::report::plots::line_plot(
             &dir.join("throughput.png"),
             &talus::report::plots::LinePlot {
-                title: &format!("throughput over {steps} steps of the pour"),
+                title: &format!("throughput over {} steps of the pour", plan.steps),
                 x_label: "spheres N",
                 y_label: "sphere-steps per second",
                 log_y: true,

@@ -57,7 +57,10 @@ fn grid_contents_match_the_cpu_grid_as_sets_per_cell() {
     let dir = tempfile::tempdir().unwrap();
     let cloud = common::overlapping_cloud(dir.path());
     for grid in [GridKind::LinkedList, GridKind::Sorted] {
-        let s = with_grid(&cloud, grid);
+        let mut s = with_grid(&cloud, grid);
+        // The GPU grid's cell is the largest diameter; the CPU's grows by
+        // its Verlet skin.
+        s.run.neighbour_skin_m = 0.0;
         let Some(mut gpu) = common::gpu_engine(&s) else {
             return;
         };

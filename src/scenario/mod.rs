@@ -128,7 +128,13 @@ pub struct RunSettings {
     pub model: Model,
     pub grid: GridKind,
     pub max_contacts_per_particle: usize,
+    /// Verlet-list skin of the CPU engine (see engine::cpu::neighbours).
+    pub neighbour_skin_m: f64,
 }
+
+/// Default Verlet skin as a fraction of the largest radius (chosen by
+/// `talus bench`, see README "Cost model").
+pub const DEFAULT_SKIN_PER_MAX_RADIUS: f64 = 0.25;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct OutputSettings {
@@ -347,7 +353,8 @@ impl Validator<'_> {
             particle_material.youngs_modulus_pa,
             particle_material.poisson_ratio,
         );
-        let run = self.run(&spec.run, rayleigh, options)?;
+        let max_radius = spheres.iter().map(|s| s.radius_m).fold(0.0, f64::max);
+        let run = self.run(&spec.run, rayleigh, max_radius, options)?;
         let step_of = |key: &str, t: f64| -> Result<u64, InputError> {
             self.non_negative(key, t)?;
             let step = (t / run.dt_s).round() as u64;
@@ -830,6 +837,7 @@ impl Validator<'_> {
         &self,
         r: &RunSpec,
         rayleigh_s: f64,
+        max_radius_m: f64,
         options: LoadOptions,
     ) -> Result<RunSettings, InputError> {
         let duration = self.positive("run.duration_s", r.duration_s)?;
@@ -865,6 +873,10 @@ impl Validator<'_> {
             model,
             grid: r.grid,
             max_contacts_per_particle: r.max_contacts_per_particle,
+            neighbour_skin_m: match r.neighbour_skin_m {
+                Some(skin) => self.non_negative("run.neighbour_skin_m", skin)?,
+                None => DEFAULT_SKIN_PER_MAX_RADIUS * max_radius_m,
+            },
         })
     }
 

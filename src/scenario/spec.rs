@@ -203,6 +203,9 @@ pub struct RunSpec {
     /// Tangential-history slots per sphere (contacts at once).
     #[serde(default = "default_max_contacts")]
     pub max_contacts_per_particle: usize,
+    /// Verlet-list skin (m); default `DEFAULT_SKIN_PER_MAX_RADIUS` × the
+    /// largest radius. 0 rebuilds the neighbour list every step.
+    pub neighbour_skin_m: Option<f64>,
 }
 
 fn default_rayleigh_fraction() -> f64 {

@@ -6,11 +6,13 @@
 
 pub mod grid;
 pub mod history;
+pub mod neighbours;
 
 use rayon::prelude::*;
 
-use self::grid::{CellGrid, NeighbourGrid};
+use self::grid::NeighbourGrid;
 use self::history::{ContactHistory, NO_PARTNER};
+use self::neighbours::NeighbourList;
 use super::{Engine, Sample};
 use crate::error::{Error, Result};
 use crate::physics::contact::{self, Body, ContactLaw};
@@ -38,6 +40,26 @@ struct Spheres {
 }
 
 impl Spheres {
+    /// The listed partners of sphere i that are still active and overlap it
+    /// (only positions and radii are read, so the full state of a partner
+    /// is gathered only for contacts).
+    fn touching<'a>(
+        &'a self,
+        i: usize,
+        neighbours: &'a NeighbourList,
+    ) -> impl Iterator<Item = usize> + 'a {
+        let x = self.position_m[i];
+        let r = self.radius_m[i];
+        neighbours
+            .partners_of(i)
+            .iter()
+            .map(|&j| j as usize)
+            .filter(move |&j| {
+                let reach = r + self.radius_m[j];
+                self.active[j] && (x - self.position_m[j]).norm_squared() < reach * reach
+            })
+    }
+
     fn body(&self, i: usize) -> Body {
         Body {
             position_m: self.position_m[i],
@@ -70,7 +92,7 @@ struct Load {
 /// Everything a force evaluation reads.
 struct ForceContext<'a> {
     spheres: &'a Spheres,
-    grid: &'a NeighbourGrid,
+    neighbours: &'a NeighbourList,
     law: ContactLaw,
     sphere_pair: &'a PairMaterial,
     walls: &'a [WallGeometry],
@@ -95,7 +117,7 @@ pub struct CpuEngine {
     wall_enabled: Vec<bool>,
     spheres: Spheres,
     loads: Vec<Load>,
-    grid: NeighbourGrid,
+    neighbours: NeighbourList,
     history: ContactHistory,
     next_history: ContactHistory,
     /// `walls.len()` slots per sphere (at least one, to keep chunking simple).
@@ -139,7 +161,6 @@ impl CpuEngine {
                 .map(|s| s.position_m - scenario.run.dt_s * s.velocity_m_s)
                 .collect(),
         };
-        let cells = CellGrid::new(&scenario.domain, 2.0 * scenario.max_radius_m());
         let capacity = scenario.run.max_contacts_per_particle;
         let wall_slots = scenario.walls.len().max(1);
         let pm = &scenario.particle_material;
@@ -159,7 +180,13 @@ impl CpuEngine {
             wall_enabled: scenario.walls.iter().map(|w| w.enabled).collect(),
             spheres,
             loads: vec![Load::default(); n],
-            grid: NeighbourGrid::new(scenario.run.grid, cells, n),
+            neighbours: NeighbourList::new(
+                scenario.run.grid,
+                &scenario.domain,
+                scenario.max_radius_m(),
+                scenario.run.neighbour_skin_m,
+                n,
+            ),
             history: ContactHistory::new(n, capacity),
             next_history: ContactHistory::new(n, capacity),
             wall_shear_m: vec![Vec3::zeros(); n * wall_slots],
@@ -174,8 +201,7 @@ impl CpuEngine {
 
     /// Setup: forces of the current state, no history advance (as LIGGGHTS).
     fn setup_loads(&mut self) -> Result<()> {
-        self.grid
-            .build(&self.spheres.position_m, &self.spheres.active);
+        self.update_neighbours();
         match self.model {
             Model::Dem(law) => self.compute_loads(law, false),
             Model::Relaxation { .. } => {
@@ -231,6 +257,18 @@ impl CpuEngine {
         state + load + history + walls + grid
     }
 
+    fn update_neighbours(&mut self) {
+        let s = &self.spheres;
+        self.neighbours
+            .update(&s.position_m, &s.radius_m, &s.active);
+    }
+
+    /// Neighbour-list builds so far and listed partners per sphere (for
+    /// benchmarks).
+    pub fn neighbour_stats(&self) -> (u64, f64) {
+        (self.neighbours.builds(), self.neighbours.mean_partners())
+    }
+
     pub fn time_s(&self) -> f64 {
         self.step_index as f64 * self.dt_s
     }
@@ -238,7 +276,7 @@ impl CpuEngine {
     fn context(&self, law: ContactLaw, update_history: bool) -> ForceContext<'_> {
         ForceContext {
             spheres: &self.spheres,
-            grid: &self.grid,
+            neighbours: &self.neighbours,
             law,
             sphere_pair: &self.sphere_pair,
             walls: &self.walls,
@@ -344,8 +382,7 @@ impl CpuEngine {
             .zip(&s.velocity_m_s)
             .for_each(|(x, v)| drift(x, v, dt));
         self.remove_escaped();
-        self.grid
-            .build(&self.spheres.position_m, &self.spheres.active);
+        self.update_neighbours();
         self.compute_loads(law, true)?;
         self.kick();
         Ok(())
@@ -368,8 +405,7 @@ impl CpuEngine {
         s.previous_position_m = start;
         self.remove_escaped();
         for _ in 0..iterations {
-            self.grid
-                .build(&self.spheres.position_m, &self.spheres.active);
+            self.update_neighbours();
             let corrections = self.relaxation_corrections();
             self.spheres
                 .position_m
@@ -389,8 +425,7 @@ impl CpuEngine {
                 }
             });
         self.remove_escaped();
-        self.grid
-            .build(&self.spheres.position_m, &self.spheres.active);
+        self.update_neighbours();
         self.tally_overlaps();
     }
 
@@ -405,18 +440,16 @@ impl CpuEngine {
                     return correction;
                 }
                 let me = s.body(i);
-                self.grid.for_each_candidate(&me.position_m, |j| {
-                    if j != i {
-                        if let Some(c) = contact::sphere_sphere(&me, &s.body(j)) {
-                            correction += relaxation::correction(
-                                &c.normal,
-                                c.overlap_m,
-                                s.inv_mass[i],
-                                s.inv_mass[j],
-                            );
-                        }
+                for j in s.touching(i, &self.neighbours) {
+                    if let Some(c) = contact::sphere_sphere(&me, &s.body(j)) {
+                        correction += relaxation::correction(
+                            &c.normal,
+                            c.overlap_m,
+                            s.inv_mass[i],
+                            s.inv_mass[j],
+                        );
                     }
-                });
+                }
                 for (w, wall) in self.walls.iter().enumerate() {
                     if !self.wall_enabled[w] {
                         continue;
@@ -440,7 +473,7 @@ impl CpuEngine {
         let s = &self.spheres;
         let walls = &self.walls;
         let enabled = &self.wall_enabled;
-        let grid = &self.grid;
+        let neighbours = &self.neighbours;
         self.loads.par_iter_mut().enumerate().for_each(|(i, load)| {
             *load = Load::default();
             if !s.active[i] {
@@ -448,14 +481,12 @@ impl CpuEngine {
             }
             let me = s.body(i);
             let t = &mut load.tally;
-            grid.for_each_candidate(&me.position_m, |j| {
-                if j != i {
-                    if let Some(c) = contact::sphere_sphere(&me, &s.body(j)) {
-                        t.n_contacts += 1;
-                        t.overlap_max_rel = t.overlap_max_rel.max(c.overlap_ratio());
-                    }
+            for j in s.touching(i, neighbours) {
+                if let Some(c) = contact::sphere_sphere(&me, &s.body(j)) {
+                    t.n_contacts += 1;
+                    t.overlap_max_rel = t.overlap_max_rel.max(c.overlap_ratio());
                 }
-            });
+            }
             for (w, wall) in walls.iter().enumerate() {
                 if enabled[w] {
                     if let Some(p) = wall.proximity(&me.position_m, me.radius_m) {
@@ -488,7 +519,7 @@ impl CpuEngine {
 
     /// Sphere ids per grid cell of the last build (for tests).
     pub fn cell_contents(&self) -> Vec<Vec<u32>> {
-        self.grid.cell_contents()
+        self.neighbours.cell_contents()
     }
 
     /// Each sphere's contact partners and tangential displacements, sorted
@@ -538,12 +569,9 @@ fn sphere_load(
     let mut torque = Vec3::zeros();
     let mut tally = Tally::default();
     let mut n_contacts = 0;
-    ctx.grid.for_each_candidate(&me.position_m, |j| {
-        if j == i {
-            return;
-        }
+    for j in s.touching(i, ctx.neighbours) {
         let Some(c) = contact::sphere_sphere(&me, &s.body(j)) else {
-            return;
+            continue;
         };
         let old = ctx.history.shear(i, j as u32);
         let r = ctx
@@ -558,7 +586,7 @@ fn sphere_load(
             shear[n_contacts] = r.shear_m;
         }
         n_contacts += 1;
-    });
+    }
     tally.n_contacts = n_contacts as u32;
     for (w, wall) in ctx.walls.iter().enumerate() {
         if !ctx.wall_enabled[w] {

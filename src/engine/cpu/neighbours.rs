@@ -1,0 +1,171 @@
+//! Verlet neighbour list with a skin (as LIGGGHTS' `neighbor SKIN bin`):
+//! each sphere keeps the spheres whose surfaces were within `skin_m` of its
+//! own at the last build. Two spheres that are not listed cannot touch until
+//! one of them has moved more than half the skin, so the list is rebuilt (by
+//! binning in the uniform grid, cell = largest diameter + skin) only when some
+//! sphere has. Between builds a step visits a handful of listed partners
+//! instead of 27 cells — the search is what a step costs when contacts are
+//! few (measured: 85 % of a CPU step of the pour without the list).
+//!
+//! A skin of 0 rebuilds whenever anything moved: every step, like the grid
+//! alone. Lists are built in the grid's fixed visiting order, so sums over a
+//! sphere's contacts do not depend on the thread count.
+
+use rayon::prelude::*;
+
+use super::grid::{CellGrid, NeighbourGrid};
+use crate::physics::Vec3;
+use crate::scenario::{Domain, GridKind};
+
+#[derive(Debug, Clone)]
+pub struct NeighbourList {
+    skin_m: f64,
+    grid: NeighbourGrid,
+    /// Sphere i's candidates are `partners[start[i]..start[i + 1]]`.
+    start: Vec<u32>,
+    partners: Vec<u32>,
+    /// Positions at the last build, for the displacement test.
+    built_at_m: Vec<Vec3>,
+    built: bool,
+    builds: u64,
+}
+
+impl NeighbourList {
+    pub fn new(
+        kind: GridKind,
+        domain: &Domain,
+        max_radius_m: f64,
+        skin_m: f64,
+        n_spheres: usize,
+    ) -> Self {
+        let cells = CellGrid::new(domain, 2.0 * max_radius_m + skin_m);
+        NeighbourList {
+            skin_m,
+            grid: NeighbourGrid::new(kind, cells, n_spheres),
+            start: vec![0; n_spheres + 1],
+            partners: Vec::new(),
+            built_at_m: vec![Vec3::zeros(); n_spheres],
+            built: false,
+            builds: 0,
+        }
+    }
+
+    /// Bytes per sphere beyond the grid: offsets, build positions, and
+    /// `partners_per_sphere` listed partners.
+    pub fn bytes_per_sphere(partners_per_sphere: usize) -> usize {
+        4 + std::mem::size_of::<Vec3>() + 4 * partners_per_sphere
+    }
+
+    /// How many times the list was built (for benchmarks and tests).
+    pub fn builds(&self) -> u64 {
+        self.builds
+    }
+
+    /// Listed partners per sphere, on average over all spheres.
+    pub fn mean_partners(&self) -> f64 {
+        self.partners.len() as f64 / self.built_at_m.len().max(1) as f64
+    }
+
+    /// Rebuilds the list if it is not valid for these positions any more.
+    pub fn update(&mut self, positions: &[Vec3], radii: &[f64], active: &[bool]) {
+        if !self.built || self.moved_past_half_skin(positions, active) {
+            self.build(positions, radii, active);
+        }
+    }
+
+    /// Forgets the list, so the next `update` rebuilds it (after spheres
+    /// were placed by hand).
+    pub fn invalidate(&mut self) {
+        self.built = false;
+    }
+
+    fn moved_past_half_skin(&self, positions: &[Vec3], active: &[bool]) -> bool {
+        let limit_sq = 0.25 * self.skin_m * self.skin_m;
+        (positions, &self.built_at_m, active)
+            .into_par_iter()
+            .any(|(x, x0, &on)| on && (x - x0).norm_squared() > limit_sq)
+    }
+
+    pub fn build(&mut self, positions: &[Vec3], radii: &[f64], active: &[bool]) {
+        self.grid.build(positions, active);
+        let grid = &self.grid;
+        let skin = self.skin_m;
+        let lists: Vec<Vec<u32>> = (0..positions.len())
+            .into_par_iter()
+            .map(|i| {
+                let mut list = Vec::new();
+                if !active[i] {
+                    return list;
+                }
+                let x = &positions[i];
+                grid.for_each_candidate(x, |j| {
+                    let reach = radii[i] + radii[j] + skin;
+                    if j != i && (x - positions[j]).norm_squared() < reach * reach {
+                        list.push(j as u32);
+                    }
+                });
+                list
+            })
+            .collect();
+        self.partners.clear();
+        self.start[0] = 0;
+        for (i, list) in lists.iter().enumerate() {
+            self.partners.extend_from_slice(list);
+            self.start[i + 1] = self.partners.len() as u32;
+        }
+        self.built_at_m.copy_from_slice(positions);
+        self.built = true;
+        self.builds += 1;
+    }
+
+    /// Sphere i's listed partners in build order (some may have been removed
+    /// since: callers check `active`).
+    pub fn partners_of(&self, i: usize) -> &[u32] {
+        &self.partners[self.start[i] as usize..self.start[i + 1] as usize]
+    }
+
+    /// Sphere ids per grid cell of the last build (for tests).
+    pub fn cell_contents(&self) -> Vec<Vec<u32>> {
+        self.grid.cell_contents()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::distribution::SeededRng;
+
+    #[test]
+    fn lists_every_pair_within_the_skin_and_rebuilds_only_past_half_of_it() {
+        let domain = Domain {
+            min_m: Vec3::zeros(),
+            max_m: Vec3::new(1.0, 1.0, 1.0),
+        };
+        let mut rng = SeededRng::new(3);
+        let n = 400;
+        let mut positions: Vec<Vec3> = (0..n)
+            .map(|_| Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()))
+            .collect();
+        let radii: Vec<f64> = (0..n).map(|_| 0.02 + 0.03 * rng.uniform()).collect();
+        let active: Vec<bool> = (0..n).map(|i| i % 9 != 0).collect();
+        let skin = 0.02;
+        let mut list = NeighbourList::new(GridKind::Sorted, &domain, 0.05, skin, n);
+        list.update(&positions, &radii, &active);
+        for i in (0..n).filter(|&i| active[i]) {
+            let listed = list.partners_of(i);
+            for j in (0..n).filter(|&j| j != i) {
+                let gap = (positions[i] - positions[j]).norm() - radii[i] - radii[j];
+                let expected = active[j] && gap < skin;
+                assert_eq!(listed.contains(&(j as u32)), expected, "{i}-{j} gap {gap}");
+            }
+        }
+        assert_eq!(list.builds(), 1);
+        // Just under half the skin: the old list stays.
+        positions[1].x += 0.49 * skin;
+        list.update(&positions, &radii, &active);
+        assert_eq!(list.builds(), 1);
+        positions[1].x += 0.02 * skin;
+        list.update(&positions, &radii, &active);
+        assert_eq!(list.builds(), 2);
+    }
+}
