@@ -92,6 +92,13 @@ pub enum Error {
         message: String,
         fix: String,
     },
+    /// The run left DEM's range of validity (engine::safety). `record`
+    /// holds what was sampled up to the stop, for a partial series.
+    #[error("numerically unsafe, run stopped: {violation}")]
+    Unstable {
+        violation: crate::engine::safety::Violation,
+        record: Box<crate::engine::driver::RunRecord>,
+    },
     #[error("simulation stopped at t = {time_s:.6} s: {message} (fix: {fix})")]
     Simulation {
         time_s: f64,

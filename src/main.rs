@@ -10,10 +10,10 @@ use indicatif::{ProgressBar, ProgressStyle};
 use talus::bench::{self as benchmark, BenchEngine, Psd};
 use talus::engine::cpu::grid::CellGrid;
 use talus::engine::cpu::CpuEngine;
-use talus::engine::driver;
 use talus::engine::gpu::context::GpuContext;
 use talus::engine::gpu::GpuEngine;
 use talus::engine::Engine;
+use talus::engine::{checkpoint, driver};
 use talus::output;
 use talus::refcodes::{self, reference as stored, Code};
 use talus::scenario::{GridKind, LoadOptions, Scenario};
@@ -35,14 +35,16 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
-    /// Run a scenario and write its outputs.
+    /// Run a scenario and write its outputs (exit 3 if it turns numerically
+    /// unsafe: the partial series is written and run.toml says "stopped").
     Run {
-        scenario: PathBuf,
+        #[arg(required_unless_present = "resume")]
+        scenario: Option<PathBuf>,
         #[arg(long, value_enum, default_value_t = EngineChoice::Auto)]
         engine: EngineChoice,
         /// Output folder (created; existing files of the same names are replaced).
-        #[arg(long)]
-        out: PathBuf,
+        #[arg(long, required_unless_present = "resume")]
+        out: Option<PathBuf>,
         /// Override the scenario's neighbour grid.
         #[arg(long, value_enum)]
         grid: Option<GridKind>,
@@ -52,6 +54,13 @@ enum Command {
         /// Accept a time step above the Rayleigh limit.
         #[arg(long)]
         force: bool,
+        /// Write DIR/checkpoint.bin every K samples (0: never).
+        #[arg(long, default_value_t = 10, value_name = "K")]
+        checkpoint_every: u64,
+        /// Continue the run in DIR from its last checkpoint, on the engine
+        /// it started on; the result is that of an uninterrupted run.
+        #[arg(long, value_name = "DIR", conflicts_with_all = ["scenario", "out", "grid", "force"])]
+        resume: Option<PathBuf>,
     },
     /// Write a scenario's input for a reference code (LIGGGHTS or YADE).
     Export {
@@ -145,6 +154,28 @@ impl Command {
     fn execute(self) -> Result<ExitCode> {
         match self {
             Command::Validate(args) => validate(args),
+            Command::Run {
+                scenario,
+                engine,
+                out,
+                grid,
+                threads,
+                force,
+                checkpoint_every,
+                resume,
+            } => {
+                let start = match resume {
+                    Some(dir) => Start::Resume(dir),
+                    None => Start::Fresh {
+                        scenario: scenario.expect("clap requires it"),
+                        out: out.expect("clap requires it"),
+                        engine,
+                        grid,
+                        force,
+                    },
+                };
+                run(start, threads, checkpoint_every)
+            }
             other => other.execute_plain().map(|()| ExitCode::SUCCESS),
         }
     }
@@ -153,14 +184,6 @@ impl Command {
     fn execute_plain(self) -> Result<()> {
         match self {
             Command::Check { scenario, force } => check(&scenario, force),
-            Command::Run {
-                scenario,
-                engine,
-                out,
-                grid,
-                threads,
-                force,
-            } => run(&scenario, engine, &out, grid, threads, force),
             Command::Export { scenario, to, out } => export(&scenario, to, &out),
             Command::Reference { case, code, np } => reference(&case, code, np),
             Command::Report { dir, history } => report(&dir, history.as_deref()),
@@ -185,7 +208,9 @@ impl Command {
                 out.as_deref(),
                 threads,
             ),
-            Command::Validate(_) => unreachable!("validate has a verdict"),
+            Command::Validate(_) | Command::Run { .. } => {
+                unreachable!("validate and run have their own exit codes")
+            }
         }
     }
 }
@@ -228,28 +253,99 @@ fn check(path: &Path, force: bool) -> Result<()> {
     Ok(())
 }
 
-fn run(
-    path: &Path,
-    engine: EngineChoice,
-    out: &Path,
-    grid: Option<GridKind>,
-    threads: Option<usize>,
-    force: bool,
-) -> Result<()> {
-    let mut scenario = load(path, force)?;
-    if let Some(grid) = grid {
-        scenario.run.grid = grid;
-    }
-    let gpu = match engine {
-        EngineChoice::Cpu => None,
-        EngineChoice::Gpu => Some(GpuContext::new()?),
-        EngineChoice::Auto => match GpuContext::new() {
-            Ok(ctx) => Some(ctx),
-            Err(e) => {
-                eprintln!("talus: {e}; using the CPU engine");
-                None
+/// How a run starts: from a scenario, or from a run folder's checkpoint.
+enum Start {
+    Fresh {
+        scenario: PathBuf,
+        out: PathBuf,
+        engine: EngineChoice,
+        grid: Option<GridKind>,
+        force: bool,
+    },
+    Resume(PathBuf),
+}
+
+/// Exit status of a run stopped by the numerical-safety check.
+const EXIT_UNSAFE: u8 = 3;
+
+fn run(start: Start, threads: Option<usize>, checkpoint_every: u64) -> Result<ExitCode> {
+    let (scenario, out, gpu, resumed) = match start {
+        Start::Fresh {
+            scenario,
+            out,
+            engine,
+            grid,
+            force,
+        } => {
+            let mut s = load(&scenario, force)?;
+            if let Some(grid) = grid {
+                s.run.grid = grid;
             }
-        },
+            let gpu = match engine {
+                EngineChoice::Cpu => None,
+                EngineChoice::Gpu => Some(GpuContext::new()?),
+                EngineChoice::Auto => match GpuContext::new() {
+                    Ok(ctx) => Some(ctx),
+                    Err(e) => {
+                        eprintln!("talus: {e}; using the CPU engine");
+                        None
+                    }
+                },
+            };
+            let identity = checkpoint::RunIdentity {
+                talus_version: env!("CARGO_PKG_VERSION").to_string(),
+                scenario: std::fs::canonicalize(&scenario)
+                    .unwrap_or(scenario)
+                    .display()
+                    .to_string(),
+                scenario_sha256: s.file_sha256.clone(),
+                engine: if gpu.is_some() { "gpu" } else { "cpu" }.to_string(),
+                grid: s.run.grid.name().to_string(),
+                force_dt: force,
+            };
+            // Only a valid scenario gets an output folder.
+            std::fs::create_dir_all(&out)
+                .with_context(|| format!("cannot create {}", out.display()))?;
+            output::write_initial(&out, &s)?;
+            (s, out, gpu, (identity, None))
+        }
+        Start::Resume(dir) => {
+            if !dir.join(checkpoint::FILE_NAME).exists() && dir.join("run.toml").exists() {
+                anyhow::bail!(
+                    "{}: the run is complete (run.toml is written), there is nothing to resume (fix: start a new run with `talus run SCENARIO --out DIR`)",
+                    dir.display()
+                );
+            }
+            let saved = checkpoint::read(&dir)?;
+            let id = &saved.run;
+            let scenario_path = PathBuf::from(&id.scenario);
+            let mut s = load(&scenario_path, id.force_dt)?;
+            if s.file_sha256 != id.scenario_sha256 {
+                anyhow::bail!(
+                    "{}: changed since the run in {} started (sha256 {} then, {} now) (fix: restore the scenario, or start the run again)",
+                    scenario_path.display(),
+                    dir.display(),
+                    id.scenario_sha256,
+                    s.file_sha256
+                );
+            }
+            s.run.grid = match id.grid.as_str() {
+                "sorted" => GridKind::Sorted,
+                _ => GridKind::LinkedList,
+            };
+            let gpu = (id.engine == "gpu").then(GpuContext::new).transpose()?;
+            output::remove_partial_files(&dir)?;
+            eprintln!(
+                "talus: resuming {} at step {} of {} ({} engine)",
+                s.name, saved.progress.step, s.run.steps, id.engine
+            );
+            (
+                s,
+                dir,
+                gpu,
+                (saved.run, Some((saved.progress, saved.engine))),
+            )
+        }
     };
     if let Some(ctx) = &gpu {
         eprintln!("talus: GPU adapter {}", ctx.describe());
@@ -258,28 +354,51 @@ fn run(
         .num_threads(threads.unwrap_or(0))
         .build()
         .context("cannot start the worker threads")?;
-    // Only a valid scenario gets an output folder.
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    output::write_initial(out, &scenario)?;
-
+    let (identity, resumed) = resumed;
     let bar = ProgressBar::new(scenario.run.steps).with_style(
         ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} steps, eta {eta}")
             .expect("valid template")
             .progress_chars("=> "),
     );
-    let record = pool.install(|| -> Result<_> {
+    let outcome = pool.install(|| -> talus::error::Result<_> {
         let mut engine: Box<dyn Engine> = match gpu {
             Some(ctx) => Box::new(GpuEngine::new(ctx, &scenario)?),
             None => Box::new(CpuEngine::new(&scenario)?),
         };
-        Ok(driver::run(&scenario, engine.as_mut(), |step| {
-            bar.set_position(step)
-        })?)
-    })?;
+        let progress = match resumed {
+            Some((progress, state)) => {
+                engine.restore_state(&state)?;
+                Some(progress)
+            }
+            None => None,
+        };
+        let hooks = driver::Hooks {
+            progress: &mut |step| bar.set_position(step),
+            checkpoint_every_samples: checkpoint_every,
+            checkpoint: &mut |p, engine| {
+                checkpoint::write(&out, &identity, p, &engine.save_state()?)
+            },
+        };
+        driver::run_from(&scenario, engine.as_mut(), progress, hooks)
+    });
     bar.finish_and_clear();
-    output::write_run(out, &scenario, &record)?;
-    summarize(&scenario, &record, out);
-    Ok(())
+    match outcome {
+        Ok(record) => {
+            output::write_run(&out, &scenario, &record, None)?;
+            output::remove_checkpoint(&out)?;
+            summarize(&scenario, &record, &out);
+            Ok(ExitCode::SUCCESS)
+        }
+        Err(talus::error::Error::Unstable { violation, record }) => {
+            output::write_run(&out, &scenario, &record, Some(&violation.to_string()))?;
+            eprintln!(
+                "error: numerically unsafe, run stopped: {violation}. The series up to the stop is in {} (run.toml: status = \"stopped\")",
+                out.join("series.csv").display()
+            );
+            Ok(ExitCode::from(EXIT_UNSAFE))
+        }
+        Err(e) => Err(e.into()),
+    }
 }
 
 fn export(path: &Path, to: Code, out: &Path) -> Result<()> {

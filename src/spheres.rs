@@ -14,7 +14,7 @@ use crate::error::{InputError, Location};
 use crate::physics::Vec3;
 
 /// A sphere's full state, SI units.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Sphere {
     pub position_m: Vec3,
     pub radius_m: f64,
@@ -101,6 +101,15 @@ impl Columns {
 
 /// Reads a sphere CSV; every error names the file and the line.
 pub fn read_csv(file: &Path) -> Result<Vec<Sphere>, InputError> {
+    Ok(read_csv_with_lines(file)?
+        .into_iter()
+        .map(|(_, s)| s)
+        .collect())
+}
+
+/// As `read_csv`, with the line each sphere was read from (for later
+/// checks that name it).
+pub fn read_csv_with_lines(file: &Path) -> Result<Vec<(u64, Sphere)>, InputError> {
     let text = std::fs::read_to_string(file).map_err(|e| {
         InputError::new(
             file,
@@ -109,11 +118,18 @@ pub fn read_csv(file: &Path) -> Result<Vec<Sphere>, InputError> {
             "check the path (relative paths are from the scenario file's folder)",
         )
     })?;
-    parse_csv(file, &text)
+    parse_csv_with_lines(file, &text)
 }
 
 /// Parses sphere CSV text; `file` only names the source in errors.
 pub fn parse_csv(file: &Path, text: &str) -> Result<Vec<Sphere>, InputError> {
+    Ok(parse_csv_with_lines(file, text)?
+        .into_iter()
+        .map(|(_, s)| s)
+        .collect())
+}
+
+fn parse_csv_with_lines(file: &Path, text: &str) -> Result<Vec<(u64, Sphere)>, InputError> {
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .comment(Some(b'#'))
@@ -174,7 +190,7 @@ pub fn parse_csv(file: &Path, text: &str) -> Result<Vec<Sphere>, InputError> {
                 "every sphere needs r_m > 0",
             ));
         }
-        spheres.push(sphere);
+        spheres.push((line, sphere));
     }
     if spheres.is_empty() {
         return Err(InputError::new(

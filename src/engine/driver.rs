@@ -1,15 +1,19 @@
 //! The run loop shared by every engine: applies wall events at their step,
-//! samples the series, takes snapshots and trajectories, reports progress.
+//! samples the series, checks each sample for numerical safety, takes
+//! snapshots and trajectories, writes checkpoints, reports progress.
 
 use std::time::Instant;
 
+use serde::{Deserialize, Serialize};
+
+use super::safety::{self, Limits};
 use super::{Engine, Sample};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::scenario::Scenario;
 use crate::spheres::Sphere;
 
 /// One sphere's state at one sample time (trajectories.csv).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct TrajectoryPoint {
     pub t_s: f64,
     pub id: usize,
@@ -17,7 +21,7 @@ pub struct TrajectoryPoint {
 }
 
 /// The state of all spheres at a time.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Snapshot {
     pub step: u64,
     pub t_s: f64,
@@ -33,8 +37,39 @@ pub struct RunRecord {
     pub snapshots: Vec<Snapshot>,
     pub final_state: Snapshot,
     pub trajectories: Vec<TrajectoryPoint>,
+    /// Steps run (fewer than the scenario's when the run was stopped).
     pub steps: u64,
     pub wall_time_s: f64,
+}
+
+/// The loop's progress at a step whose events, sample and snapshot are
+/// done (what a checkpoint holds besides the engine).
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct Progress {
+    pub step: u64,
+    pub dt_s: f64,
+    pub walls_enabled: Vec<bool>,
+    pub samples: Vec<Sample>,
+    pub snapshots: Vec<Snapshot>,
+    pub trajectories: Vec<TrajectoryPoint>,
+    /// Wall time spent before this (resumed) part of the run.
+    pub wall_time_s: f64,
+}
+
+impl Progress {
+    pub fn t_s(&self) -> f64 {
+        self.step as f64 * self.dt_s
+    }
+}
+
+/// Hooks of a run beyond the loop itself.
+pub struct Hooks<'a> {
+    /// Called at every sample with the step.
+    pub progress: &'a mut dyn FnMut(u64),
+    /// Every this many samples (0: never), `checkpoint` is called with the
+    /// progress and the engine, before the engine steps on.
+    pub checkpoint_every_samples: u64,
+    pub checkpoint: &'a mut dyn FnMut(&Progress, &mut dyn Engine) -> Result<()>,
 }
 
 /// Runs `scenario` on `engine` to the end; `progress(step)` is called at
@@ -44,62 +79,111 @@ pub fn run(
     engine: &mut dyn Engine,
     mut progress: impl FnMut(u64),
 ) -> Result<RunRecord> {
+    let hooks = Hooks {
+        progress: &mut progress,
+        checkpoint_every_samples: 0,
+        checkpoint: &mut |_, _| Ok(()),
+    };
+    run_from(scenario, engine, None, hooks)
+}
+
+/// Runs from the start, or from `resumed` (whose state `engine` holds).
+pub fn run_from(
+    scenario: &Scenario,
+    engine: &mut dyn Engine,
+    resumed: Option<Progress>,
+    hooks: Hooks,
+) -> Result<RunRecord> {
     let started = Instant::now();
     let dt = scenario.run.dt_s;
     let every = scenario.output.sample_every_steps;
-    let mut samples = Vec::new();
-    let mut snapshots = Vec::new();
-    let mut trajectories = Vec::new();
-    let mut events = scenario.events.iter().peekable();
-
-    let mut observe =
-        |engine: &mut dyn Engine, step: u64, trajectories: &mut Vec<_>| -> Result<()> {
-            samples.push(engine.sample()?);
-            if !scenario.output.trajectory_ids.is_empty() {
-                let t_s = step as f64 * dt;
-                for (id, sphere) in engine.spheres()? {
-                    if scenario.output.trajectory_ids.contains(&id) {
-                        trajectories.push(TrajectoryPoint { t_s, id, sphere });
-                    }
+    let limits = Limits::of(scenario);
+    let fresh = resumed.is_none();
+    let mut p = resumed.unwrap_or_else(|| Progress {
+        step: 0,
+        dt_s: dt,
+        walls_enabled: scenario.walls.iter().map(|w| w.enabled).collect(),
+        ..Progress::default()
+    });
+    let elapsed = |p: &Progress| p.wall_time_s + started.elapsed().as_secs_f64();
+    // A resumed run's step has been observed already; it only steps on.
+    let mut observe_now = fresh;
+    loop {
+        let step = p.step;
+        if observe_now {
+            for e in scenario.events.iter().filter(|e| e.step == step) {
+                for &w in &e.wall_indices {
+                    engine.set_wall_enabled(w, e.enabled);
+                    p.walls_enabled[w] = e.enabled;
                 }
             }
-            Ok(())
-        };
-
-    for step in 0..=scenario.run.steps {
-        while let Some(e) = events.next_if(|e| e.step <= step) {
-            for &w in &e.wall_indices {
-                engine.set_wall_enabled(w, e.enabled);
+            if step.is_multiple_of(every) || step == scenario.run.steps {
+                let sample = engine.sample()?;
+                p.samples.push(sample);
+                if !scenario.output.trajectory_ids.is_empty() {
+                    for (id, sphere) in engine.spheres()? {
+                        if scenario.output.trajectory_ids.contains(&id) {
+                            p.trajectories.push(TrajectoryPoint {
+                                t_s: step as f64 * dt,
+                                id,
+                                sphere,
+                            });
+                        }
+                    }
+                }
+                let found =
+                    safety::inspect(scenario, &limits, engine, step, &sample, &p.walls_enabled)?;
+                if let Some(violation) = found {
+                    let record = finish(engine, p.clone(), elapsed(&p))?;
+                    return Err(Error::Unstable {
+                        violation,
+                        record: Box::new(record),
+                    });
+                }
+                (hooks.progress)(step);
+            }
+            if scenario.output.snapshot_steps.contains(&step) {
+                p.snapshots.push(Snapshot {
+                    step,
+                    t_s: step as f64 * dt,
+                    spheres: engine.spheres()?,
+                });
+            }
+            let k = hooks.checkpoint_every_samples;
+            if k > 0
+                && step < scenario.run.steps
+                && step.is_multiple_of(every)
+                && (p.samples.len() as u64 - 1).is_multiple_of(k)
+            {
+                let mut saved = p.clone();
+                saved.wall_time_s = elapsed(&p);
+                (hooks.checkpoint)(&saved, engine)?;
             }
         }
-        if step % every == 0 || step == scenario.run.steps {
-            observe(engine, step, &mut trajectories)?;
-            progress(step);
+        observe_now = true;
+        if step == scenario.run.steps {
+            break;
         }
-        if scenario.output.snapshot_steps.contains(&step) {
-            snapshots.push(Snapshot {
-                step,
-                t_s: step as f64 * dt,
-                spheres: engine.spheres()?,
-            });
-        }
-        if step < scenario.run.steps {
-            engine.step()?;
-        }
+        engine.step()?;
+        p.step += 1;
     }
-    let steps = scenario.run.steps;
+    let wall = elapsed(&p);
+    finish(engine, p, wall)
+}
+
+fn finish(engine: &mut dyn Engine, p: Progress, wall_time_s: f64) -> Result<RunRecord> {
     Ok(RunRecord {
         engine: engine.name(),
         device: engine.device(),
-        samples,
-        snapshots,
         final_state: Snapshot {
-            step: steps,
-            t_s: steps as f64 * dt,
+            step: p.step,
+            t_s: p.t_s(),
             spheres: engine.spheres()?,
         },
-        trajectories,
-        steps,
-        wall_time_s: started.elapsed().as_secs_f64(),
+        samples: p.samples,
+        snapshots: p.snapshots,
+        trajectories: p.trajectories,
+        steps: p.step,
+        wall_time_s,
     })
 }

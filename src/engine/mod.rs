@@ -2,15 +2,17 @@
 //! loop (`driver`), the outputs and the tests treat them alike: the CPU
 //! engine here, the GPU engine beside it.
 
+pub mod checkpoint;
 pub mod cpu;
 pub mod driver;
 pub mod gpu;
+pub mod safety;
 
 use crate::error::Result;
 use crate::spheres::Sphere;
 
 /// One row of `series.csv`: reductions over the whole system at time `t_s`.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Sample {
     pub t_s: f64,
     pub ke_trans_j: f64,
@@ -83,4 +85,9 @@ pub trait Engine {
     fn sample(&mut self) -> Result<Sample>;
     /// The spheres still in the simulation, with their ids.
     fn spheres(&mut self) -> Result<Vec<(usize, Sphere)>>;
+    /// The complete state, for a checkpoint.
+    fn save_state(&mut self) -> Result<checkpoint::EngineState>;
+    /// Puts back a state `save_state` gave, on an engine made from the same
+    /// scenario.
+    fn restore_state(&mut self, state: &checkpoint::EngineState) -> Result<()>;
 }

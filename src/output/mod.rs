@@ -127,10 +127,21 @@ pub struct RunMeta {
     pub spheres: usize,
     pub wall_time_s: f64,
     pub finished_unix_s: u64,
+    /// "complete", or "stopped" (numerically unsafe: the series ends at
+    /// the stop, `stop_reason` says why).
+    pub status: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stop_reason: Option<String>,
 }
 
-/// Writes series, final state, snapshots, trajectories and run.toml.
-pub fn write_run(dir: &Path, scenario: &Scenario, record: &RunRecord) -> Result<()> {
+/// Writes series, final state, snapshots, trajectories and, last, run.toml;
+/// `stopped` is the reason a run ended early.
+pub fn write_run(
+    dir: &Path,
+    scenario: &Scenario,
+    record: &RunRecord,
+    stopped: Option<&str>,
+) -> Result<()> {
     write_series(&dir.join("series.csv"), &record.samples)?;
     write_snapshot(dir, "final", &record.final_state)?;
     if !record.snapshots.is_empty() {
@@ -160,7 +171,35 @@ pub fn write_run(dir: &Path, scenario: &Scenario, record: &RunRecord) -> Result<
         finished_unix_s: std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map_or(0, |d| d.as_secs()),
+        status: if stopped.is_some() {
+            "stopped"
+        } else {
+            "complete"
+        }
+        .to_string(),
+        stop_reason: stopped.map(str::to_string),
     };
     let text = toml::to_string(&meta).expect("run metadata serialises");
     write_atomically(&dir.join("run.toml"), |w| w.write_all(text.as_bytes()))
+}
+
+/// Removes the temporary files of writes a killed run left behind.
+pub fn remove_partial_files(dir: &Path) -> Result<()> {
+    for entry in fs::read_dir(dir).map_err(|e| Error::io(dir, e))? {
+        let path = entry.map_err(|e| Error::io(dir, e))?.path();
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+        if name.is_some_and(|n| n.starts_with('.') && n.ends_with(".partial")) {
+            fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
+        }
+    }
+    Ok(())
+}
+
+/// Removes a finished run's checkpoint (its outputs are complete).
+pub fn remove_checkpoint(dir: &Path) -> Result<()> {
+    let path = dir.join(crate::engine::checkpoint::FILE_NAME);
+    match fs::remove_file(&path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(Error::io(&path, e)),
+        _ => Ok(()),
+    }
 }

@@ -130,7 +130,14 @@ pub struct RunSettings {
     pub max_contacts_per_particle: usize,
     /// Verlet-list skin of the CPU engine (see engine::cpu::neighbours).
     pub neighbour_skin_m: f64,
+    /// Bounds of the numerical-safety check (engine::safety).
+    pub max_speed_m_s: f64,
+    pub max_overlap_per_radius: f64,
 }
+
+/// Default of `particles.max_initial_overlap`: sphere files with larger
+/// overlaps are refused (they would start with a violent release).
+pub const DEFAULT_MAX_INITIAL_OVERLAP: f64 = 0.05;
 
 /// Default Verlet skin as a fraction of the largest radius (chosen by
 /// `talus bench`, see README "Cost model").
@@ -354,7 +361,7 @@ impl Validator<'_> {
             particle_material.poisson_ratio,
         );
         let max_radius = spheres.iter().map(|s| s.radius_m).fold(0.0, f64::max);
-        let run = self.run(&spec.run, rayleigh, max_radius, options)?;
+        let run = self.run(&spec.run, rayleigh, (min_radius, max_radius), options)?;
         let step_of = |key: &str, t: f64| -> Result<u64, InputError> {
             self.non_negative(key, t)?;
             let step = (t / run.dt_s).round() as u64;
@@ -522,10 +529,17 @@ impl Validator<'_> {
             }
             (Some(file), false) => {
                 let base = self.file.parent().unwrap_or(Path::new("."));
-                spheres::read_csv(&base.join(file))?
+                return self.checked_sphere_file(&base.join(file), p, domain);
             }
             (None, true) => self.generate(p, domain)?,
         };
+        if p.max_initial_overlap.is_some() {
+            return Err(self.err(
+                "particles.max_initial_overlap",
+                "applies to a sphere `file` only (generated spheres never overlap)",
+                "remove the key, or read the spheres from a file",
+            ));
+        }
         for (id, s) in spheres.iter().enumerate() {
             if !domain.contains(&s.position_m) {
                 return Err(self.err(
@@ -537,6 +551,61 @@ impl Validator<'_> {
                     "move it inside [domain] or enlarge the domain",
                 ));
             }
+        }
+        Ok(spheres)
+    }
+
+    /// The spheres of a CSV file; a sphere outside the domain, or two that
+    /// overlap more than `particles.max_initial_overlap`, is refused with
+    /// its line.
+    fn checked_sphere_file(
+        &self,
+        path: &Path,
+        p: &ParticlesSpec,
+        domain: &Domain,
+    ) -> Result<Vec<Sphere>, InputError> {
+        let rows = spheres::read_csv_with_lines(path)?;
+        let limit = match p.max_initial_overlap {
+            Some(v) => self.non_negative("particles.max_initial_overlap", v)?,
+            None => DEFAULT_MAX_INITIAL_OVERLAP,
+        };
+        for (line, s) in &rows {
+            if !domain.contains(&s.position_m) {
+                return Err(InputError::line(
+                    path,
+                    *line,
+                    format!(
+                        "the sphere at {:?} m is outside the domain {:?} .. {:?} m",
+                        s.position_m.as_slice(),
+                        domain.min_m.as_slice(),
+                        domain.max_m.as_slice()
+                    ),
+                    "move it inside the scenario's [domain], or enlarge the domain",
+                ));
+            }
+        }
+        let spheres: Vec<Sphere> = rows.iter().map(|(_, s)| *s).collect();
+        let contacts = crate::metrics::contacts::Contacts::find(&spheres, &[]);
+        let worst = contacts
+            .pairs
+            .iter()
+            .map(|c| {
+                let smaller = spheres[c.i].radius_m.min(spheres[c.j].radius_m);
+                (c, c.overlap_m / smaller)
+            })
+            .filter(|(_, ratio)| *ratio > limit)
+            .min_by_key(|(c, _)| (c.i.min(c.j), c.i.max(c.j)));
+        if let Some((c, ratio)) = worst {
+            let (a, b) = (c.i.min(c.j), c.i.max(c.j));
+            return Err(InputError::line(
+                path,
+                rows[b].0,
+                format!(
+                    "this sphere overlaps the one on line {} by {:.3e} m, {ratio:.3} of the smaller radius (limit {limit})",
+                    rows[a].0, c.overlap_m
+                ),
+                "separate the spheres, or raise particles.max_initial_overlap",
+            ));
         }
         Ok(spheres)
     }
@@ -837,7 +906,7 @@ impl Validator<'_> {
         &self,
         r: &RunSpec,
         rayleigh_s: f64,
-        max_radius_m: f64,
+        (min_radius_m, max_radius_m): (f64, f64),
         options: LoadOptions,
     ) -> Result<RunSettings, InputError> {
         let duration = self.positive("run.duration_s", r.duration_s)?;
@@ -876,6 +945,14 @@ impl Validator<'_> {
             neighbour_skin_m: match r.neighbour_skin_m {
                 Some(skin) => self.non_negative("run.neighbour_skin_m", skin)?,
                 None => DEFAULT_SKIN_PER_MAX_RADIUS * max_radius_m,
+            },
+            max_speed_m_s: match r.max_speed_m_s {
+                Some(v) => self.positive("run.max_speed_m_s", v)?,
+                None => 0.5 * min_radius_m / dt_s,
+            },
+            max_overlap_per_radius: match r.max_overlap_per_radius {
+                Some(v) => self.positive("run.max_overlap_per_radius", v)?,
+                None => crate::engine::safety::MAX_OVERLAP_PER_RADIUS,
             },
         })
     }

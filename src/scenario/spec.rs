@@ -59,6 +59,9 @@ pub struct ParticlesSpec {
     pub seed: Option<u64>,
     pub distribution: Option<DistributionSpec>,
     pub insertion: Option<InsertionSpec>,
+    /// Largest overlap accepted between spheres of `file`, as a fraction
+    /// of the smaller radius (default 0.05).
+    pub max_initial_overlap: Option<f64>,
 }
 
 /// Radius distributions (by number unless said otherwise).
@@ -206,6 +209,12 @@ pub struct RunSpec {
     /// Verlet-list skin (m); default `DEFAULT_SKIN_PER_MAX_RADIUS` × the
     /// largest radius. 0 rebuilds the neighbour list every step.
     pub neighbour_skin_m: Option<f64>,
+    /// A speed above this stops the run (exit 3); default: half the
+    /// smallest radius per step, where contacts can no longer be resolved.
+    pub max_speed_m_s: Option<f64>,
+    /// An overlap above this fraction of the smaller radius stops the run
+    /// (exit 3); default 0.5.
+    pub max_overlap_per_radius: Option<f64>,
 }
 
 fn default_rayleigh_fraction() -> f64 {

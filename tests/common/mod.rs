@@ -82,10 +82,10 @@ pub fn overlapping_cloud(dir: &Path) -> Scenario {
         "packing-poly",
         dir,
         &[
-            ("count = 2000\nseed = 1\ndistribution = { kind = \"uniform\", min_m = 0.0016, max_m = 0.0024 }\n[particles.insertion]\nregion_min_m = [-0.02, -0.02, 0.01]\nregion_max_m = [0.02, 0.02, 0.16]\n", "file = \"cloud.csv\"\n"),
+            ("count = 2000\nseed = 1\ndistribution = { kind = \"uniform\", min_m = 0.0016, max_m = 0.0024 }\n[particles.insertion]\nregion_min_m = [-0.02, -0.02, 0.01]\nregion_max_m = [0.02, 0.02, 0.16]\n", "file = \"cloud.csv\"\n# Random centres: deep overlaps on purpose, for the grids.\nmax_initial_overlap = 10.0\n"),
             ("min_m = [-0.021, -0.021, -0.001]\nmax_m = [0.021, 0.021, 0.17]", "min_m = [-0.04, -0.04, -0.01]\nmax_m = [0.04, 0.04, 0.1]"),
             ("min_m = [-0.02, -0.02, 0.0]\nmax_m = [0.02, 0.02, 0.17]", "min_m = [-0.03, -0.03, 0.0]\nmax_m = [0.03, 0.03, 0.1]"),
-            ("duration_s = 1.0", "duration_s = 0.002"),
+            ("duration_s = 1.0", "duration_s = 0.002\nmax_overlap_per_radius = 100.0"),
             ("snapshot_times_s = [0.5]", "snapshot_times_s = []"),
             ("sample_interval_s = 0.01", "sample_interval_s = 0.001"),
         ],

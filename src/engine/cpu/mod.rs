@@ -7,6 +7,7 @@
 pub mod grid;
 pub mod history;
 pub mod neighbours;
+mod state;
 
 use rayon::prelude::*;
 
@@ -642,6 +643,14 @@ impl Engine for CpuEngine {
 
     fn set_wall_enabled(&mut self, wall: usize, enabled: bool) {
         self.wall_enabled[wall] = enabled;
+    }
+
+    fn save_state(&mut self) -> Result<crate::engine::checkpoint::EngineState> {
+        Ok(self.save())
+    }
+
+    fn restore_state(&mut self, state: &crate::engine::checkpoint::EngineState) -> Result<()> {
+        self.restore(state)
     }
 
     fn sample(&mut self) -> Result<Sample> {

@@ -14,6 +14,8 @@
 use rayon::prelude::*;
 
 use super::grid::{CellGrid, NeighbourGrid};
+use crate::engine::checkpoint::EngineState;
+use crate::error::{Error, Result};
 use crate::physics::Vec3;
 use crate::scenario::{Domain, GridKind};
 
@@ -122,6 +124,35 @@ impl NeighbourList {
     /// since: callers check `active`).
     pub fn partners_of(&self, i: usize) -> &[u32] {
         &self.partners[self.start[i] as usize..self.start[i + 1] as usize]
+    }
+
+    /// Adds the list (not the grid, rebuilt with the next list) to a
+    /// checkpoint.
+    pub fn save(&self, state: &mut EngineState) {
+        state.put_u32s("neighbour_start", &self.start);
+        state.put_u32s("neighbour_partners", &self.partners);
+        state.put_vec3s("neighbour_built_at_m", &self.built_at_m);
+        state.put_u32s("neighbour_built", &[self.built as u32]);
+    }
+
+    pub fn restore(&mut self, state: &EngineState, n_spheres: usize) -> Result<()> {
+        let start = state.u32s("neighbour_start", Some(n_spheres + 1))?;
+        let partners = state.u32s("neighbour_partners", None)?;
+        let consistent = start.windows(2).all(|w| w[0] <= w[1])
+            && start[n_spheres] as usize == partners.len()
+            && partners.iter().all(|&j| (j as usize) < n_spheres);
+        if !consistent {
+            return Err(Error::Simulation {
+                time_s: 0.0,
+                message: "the checkpoint's neighbour list is inconsistent".into(),
+                fix: "start the run again".into(),
+            });
+        }
+        self.start = start;
+        self.partners = partners;
+        self.built_at_m = state.vec3s("neighbour_built_at_m", n_spheres)?;
+        self.built = state.u32s("neighbour_built", Some(1))?[0] != 0;
+        Ok(())
     }
 
     /// Sphere ids per grid cell of the last build (for tests).

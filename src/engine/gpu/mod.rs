@@ -334,6 +334,38 @@ impl GpuEngine {
     }
 }
 
+impl GpuEngine {
+    /// The buffers that hold the state between steps (the grid and the
+    /// reorder copies are rebuilt every step).
+    fn state_buffers(&self) -> Vec<(&'static str, &wgpu::Buffer)> {
+        let d = &self.data;
+        let s = &d.spheres;
+        vec![
+            ("params", &d.params),
+            ("walls", &d.walls),
+            ("pos_r", &s.pos_r),
+            ("vel_im", &s.vel_im),
+            ("omega_ii", &s.omega_ii),
+            ("cell_status", &s.cell_status),
+            ("previous", &s.previous),
+            ("correction", &s.correction),
+            ("id_of", &s.id_of),
+            ("force_e", &d.loads.force_e),
+            ("torque_o", &d.loads.torque_o),
+            ("counts", &d.loads.counts),
+            ("overflow", &d.loads.overflow),
+            ("partners_0", &d.history.partners[0]),
+            ("partners_1", &d.history.partners[1]),
+            ("shear_0", &d.history.shear[0]),
+            ("shear_1", &d.history.shear[1]),
+        ]
+    }
+
+    fn n_walls(&self) -> usize {
+        self.params.sizes[2] as usize
+    }
+}
+
 impl From<GpuError> for Error {
     fn from(e: GpuError) -> Self {
         Error::Gpu(e.to_string())
@@ -356,6 +388,58 @@ impl Engine for GpuEngine {
         if self.unrecorded_steps >= STEPS_PER_SUBMIT {
             self.submit();
         }
+        Ok(())
+    }
+
+    fn save_state(&mut self) -> Result<crate::engine::checkpoint::EngineState> {
+        self.submit();
+        let buffers = self.state_buffers();
+        let sized: Vec<(&wgpu::Buffer, u64)> =
+            buffers.iter().map(|(_, b)| (*b, b.size())).collect();
+        let parts = self.ctx.read(&sized)?;
+        let mut state = crate::engine::checkpoint::EngineState {
+            meta: serde_json::json!({
+                "history_read": self.history_read,
+                "step_index": self.step_index,
+            }),
+            blobs: Vec::new(),
+        };
+        for ((name, _), bytes) in buffers.iter().zip(parts) {
+            state.put(name, bytes);
+        }
+        Ok(state)
+    }
+
+    fn restore_state(&mut self, state: &crate::engine::checkpoint::EngineState) -> Result<()> {
+        self.submit();
+        let bad = |what: &str| Error::Simulation {
+            time_s: 0.0,
+            message: format!("the checkpoint's GPU state has no valid `{what}`"),
+            fix: "start the run again".into(),
+        };
+        let history_read = state.meta["history_read"]
+            .as_u64()
+            .ok_or_else(|| bad("history_read"))?;
+        let step_index = state.meta["step_index"]
+            .as_u64()
+            .ok_or_else(|| bad("step_index"))?;
+        for (name, buffer) in self.state_buffers() {
+            let bytes = state.blob(name)?;
+            if bytes.len() as u64 != buffer.size() {
+                return Err(bad(name));
+            }
+            self.ctx.queue.write_buffer(buffer, 0, bytes);
+        }
+        let params = state.blob("params")?;
+        self.params = bytemuck::try_pod_read_unaligned(
+            &params[..std::mem::size_of::<GpuParams>().min(params.len())],
+        )
+        .map_err(|_| bad("params"))?;
+        self.walls = cast(state.blob("walls")?);
+        self.walls.truncate(self.walls.len().min(self.n_walls()));
+        self.history_read = history_read as usize % 2;
+        self.step_index = step_index;
+        self.ctx.wait()?;
         Ok(())
     }
 

@@ -1,0 +1,135 @@
+//! The CPU engine's complete state as checkpoint blobs (exact bits), and
+//! back: a restored engine steps on exactly as the saved one would have.
+//! Scratch (the next history table, the grid) is not saved; it is rebuilt.
+
+use serde_json::json;
+
+use super::history::NO_PARTNER;
+use super::{CpuEngine, Load, Tally};
+use crate::engine::checkpoint::EngineState;
+use crate::error::{Error, Result};
+
+impl CpuEngine {
+    pub(super) fn save(&self) -> EngineState {
+        let s = &self.spheres;
+        let mut state = EngineState {
+            meta: json!({
+                "step_index": self.step_index,
+                "removed_discharged_kg": self.removed_discharged_kg,
+                "n_lost": self.n_lost,
+                "wall_enabled": self.wall_enabled,
+            }),
+            blobs: Vec::new(),
+        };
+        state.put_vec3s("position_m", &s.position_m);
+        state.put_vec3s("velocity_m_s", &s.velocity_m_s);
+        state.put_vec3s("angular_velocity_rad_s", &s.angular_velocity_rad_s);
+        state.put_vec3s("previous_position_m", &s.previous_position_m);
+        state.put("active", s.active.iter().map(|&a| a as u8).collect());
+        let loads = &self.loads;
+        state.put_vec3s(
+            "force_n",
+            &loads.iter().map(|l| l.force_n).collect::<Vec<_>>(),
+        );
+        state.put_vec3s(
+            "torque_n_m",
+            &loads.iter().map(|l| l.torque_n_m).collect::<Vec<_>>(),
+        );
+        let tallies: Vec<&Tally> = loads.iter().map(|l| &l.tally).collect();
+        state.put_f64s(
+            "tally_elastic_energy_j",
+            &tallies
+                .iter()
+                .map(|t| t.elastic_energy_j)
+                .collect::<Vec<_>>(),
+        );
+        state.put_f64s(
+            "tally_overlap_max_rel",
+            &tallies
+                .iter()
+                .map(|t| t.overlap_max_rel)
+                .collect::<Vec<_>>(),
+        );
+        state.put_u32s(
+            "tally_n_contacts",
+            &tallies.iter().map(|t| t.n_contacts).collect::<Vec<_>>(),
+        );
+        state.put_u32s(
+            "tally_n_wall_contacts",
+            &tallies
+                .iter()
+                .map(|t| t.n_wall_contacts)
+                .collect::<Vec<_>>(),
+        );
+        state.put_u32s("history_partners", &self.history.partners);
+        state.put_vec3s("history_shear_m", &self.history.shear_m);
+        state.put_vec3s("wall_shear_m", &self.wall_shear_m);
+        self.neighbours.save(&mut state);
+        state
+    }
+
+    pub(super) fn restore(&mut self, state: &EngineState) -> Result<()> {
+        let n = self.spheres.active.len();
+        let meta = &state.meta;
+        let bad = |key: &str| Error::Simulation {
+            time_s: 0.0,
+            message: format!("the checkpoint's engine state has no valid `{key}`"),
+            fix: "start the run again".into(),
+        };
+        let step_index = meta["step_index"]
+            .as_u64()
+            .ok_or_else(|| bad("step_index"))?;
+        let removed = meta["removed_discharged_kg"]
+            .as_f64()
+            .ok_or_else(|| bad("removed_discharged_kg"))?;
+        let n_lost = meta["n_lost"].as_u64().ok_or_else(|| bad("n_lost"))?;
+        let wall_enabled: Vec<bool> = serde_json::from_value(meta["wall_enabled"].clone())
+            .map_err(|_| bad("wall_enabled"))?;
+        if wall_enabled.len() != self.wall_enabled.len() {
+            return Err(bad("wall_enabled"));
+        }
+        let cap = self.history.capacity;
+        let wall_slots_total = self.wall_shear_m.len();
+        let force = state.vec3s("force_n", n)?;
+        let torque = state.vec3s("torque_n_m", n)?;
+        let elastic = state.f64s("tally_elastic_energy_j", n)?;
+        let overlap = state.f64s("tally_overlap_max_rel", n)?;
+        let contacts = state.u32s("tally_n_contacts", Some(n))?;
+        let wall_contacts = state.u32s("tally_n_wall_contacts", Some(n))?;
+        let active = state.blob("active")?;
+        if active.len() != n {
+            return Err(bad("active"));
+        }
+        let partners = state.u32s("history_partners", Some(n * cap))?;
+        if partners.iter().any(|&p| p != NO_PARTNER && p as usize >= n) {
+            return Err(bad("history_partners"));
+        }
+        let s = &mut self.spheres;
+        s.position_m = state.vec3s("position_m", n)?;
+        s.velocity_m_s = state.vec3s("velocity_m_s", n)?;
+        s.angular_velocity_rad_s = state.vec3s("angular_velocity_rad_s", n)?;
+        s.previous_position_m = state.vec3s("previous_position_m", n)?;
+        s.active = active.iter().map(|&a| a != 0).collect();
+        self.loads = (0..n)
+            .map(|i| Load {
+                force_n: force[i],
+                torque_n_m: torque[i],
+                tally: Tally {
+                    elastic_energy_j: elastic[i],
+                    n_contacts: contacts[i],
+                    n_wall_contacts: wall_contacts[i],
+                    overlap_max_rel: overlap[i],
+                },
+            })
+            .collect();
+        self.history.partners = partners;
+        self.history.shear_m = state.vec3s("history_shear_m", n * cap)?;
+        self.wall_shear_m = state.vec3s("wall_shear_m", wall_slots_total)?;
+        self.neighbours.restore(state, n)?;
+        self.step_index = step_index;
+        self.removed_discharged_kg = removed;
+        self.n_lost = n_lost;
+        self.wall_enabled = wall_enabled;
+        Ok(())
+    }
+}
