@@ -97,8 +97,19 @@ fn inside_domain(p: Params, x: vec3<f32>) -> bool {
     return all(x >= p.domain_min_cell.xyz) && all(x <= p.domain_max.xyz);
 }
 
-// CpuEngine::remove_escaped: what becomes of a sphere at x.
+// NaN or infinity in any component, from the bits (WGSL lets compilers
+// assume floats are finite, so x != x may be folded away).
+fn is_finite3(x: vec3<f32>) -> bool {
+    let exponent = bitcast<vec3<u32>>(x) & vec3<u32>(0x7f800000u);
+    return all(exponent != vec3<u32>(0x7f800000u));
+}
+
+// scenario::escape: what becomes of a sphere at x. A non-finite position
+// stays active, for the numerical-safety check to stop the run on it.
 fn escape_status(p: Params, x: vec3<f32>) -> i32 {
+    if (!is_finite3(x)) {
+        return ACTIVE;
+    }
     if (p.switches.z != 0u && x.z < p.extra.y) {
         return DISCHARGED;
     }

@@ -13,6 +13,7 @@
 use super::{Engine, Sample};
 use crate::error::Result;
 use crate::metrics::contacts::Contacts;
+use crate::physics::timestep::MAX_RAYLEIGH_FRACTION;
 use crate::physics::walls::WallGeometry;
 use crate::scenario::{sphere_mass_kg, Scenario};
 
@@ -136,7 +137,7 @@ pub fn inspect(
     let contacts = Contacts::find(&bodies, &walls);
     let overlap_cause = || {
         if step == 0 {
-            "the spheres overlap at the start: fix the sphere file, or raise particles.insertion.min_gap_m".to_string()
+            "the spheres overlap at the start: fix the sphere file (particles.max_initial_overlap let it through)".to_string()
         } else {
             time_step_cause(scenario)
         }
@@ -182,13 +183,22 @@ pub fn inspect(
     Ok(None)
 }
 
+/// Why a run with this time step is likely to have blown up.
 fn time_step_cause(scenario: &Scenario) -> String {
     let dt = scenario.run.dt_s;
     let rayleigh = scenario.rayleigh_time_s;
-    format!(
-        "time step too large for the stiffness: dt = {dt:e} s is {:.3} of the Rayleigh time {rayleigh:e} s \
-         (E = {:e} Pa); lower run.dt_s (or use dt_s = \"auto\"), or check for initial overlaps",
-        dt / rayleigh,
-        scenario.particle_material.youngs_modulus_pa
-    )
+    let fraction = dt / rayleigh;
+    if fraction > MAX_RAYLEIGH_FRACTION {
+        format!(
+            "time step too large for the stiffness: dt = {dt:e} s is {fraction:.3} of the Rayleigh time {rayleigh:e} s \
+             (E = {:e} Pa, limit {MAX_RAYLEIGH_FRACTION}); lower run.dt_s, or use dt_s = \"auto\"",
+            scenario.particle_material.youngs_modulus_pa
+        )
+    } else {
+        format!(
+            "dt = {dt:e} s is within the stability limit ({fraction:.3} of the Rayleigh time), so more likely \
+             spheres that start concentric or deeply overlapping, or inside a wall, or an extreme initial \
+             velocity: check the sphere file"
+        )
+    }
 }

@@ -88,9 +88,13 @@ pub enum Escape {
 }
 
 /// Whether a sphere centred at `x` leaves the run, and how. The one rule for
-/// every engine and for the reference codes' dumps.
+/// every engine and for the reference codes' dumps. A non-finite position
+/// is not an escape: the sphere stays, so that the numerical-safety check
+/// (engine::safety) stops the run on it instead of counting it as lost.
 pub fn escape(domain: &Domain, discharge: Option<Discharge>, x: &Vec3) -> Option<Escape> {
-    if discharge.is_some_and(|d| x.z < d.remove_below_z_m) {
+    if !x.iter().all(|c| c.is_finite()) {
+        None
+    } else if discharge.is_some_and(|d| x.z < d.remove_below_z_m) {
         Some(Escape::Discharged)
     } else if !domain.contains(x) {
         Some(Escape::Lost)
