@@ -32,7 +32,9 @@ fn stopped_run_on(engine: &str, scenario: &Path, out: &Path, extra: &[&str]) -> 
     let lines: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error")).collect();
     assert_eq!(lines.len(), 1, "one message: {stderr}");
     let mut series = csv::Reader::from_path(out.join("series.csv")).unwrap();
-    let series_rows = series.records().map(|r| r.unwrap()).count();
+    // Every row must parse: the partial series stays readable.
+    let rows: Vec<csv::StringRecord> = series.records().map(|r| r.unwrap()).collect();
+    let series_rows = rows.len();
     Stopped {
         message: lines[0].to_string(),
         series_rows,
