@@ -532,6 +532,13 @@ fn reference_folder(given: Option<PathBuf>) -> PathBuf {
 }
 
 fn validate(a: ValidateArgs) -> Result<ExitCode> {
+    // Held to the end: a second validate into the same report folder is
+    // refused instead of interleaving its files with this one's.
+    let _lock = a
+        .report
+        .as_deref()
+        .map(|dir| output::lock::FolderLock::acquire(dir, "validate"))
+        .transpose()?;
     let engine = match a.engine {
         EngineChoice::Cpu => EngineSetup::Cpu {
             threads: a.threads.unwrap_or(0),
@@ -693,6 +700,10 @@ fn bench(plan: &benchmark::BenchPlan, out: Option<&Path>, threads: Option<usize>
 }
 
 fn report(dir: &Path, history: Option<&Path>) -> Result<()> {
+    let _lock = dir
+        .is_dir()
+        .then(|| output::lock::FolderLock::acquire(dir, "report"))
+        .transpose()?;
     let history = history.map(validation::history::read).transpose()?;
     let summary = talus::report::rerender(dir, history.as_ref())?;
     println!(

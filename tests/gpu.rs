@@ -451,3 +451,28 @@ fn contact_slot_overflow_stops_the_run_with_the_number_needed() {
     };
     assert_eq!(most(&err), most(&needed));
 }
+
+/// A device that does not finish its work in time (here: a timeout shorter
+/// than any step) is an error with a fix, not a hang.
+#[test]
+fn a_gpu_that_does_not_finish_in_time_is_an_error_not_a_hang() {
+    if common::gpu().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_talus"))
+        .args(["run", "--engine", "gpu", "--out"])
+        .arg(dir.path().join("out"))
+        .arg(common::reference_scenario("packing-small"))
+        .env(talus::engine::gpu::context::TIMEOUT_VARIABLE, "0.000001")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("did not finish its work within"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("fix:"), "{stderr}");
+    assert!(!dir.path().join("out/series.csv").exists());
+}

@@ -304,3 +304,60 @@ fn a_stale_reference_stops_validate_with_exit_2() {
         "{stderr}"
     );
 }
+
+/// Two validate runs into one report folder: the second is refused while
+/// the first holds the folder; a validate killed with SIGKILL leaves no
+/// index.html (the page is written last) and no stale lock.
+#[test]
+fn a_report_folder_is_written_by_one_validate_at_a_time_and_a_killed_one_leaves_no_page() {
+    let dir = tempfile::tempdir().unwrap();
+    let report = dir.path().join("report");
+    let args = [
+        "validate",
+        "--engine",
+        "cpu",
+        "--cases",
+        "packing-small",
+        "--report",
+        report.to_str().unwrap(),
+    ];
+    let mut first = Command::new(env!("CARGO_BIN_EXE_talus"))
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let lock = report.join(talus::output::lock::LOCK_FILE);
+    let started = std::time::Instant::now();
+    while !std::fs::read_to_string(&lock).is_ok_and(|t| t.contains("pid")) {
+        assert!(
+            started.elapsed().as_secs() < 60,
+            "the first validate never locked"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let second = talus(&args);
+    let stderr = String::from_utf8_lossy(&second.stderr);
+    assert_eq!(second.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("being written by another talus"),
+        "{stderr}"
+    );
+    assert!(stderr.contains(&format!("pid {}", first.id())), "{stderr}");
+
+    first.kill().unwrap();
+    first.wait().unwrap();
+    assert!(
+        !report.join("index.html").exists(),
+        "a killed validate wrote no page"
+    );
+    // The lock died with the process: the next validate completes.
+    let third = talus(&args);
+    assert_eq!(
+        third.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&third.stderr)
+    );
+    assert!(report.join("index.html").exists());
+}

@@ -2,6 +2,7 @@
 //! one and renamed into place when complete, so a killed run never leaves a
 //! file that looks whole but is not.
 
+pub mod lock;
 pub mod vtk;
 
 use std::fs::{self, File};

@@ -32,6 +32,14 @@ pub fn write(
     history: Option<&History>,
 ) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    // index.html is written last: until then a previous report's page must
+    // not stand beside this report's half-written files.
+    let index = dir.join("index.html");
+    if let Err(e) = std::fs::remove_file(&index) {
+        if e.kind() != std::io::ErrorKind::NotFound {
+            return Err(Error::io(&index, e));
+        }
+    }
     for run in runs {
         for (engine, record) in &run.records {
             let data = dir.join("data").join(&run.case).join(engine);

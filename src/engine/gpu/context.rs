@@ -25,6 +25,22 @@ pub enum GpuError {
     Failed { what: String, message: String },
     #[error("the GPU device was lost: {0}")]
     Lost(String),
+    #[error("the GPU did not finish its work within {seconds} s: the device is hung or lost (fix: check the GPU and its driver; on a very slow device raise {TIMEOUT_VARIABLE})")]
+    Timeout { seconds: f64 },
+}
+
+/// Environment variable: seconds a wait for the GPU may take before the
+/// device counts as hung (default `DEFAULT_TIMEOUT_S`).
+pub const TIMEOUT_VARIABLE: &str = "TALUS_GPU_TIMEOUT_S";
+/// Ten minutes: 256 steps of 1e6 spheres on lavapipe take about five.
+pub const DEFAULT_TIMEOUT_S: f64 = 600.0;
+
+fn wait_timeout_s() -> f64 {
+    std::env::var(TIMEOUT_VARIABLE)
+        .ok()
+        .and_then(|v| v.parse::<f64>().ok())
+        .filter(|s| s.is_finite() && *s > 0.0)
+        .unwrap_or(DEFAULT_TIMEOUT_S)
 }
 
 /// A device and queue, with what is known about the adapter behind them.
@@ -134,13 +150,21 @@ impl GpuContext {
         )
     }
 
-    /// Waits for the queue; an error if the device was lost meanwhile.
+    /// Waits for the queue; an error if the device was lost meanwhile or
+    /// does not finish within the timeout (a lost device must not hang).
     pub fn wait(&self) -> Result<(), GpuError> {
+        let seconds = wait_timeout_s();
         self.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| GpuError::Failed {
-                what: "wait".into(),
-                message: e.to_string(),
+            .poll(wgpu::PollType::Wait {
+                submission_index: None,
+                timeout: Some(std::time::Duration::from_secs_f64(seconds)),
+            })
+            .map_err(|e| match e {
+                wgpu::PollError::Timeout => GpuError::Timeout { seconds },
+                other => GpuError::Failed {
+                    what: "wait".into(),
+                    message: other.to_string(),
+                },
             })?;
         match self.lost.lock().unwrap_or_else(|e| e.into_inner()).clone() {
             Some(reason) => Err(GpuError::Lost(reason)),
