@@ -55,6 +55,29 @@ impl InputError {
     }
 }
 
+/// A TOML parse or type error of `file` (whose contents are `text`) as an
+/// input error at its line, quoting that line so the key is named even when
+/// the parser's message does not name it.
+pub fn toml_error(file: &Path, text: &str, e: &toml::de::Error, fix: &str) -> InputError {
+    let (line, quoted) = match e.span() {
+        Some(span) => {
+            let start = span.start.min(text.len());
+            let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
+            let line_end = text[start..].find('\n').map_or(text.len(), |i| start + i);
+            let source: String = text[line_start..line_end].trim().chars().take(80).collect();
+            (text[..start].matches('\n').count() as u64 + 1, source)
+        }
+        None => (0, String::new()),
+    };
+    let message = e.message().trim().replace('\n', " ");
+    let message = if quoted.is_empty() {
+        message
+    } else {
+        format!("{message} in `{quoted}`")
+    };
+    InputError::line(file, line, message, fix)
+}
+
 impl fmt::Display for InputError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let file = self.file.display();
@@ -99,6 +122,9 @@ pub enum Error {
         violation: crate::engine::safety::Violation,
         record: Box<crate::engine::driver::RunRecord>,
     },
+    /// The machine cannot hold the run.
+    #[error("{message} (fix: {fix})")]
+    Resources { message: String, fix: String },
     #[error("simulation stopped at t = {time_s:.6} s: {message} (fix: {fix})")]
     Simulation {
         time_s: f64,

@@ -303,10 +303,6 @@ fn run(start: Start, threads: Option<usize>, checkpoint_every: u64) -> Result<Ex
                 grid: s.run.grid.name().to_string(),
                 force_dt: force,
             };
-            // Only a valid scenario gets an output folder.
-            std::fs::create_dir_all(&out)
-                .with_context(|| format!("cannot create {}", out.display()))?;
-            output::write_initial(&out, &s)?;
             (s, out, gpu, (identity, None))
         }
         Start::Resume(dir) => {
@@ -370,7 +366,12 @@ fn run(start: Start, threads: Option<usize>, checkpoint_every: u64) -> Result<Ex
                 engine.restore_state(&state)?;
                 Some(progress)
             }
-            None => None,
+            None => {
+                // Only a scenario that loads and fits gets an output folder.
+                std::fs::create_dir_all(&out).map_err(|e| talus::error::Error::io(&out, e))?;
+                output::write_initial(&out, &scenario)?;
+                None
+            }
         };
         let hooks = driver::Hooks {
             progress: &mut |step| bar.set_position(step),
@@ -534,11 +535,19 @@ fn reference_folder(given: Option<PathBuf>) -> PathBuf {
 fn validate(a: ValidateArgs) -> Result<ExitCode> {
     // Held to the end: a second validate into the same report folder is
     // refused instead of interleaving its files with this one's.
-    let _lock = a
+    let lock = a
         .report
         .as_deref()
         .map(|dir| output::lock::FolderLock::acquire(dir, "validate"))
         .transpose()?;
+    let outcome = validate_locked(a);
+    if let (Err(_), Some(lock)) = (&outcome, lock) {
+        lock.abandon();
+    }
+    outcome
+}
+
+fn validate_locked(a: ValidateArgs) -> Result<ExitCode> {
     let engine = match a.engine {
         EngineChoice::Cpu => EngineSetup::Cpu {
             threads: a.threads.unwrap_or(0),

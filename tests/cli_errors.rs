@@ -188,3 +188,42 @@ fn force_accepts_a_large_time_step_in_check() {
     assert_eq!(run(false), Some(2));
     assert_eq!(run(true), Some(0));
 }
+
+/// A scenario whose tables exceed the memory available is refused before
+/// anything is written, with the number of spheres that would fit.
+#[test]
+fn a_scenario_larger_than_memory_says_how_many_spheres_fit() {
+    let meminfo = std::fs::read_to_string("/proc/meminfo").unwrap_or_default();
+    let Some(available_kib) = meminfo
+        .lines()
+        .find(|l| l.starts_with("MemAvailable:"))
+        .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
+    else {
+        eprintln!("no /proc/meminfo: skipped");
+        return;
+    };
+    // 4096 contact slots: about 230 kB per sphere; ask for 1.5× what fits.
+    let count = (available_kib * 1024 / 229_829) * 3 / 2;
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = common::variant(
+        "packing-small",
+        dir.path(),
+        &[
+            ("count = 1000", &format!("count = {count}")),
+            (
+                "min_m = 0.0016, max_m = 0.0024",
+                "min_m = 0.00005, max_m = 0.00005",
+            ),
+            (
+                "dt_s = 2.0e-5",
+                "dt_s = 2.0e-7\nmax_contacts_per_particle = 4096",
+            ),
+        ],
+    );
+    let out = dir.path().join("out");
+    let o = talus_run(&scenario, &out);
+    assert_eq!(o.status, Some(2), "{}", o.stderr);
+    assert!(o.stderr.contains("spheres fit"), "{}", o.stderr);
+    assert!(o.stderr.contains("fix:"), "{}", o.stderr);
+    assert!(!o.out_dir_exists, "nothing written");
+}

@@ -17,11 +17,14 @@ pub const LOCK_FILE: &str = ".talus.lock";
 pub struct FolderLock {
     _file: File,
     pub path: PathBuf,
+    /// Whether `acquire` made the folder (then `abandon` removes it).
+    created: bool,
 }
 
 impl FolderLock {
     /// Creates `dir` if needed and locks it, or says who holds it.
     pub fn acquire(dir: &Path, command: &str) -> Result<FolderLock> {
+        let created = !dir.exists();
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         let path = dir.join(LOCK_FILE);
         let mut file = OpenOptions::new()
@@ -54,7 +57,23 @@ impl FolderLock {
             .and_then(|()| file.rewind())
             .and_then(|()| file.write_all(who.as_bytes()));
         written.map_err(|e| Error::io(&path, e))?;
-        Ok(FolderLock { _file: file, path })
+        Ok(FolderLock {
+            _file: file,
+            path,
+            created,
+        })
+    }
+
+    /// For a command that failed before writing anything: removes the lock
+    /// file, and the folder if `acquire` made it and it is otherwise empty,
+    /// so that bad input leaves no output behind.
+    pub fn abandon(self) {
+        let _ = std::fs::remove_file(&self.path);
+        if self.created {
+            if let Some(dir) = self.path.parent() {
+                let _ = std::fs::remove_dir(dir); // fails unless empty
+            }
+        }
     }
 }
 

@@ -345,13 +345,10 @@ pub fn load(scenario: &Scenario, code: Code) -> Result<Reference> {
     let meta_file = dir.join("meta.toml");
     let text = read(&meta_file)?;
     let meta: ReferenceMeta = toml::from_str(&text).map_err(|e| {
-        let line = e
-            .span()
-            .map_or(0, |s| text[..s.start].matches('\n').count() as u64 + 1);
-        Error::Input(InputError::line(
+        Error::Input(crate::error::toml_error(
             &meta_file,
-            line,
-            e.message().trim().to_string(),
+            &text,
+            &e,
             "restore the file, or run `talus reference` again",
         ))
     })?;

@@ -143,6 +143,10 @@ pub struct RunSettings {
 /// overlaps are refused (they would start with a violent release).
 pub const DEFAULT_MAX_INITIAL_OVERLAP: f64 = 0.05;
 
+/// Most contact slots a sphere may have (beyond this, tables of a few
+/// spheres would already fill memory).
+pub const MAX_CONTACT_SLOTS: usize = 4096;
+
 /// Default Verlet skin as a fraction of the largest radius (chosen by
 /// `talus bench`, see README "Cost model").
 pub const DEFAULT_SKIN_PER_MAX_RADIUS: f64 = 0.25;
@@ -181,15 +185,7 @@ impl Scenario {
             )
         })?;
         let spec: ScenarioSpec = toml::from_str(&text).map_err(|e| {
-            let line = e
-                .span()
-                .map_or(0, |s| text[..s.start].matches('\n').count() as u64 + 1);
-            InputError::line(
-                path,
-                line,
-                e.message().trim().to_string(),
-                "see the scenario format in README.md",
-            )
+            crate::error::toml_error(path, &text, &e, "see the scenario format in README.md")
         })?;
         let file_sha256 = crate::output::sha256_hex(&bytes);
         Validator { file: path }.scenario(spec, file_sha256, options)
@@ -661,6 +657,17 @@ impl Validator<'_> {
             ));
         }
 
+        // Before drawing any radius (a huge count must not exhaust memory):
+        // even the smallest spheres could not be placed beyond 45 %.
+        let smallest = 4.0 / 3.0 * std::f64::consts::PI * distribution.min_radius_m().powi(3);
+        let most = (0.45 * extent.x * extent.y * extent.z / smallest).floor();
+        if count as f64 > most {
+            return Err(self.err(
+                "particles.count",
+                format!("{count} spheres cannot fit in the insertion region: even at the smallest radius at most {most:.0} do"),
+                "enlarge particles.insertion's region, or use fewer or smaller spheres",
+            ));
+        }
         let mut rng = SeededRng::new(seed);
         let radii: Vec<f64> = (0..count).map(|_| distribution.sample(&mut rng)).collect();
         // Quick refusal of hopeless requests: random sequential addition jams
@@ -931,6 +938,13 @@ impl Validator<'_> {
         // The relaxation model has no contact stiffness: no Rayleigh limit.
         if dt_s > limit && !options.force_dt && !matches!(model, Model::Relaxation { .. }) {
             return Err(self.err("run.dt_s", format!("dt = {dt_s:e} s is above the stability limit {limit:e} s ({MAX_RAYLEIGH_FRACTION} × Rayleigh time {rayleigh_s:e} s)"), format!("use dt_s <= {limit:e}, dt_s = \"auto\", or pass --force")));
+        }
+        if r.max_contacts_per_particle > MAX_CONTACT_SLOTS {
+            return Err(self.err(
+                "run.max_contacts_per_particle",
+                format!("{} slots per sphere", r.max_contacts_per_particle),
+                format!("give at most {MAX_CONTACT_SLOTS} (a size ratio of 1:10 needs about 450)"),
+            ));
         }
         if r.max_contacts_per_particle == 0 {
             return Err(self.err(

@@ -68,13 +68,10 @@ impl Thresholds {
     pub fn load(path: &Path) -> Result<Thresholds> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         let spec: ThresholdsSpec = toml::from_str(&text).map_err(|e| {
-            let line = e
-                .span()
-                .map_or(0, |s| text[..s.start].matches('\n').count() as u64 + 1);
-            Error::Input(InputError::line(
+            Error::Input(crate::error::toml_error(
                 path,
-                line,
-                e.message().trim().to_string(),
+                &text,
+                &e,
                 "see the header of reference/thresholds.toml for the format",
             ))
         })?;

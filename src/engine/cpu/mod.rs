@@ -132,6 +132,7 @@ pub struct CpuEngine {
 impl CpuEngine {
     pub fn new(scenario: &Scenario) -> Result<Self> {
         let n = scenario.spheres.len();
+        check_memory(scenario)?;
         let density = scenario.particle_material.density_kg_m3;
         let mass_kg: Vec<f64> = scenario
             .spheres
@@ -546,6 +547,36 @@ impl CpuEngine {
     pub fn forces_n(&self) -> Vec<Vec3> {
         self.loads.iter().map(|l| l.force_n).collect()
     }
+}
+
+/// Refuses a scenario whose tables would not fit in the memory available
+/// now (Linux: MemAvailable), saying how many spheres would.
+fn check_memory(scenario: &Scenario) -> Result<()> {
+    let Some(available) = available_memory_bytes() else {
+        return Ok(());
+    };
+    let per_sphere = CpuEngine::bytes_per_sphere(scenario) as u64;
+    let needed = per_sphere.saturating_mul(scenario.spheres.len() as u64);
+    if needed > available {
+        return Err(Error::Resources {
+            message: format!(
+                "the CPU engine needs about {:.1} GiB for {} spheres ({per_sphere} B each), {:.1} GiB are available: about {} spheres fit",
+                needed as f64 / (1u64 << 30) as f64,
+                scenario.spheres.len(),
+                available as f64 / (1u64 << 30) as f64,
+                available / per_sphere.max(1)
+            ),
+            fix: "use fewer spheres, or fewer contact slots (run.max_contacts_per_particle)".into(),
+        });
+    }
+    Ok(())
+}
+
+fn available_memory_bytes() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
 }
 
 /// Force, torque and contact history of sphere `i`. Returns the number of
