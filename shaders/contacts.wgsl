@@ -24,6 +24,9 @@
 @group(0) @binding(14) var<storage, read_write> counts: array<vec2<u32>>;
 // [0]: most contacts any sphere needed beyond its slots, [1]: that sphere.
 @group(0) @binding(15) var<storage, read_write> overflow: array<atomic<u32>, 2>;
+// The Verlet list (neighbours.wgsl), when params.sizes.w > 0.
+@group(0) @binding(16) var<storage, read> neighbour_list: array<u32>;
+@group(0) @binding(17) var<storage, read> neighbour_count: array<u32>;
 
 override GRID_SORTED: bool = false;
 
@@ -136,10 +139,21 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     let c = clamp(home.xyz, vec3<i32>(0), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));
     let lo = max(c - vec3<i32>(1), vec3<i32>(0));
     let hi = min(c + vec3<i32>(1), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));
-    for (var z = lo.z; z <= hi.z; z++) {
-        for (var y = lo.y; y <= hi.y; y++) {
-            for (var xc = lo.x; xc <= hi.x; xc++) {
-                visit_cell(i, cell_index(params, vec3<u32>(vec3<i32>(xc, y, z))), &n_contacts);
+    if (params.sizes.w != 0u) {
+        // Listed partners, in build order; some may have left since.
+        let base = i * params.sizes.w;
+        for (var k = 0u; k < neighbour_count[i]; k++) {
+            let j = neighbour_list[base + k];
+            if (cell_status[j].w == ACTIVE) {
+                record_contact(i, j, &n_contacts);
+            }
+        }
+    } else {
+        for (var z = lo.z; z <= hi.z; z++) {
+            for (var y = lo.y; y <= hi.y; y++) {
+                for (var xc = lo.x; xc <= hi.x; xc++) {
+                    visit_cell(i, cell_index(params, vec3<u32>(vec3<i32>(xc, y, z))), &n_contacts);
+                }
             }
         }
     }

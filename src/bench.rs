@@ -171,7 +171,12 @@ fn time_talus(scenario: &Scenario, engine: BenchEngine) -> Result<(f64, u64, Str
             let ctx = GpuContext::new().map_err(|e| Error::Gpu(e.to_string()))?;
             let mut e = GpuEngine::new(ctx, scenario)?;
             let wall = steps(&mut e, scenario.run.steps)?;
-            (wall, GpuEngine::bytes_per_sphere(scenario), e.device())
+            let about = format!(
+                "{}; {} neighbour-list builds",
+                e.device(),
+                e.neighbour_builds()?
+            );
+            (wall, GpuEngine::bytes_per_sphere(scenario), about)
         }
     })
 }

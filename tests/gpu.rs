@@ -389,15 +389,22 @@ fn a_scenario_too_large_for_the_device_says_how_many_spheres_fit() {
     let Some(ctx) = common::gpu() else { return };
     // The tangential history is the largest buffer: 16 bytes per slot, one
     // slot per contact and per wall, for every sphere.
-    let slots = 10_000;
+    let slots = talus::scenario::MAX_CONTACT_SLOTS;
     let dir = tempfile::tempdir().unwrap();
     let path = common::variant(
         "packing-poly",
         dir.path(),
-        &[(
-            "[run]\n",
-            &format!("[run]\nmax_contacts_per_particle = {slots}\n"),
-        )],
+        &[
+            (
+                "[run]\n",
+                &format!("[run]\nmax_contacts_per_particle = {slots}\n"),
+            ),
+            ("count = 2000", "count = 6000"),
+            (
+                "min_m = 0.0016, max_m = 0.0024",
+                "min_m = 0.0008, max_m = 0.0012",
+            ),
+        ],
     );
     let s = common::load(&path);
     let limit = ctx
@@ -405,7 +412,7 @@ fn a_scenario_too_large_for_the_device_says_how_many_spheres_fit() {
         .max_storage_buffer_binding_size
         .min(ctx.limits.max_buffer_size);
     let per_sphere = 16 * (slots + s.walls.len()) as u64;
-    if per_sphere * 2000 <= limit {
+    if per_sphere * s.spheres.len() as u64 <= limit {
         eprintln!("skipped: this device holds {} bytes in one buffer", limit);
         return;
     }

@@ -88,6 +88,16 @@ pub struct GpuGrid {
     pub copies: Option<SortedCopies>,
 }
 
+/// The Verlet list (shaders/neighbours.wgsl): `slots` partners per sphere
+/// (params.sizes.w; 0 = no list, then these are placeholders), their count,
+/// each sphere's position at the last build, and the rebuild flag.
+pub struct GpuNeighbours {
+    pub list: wgpu::Buffer,
+    pub count: wgpu::Buffer,
+    pub built_at: wgpu::Buffer,
+    pub flag: wgpu::Buffer,
+}
+
 pub struct GpuData {
     pub params: wgpu::Buffer,
     pub walls: wgpu::Buffer,
@@ -95,6 +105,13 @@ pub struct GpuData {
     pub loads: GpuLoads,
     pub history: GpuHistory,
     pub grid: GpuGrid,
+    pub neighbours: GpuNeighbours,
+}
+
+/// Verlet-list slots per sphere on the GPU: twice the contact slots, at
+/// least 48 (a dense bed lists 10–20 within a skin of r_max / 4).
+pub fn neighbour_slots(contact_slots: usize) -> usize {
+    (2 * contact_slots).max(48)
 }
 
 #[repr(C)]
@@ -140,7 +157,8 @@ pub fn bytes_per_sphere(slots: usize, walls: usize) -> (u64, u64) {
     let total = 7 * 16 + 4 // spheres
         + 2 * 16 + 8 // loads
         + 2 * (shear + partners)
-        + 2 * 4; // grid per sphere
+        + 2 * 4 // grid per sphere
+        + 4 * neighbour_slots(slots) as u64 + 4 + 16; // Verlet list
     (shear, total)
 }
 
@@ -280,6 +298,16 @@ impl GpuData {
                 shear: [s0, s1],
             },
             grid,
+            neighbours: {
+                let listed = params.sizes[3] as u64;
+                GpuNeighbours {
+                    list: zeroed(ctx, "neighbour list", 4 * n64 * listed),
+                    count: zeroed(ctx, "neighbour count", 4 * n64),
+                    built_at: zeroed(ctx, "neighbours built at", 16 * n64),
+                    // Up: the first step builds the list.
+                    flag: storage(ctx, "neighbour flag", &[1u32, 0, 0, 0]),
+                }
+            },
         })
     }
 }

@@ -21,7 +21,7 @@ impl WgContacts {
             include_str!("../../../shaders/contacts.wgsl"),
             &[
                 Read, Read, Read, Read, Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite,
-                ReadWrite, ReadWrite, ReadWrite, ReadWrite,
+                ReadWrite, ReadWrite, ReadWrite, ReadWrite, Read, Read,
             ],
         )?;
         let sorted = (data.grid.kind == GridKind::Sorted) as u32 as f64;
@@ -41,6 +41,8 @@ impl WgContacts {
                     &l.torque_o,
                     &l.counts,
                     &l.overflow,
+                    &data.neighbours.list,
+                    &data.neighbours.count,
                 ]),
             )
         };

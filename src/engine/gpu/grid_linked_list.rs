@@ -1,5 +1,6 @@
 //! Host side of shaders/grid_linked_list.wgsl: clear the cell heads, insert
-//! every active sphere with atomicExchange.
+//! every active sphere with atomicExchange (only when the Verlet list, if
+//! there is one, is rebuilt).
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
@@ -18,7 +19,7 @@ impl WgLinkedList {
             &ctx.device,
             "grid_linked_list",
             include_str!("../../../shaders/grid_linked_list.wgsl"),
-            &[Read, Read, ReadWrite, ReadWrite],
+            &[Read, Read, ReadWrite, ReadWrite, Read],
         )?;
         let s = &data.spheres;
         Ok(WgLinkedList {
@@ -26,7 +27,13 @@ impl WgLinkedList {
             insert: family.pipeline(&ctx.device, "insert", &[])?,
             bind_group: family.bind(
                 &ctx.device,
-                &[&data.params, &s.cell_status, &data.grid.a, &data.grid.b],
+                &[
+                    &data.params,
+                    &s.cell_status,
+                    &data.grid.a,
+                    &data.grid.b,
+                    &data.neighbours.flag,
+                ],
             ),
         })
     }

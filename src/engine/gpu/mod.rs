@@ -16,6 +16,7 @@ pub mod grid_linked_list;
 pub mod grid_sorted;
 pub mod integrate;
 pub mod kernel;
+pub mod neighbours;
 pub mod params;
 pub mod prefix_sum;
 pub mod reduce;
@@ -52,6 +53,8 @@ pub struct GpuEngine {
     integrate: integrate::WgIntegrate,
     grid: GridKernels,
     contacts: contacts::WgContacts,
+    /// The Verlet list, for DEM on the linked-list grid with a skin > 0.
+    neighbours: Option<neighbours::WgNeighbours>,
     relaxation: relaxation::WgRelaxation,
     reduce: reduce::WgReduce,
     model: Model,
@@ -75,9 +78,23 @@ impl GpuEngine {
     /// Uploads the scenario's spheres and walls and evaluates the initial
     /// forces (no history advance, as the CPU engine and LIGGGHTS do).
     pub fn new(ctx: GpuContext, scenario: &Scenario) -> Result<Self> {
-        let cell_m = 2.0 * scenario.max_radius_m();
+        let verlet = matches!(scenario.run.model, Model::Dem(_))
+            && scenario.run.grid == GridKind::LinkedList
+            && scenario.run.neighbour_skin_m > 0.0;
+        let skin_m = if verlet {
+            scenario.run.neighbour_skin_m
+        } else {
+            0.0
+        };
+        let cell_m = 2.0 * scenario.max_radius_m() + skin_m;
         let cells = CellGrid::new(&scenario.domain, cell_m);
         let mut params = GpuParams::new(scenario, cell_m, cells.dims());
+        params.domain_max[3] = skin_m as f32;
+        params.sizes[3] = if verlet {
+            buffers::neighbour_slots(scenario.run.max_contacts_per_particle) as u32
+        } else {
+            0
+        };
         let pm = &scenario.particle_material;
         let walls: Vec<GpuWall> = scenario
             .walls
@@ -105,6 +122,11 @@ impl GpuEngine {
         let mut engine = GpuEngine {
             integrate: integrate::WgIntegrate::new(&ctx, &data)?,
             contacts: contacts::WgContacts::new(&ctx, &data)?,
+            neighbours: if verlet {
+                Some(neighbours::WgNeighbours::new(&ctx, &data)?)
+            } else {
+                None
+            },
             relaxation: relaxation::WgRelaxation::new(&ctx, &data)?,
             reduce: reduce::WgReduce::new(&ctx, &data, n)?,
             grid,
@@ -204,11 +226,28 @@ impl GpuEngine {
 
     /// Bins the spheres; the sorted grid also reorders them and history
     /// table `history`.
+    /// With a Verlet list, the grid and the list are rebuilt only when a
+    /// sphere has moved half the skin (decided on the device).
     fn build_grid(&self, pass: &mut wgpu::ComputePass, history: usize) {
+        if let Some(list) = &self.neighbours {
+            list.check(pass, self.n);
+        }
         match &self.grid {
             GridKernels::LinkedList(g) => g.build(pass, self.n, self.n_cells),
             GridKernels::Sorted(g) => g.build(pass, self.n, self.n_cells, history),
         }
+        if let Some(list) = &self.neighbours {
+            list.build(pass, self.n);
+        }
+    }
+
+    /// Verlet-list builds so far (0 without a list), for benchmarks.
+    pub fn neighbour_builds(&mut self) -> Result<u64> {
+        if self.neighbours.is_none() {
+            return Ok(0);
+        }
+        let flag: Vec<u32> = self.read(&self.data.neighbours.flag.clone(), 4)?;
+        Ok(flag[3] as u64)
     }
 
     /// Submits what is recorded and reads `count` elements of type `T`
@@ -358,6 +397,10 @@ impl GpuEngine {
             ("partners_1", &d.history.partners[1]),
             ("shear_0", &d.history.shear[0]),
             ("shear_1", &d.history.shear[1]),
+            ("neighbour_list", &d.neighbours.list),
+            ("neighbour_count", &d.neighbours.count),
+            ("neighbour_built_at", &d.neighbours.built_at),
+            ("neighbour_flag", &d.neighbours.flag),
         ]
     }
 
@@ -462,9 +505,22 @@ impl Engine for GpuEngine {
         let parts = self.ctx.read(&[
             (&self.reduce.partials, partials_bytes),
             (&self.data.loads.overflow, 8),
+            (&self.data.neighbours.flag, 16),
         ])?;
         let partials: Vec<reduce::GpuPartial> = cast(&parts[0]);
         let overflow: Vec<u32> = cast(&parts[1]);
+        let list_flag: Vec<u32> = cast(&parts[2]);
+        if self.neighbours.is_some() && list_flag[1] > 0 {
+            let sphere = self.ids()?[list_flag[2] as usize];
+            return Err(Error::Simulation {
+                time_s: self.time_s(),
+                message: format!(
+                    "up to {} spheres within the Verlet skin of one sphere (sphere {sphere}), more than the GPU list's {} slots",
+                    list_flag[1], self.params.sizes[3]
+                ),
+                fix: "lower run.neighbour_skin_m, or raise run.max_contacts_per_particle (the list has twice its slots, at least 48)".into(),
+            });
+        }
         if overflow[0] > 0 {
             let sphere = self.ids()?[overflow[1] as usize];
             let slots = self.params.sizes[1];

@@ -1,0 +1,91 @@
+// Verlet neighbour list with a skin, mirroring engine/cpu/neighbours.rs: a
+// sphere lists the spheres whose surfaces were within `skin` of its own at
+// the last build; the list (and the linked-list grid it is built from) is
+// rebuilt only when some sphere has moved more than half the skin since.
+// The decision stays on the device — no read-back per step: check_skin
+// raises flag[0], the grid kernels and build_list run only while it is up,
+// finish_build lowers it.
+//
+// flag: [0] rebuild now, [1] most partners a sphere needed beyond its list
+// slots, [2] that sphere, [3] builds so far.
+
+@group(0) @binding(0) var<storage, read> params: Params;
+@group(0) @binding(1) var<storage, read> pos_r: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> vel_im: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> omega_ii: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> cell_status: array<vec4<i32>>;
+@group(0) @binding(5) var<storage, read> heads: array<u32>;
+@group(0) @binding(6) var<storage, read> next: array<u32>;
+@group(0) @binding(7) var<storage, read_write> list: array<u32>;
+@group(0) @binding(8) var<storage, read_write> list_count: array<u32>;
+@group(0) @binding(9) var<storage, read_write> built_at: array<vec4<f32>>;
+@group(0) @binding(10) var<storage, read_write> flag: array<atomic<u32>, 4>;
+
+@compute @workgroup_size(64)
+fn check_skin(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = thread_index(gid, groups);
+    if (i >= params.sizes.x || cell_status[i].w != ACTIVE) {
+        return;
+    }
+    let moved = from_domain_min(params, cell_status[i].xyz, pos_r[i].xyz) - built_at[i].xyz;
+    let half_skin = 0.5 * params.domain_max.w;
+    if (dot(moved, moved) > half_skin * half_skin) {
+        atomicStore(&flag[0], 1u);
+    }
+}
+
+fn consider(i: u32, j: u32, n: ptr<function, u32>) {
+    if (j == i) {
+        return;
+    }
+    let a = pos_r[i];
+    let b = pos_r[j];
+    let delta = separation(params, cell_status[i].xyz, a.xyz, cell_status[j].xyz, b.xyz);
+    let reach = a.w + b.w + params.domain_max.w;
+    if (dot(delta, delta) < reach * reach) {
+        if (*n < params.sizes.w) {
+            list[i * params.sizes.w + *n] = j;
+        }
+        *n += 1u;
+    }
+}
+
+@compute @workgroup_size(64)
+fn build_list(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = thread_index(gid, groups);
+    if (i >= params.sizes.x || atomicLoad(&flag[0]) == 0u) {
+        return;
+    }
+    var n = 0u;
+    let home = cell_status[i];
+    if (home.w == ACTIVE) {
+        let c = clamp(home.xyz, vec3<i32>(0), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));
+        let lo = max(c - vec3<i32>(1), vec3<i32>(0));
+        let hi = min(c + vec3<i32>(1), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));
+        for (var z = lo.z; z <= hi.z; z++) {
+            for (var y = lo.y; y <= hi.y; y++) {
+                for (var x = lo.x; x <= hi.x; x++) {
+                    var j = heads[cell_index(params, vec3<u32>(vec3<i32>(x, y, z)))];
+                    while (j != NO_PARTNER) {
+                        consider(i, j, &n);
+                        j = next[j];
+                    }
+                }
+            }
+        }
+    }
+    if (n > params.sizes.w) {
+        atomicMax(&flag[1], n);
+        atomicStore(&flag[2], i);
+    }
+    list_count[i] = min(n, params.sizes.w);
+    built_at[i] = vec4<f32>(from_domain_min(params, home.xyz, pos_r[i].xyz), 0.0);
+}
+
+@compute @workgroup_size(1)
+fn finish_build() {
+    if (atomicLoad(&flag[0]) != 0u) {
+        atomicStore(&flag[0], 0u);
+        atomicAdd(&flag[3], 1u);
+    }
+}
