@@ -2,8 +2,9 @@
 //! same column), run for a fixed number of steps in each engine, timed the
 //! same way: the time-stepping loop alone (talus's steps; LIGGGHTS' "Loop
 //! time"; YADE's `O.run`), not start-up or input, as sphere-steps per
-//! second, with memory per sphere where talus knows it and the ratio to
-//! serial LIGGGHTS.
+//! second, with memory per sphere where talus knows it, the peak resident
+//! memory of talus's process during its run, and the ratio to serial
+//! LIGGGHTS.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -141,11 +142,34 @@ pub struct BenchRow {
     pub bytes_per_sphere: Option<u64>,
     /// Throughput relative to serial LIGGGHTS at the same N and PSD.
     pub ratio_to_liggghts: Option<f64>,
+    /// Peak resident memory of the talus process during the run (Linux:
+    /// VmHWM after resetting it); None for the reference codes.
+    pub peak_rss_mb: Option<f64>,
 }
 
-/// Times the steps; returns wall time, bytes per sphere and a description
-/// of the device (with the CPU engine's neighbour-list statistics).
-fn time_talus(scenario: &Scenario, engine: BenchEngine) -> Result<(f64, u64, String)> {
+/// Resets the process's peak resident set (Linux `clear_refs` 5); false
+/// where that is not allowed.
+fn reset_peak_rss() -> bool {
+    std::fs::write("/proc/self/clear_refs", "5").is_ok()
+}
+
+/// The process's peak resident set since the last reset, in MB.
+fn peak_rss_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024.0 / 1e6)
+}
+
+/// Times the steps; returns wall time, bytes per sphere, peak memory and a
+/// description of the device (with the neighbour-list statistics).
+fn time_talus(scenario: &Scenario, engine: BenchEngine) -> Result<(f64, u64, Option<f64>, String)> {
+    let measured = reset_peak_rss();
+    let (wall, bytes, about) = time_engine(scenario, engine)?;
+    Ok((wall, bytes, measured.then(peak_rss_mb).flatten(), about))
+}
+
+fn time_engine(scenario: &Scenario, engine: BenchEngine) -> Result<(f64, u64, String)> {
     fn steps(e: &mut dyn Engine, n: u64) -> Result<f64> {
         let started = Instant::now();
         for _ in 0..n {
@@ -213,16 +237,18 @@ pub fn run(plan: &BenchPlan, work: &Path, log: &(dyn Fn(&str) + Sync)) -> Result
                 let path = scaled_packing(n, psd, grid, steps, skin, work)?;
                 let scenario = Scenario::load(&path, LoadOptions::default())?;
                 for &engine in engines {
-                    let runs: Vec<(String, f64, Option<u64>)> = match engine {
+                    // (engine, wall time, bytes per sphere, peak memory)
+                    type Run = (String, f64, Option<u64>, Option<f64>);
+                    let runs: Vec<Run> = match engine {
                         BenchEngine::Cpu | BenchEngine::Gpu => {
-                            let (wall, bytes, device) = time_talus(&scenario, engine)?;
+                            let (wall, bytes, peak, device) = time_talus(&scenario, engine)?;
                             let name = if engine == BenchEngine::Cpu {
                                 "cpu"
                             } else {
                                 "gpu"
                             };
                             log(&format!("{name} [{device}]"));
-                            vec![(name.to_string(), wall, Some(bytes))]
+                            vec![(name.to_string(), wall, Some(bytes), peak)]
                         }
                         // The reference codes do not have talus's grids.
                         BenchEngine::Liggghts if grid == grids[0] => {
@@ -235,7 +261,8 @@ pub fn run(plan: &BenchPlan, work: &Path, log: &(dyn Fn(&str) + Sync)) -> Result
                                 } else {
                                     "liggghts-np2".to_string()
                                 };
-                                v.push((name, meta.loop_time_s.unwrap_or(meta.wall_time_s), None));
+                                let wall = meta.loop_time_s.unwrap_or(meta.wall_time_s);
+                                v.push((name, wall, None, None));
                             }
                             v
                         }
@@ -245,11 +272,12 @@ pub fn run(plan: &BenchPlan, work: &Path, log: &(dyn Fn(&str) + Sync)) -> Result
                                 "yade".to_string(),
                                 meta.loop_time_s.unwrap_or(meta.wall_time_s),
                                 None,
+                                None,
                             )]
                         }
                         _ => Vec::new(),
                     };
-                    for (name, wall, bytes) in runs {
+                    for (name, wall, bytes, peak_rss_mb) in runs {
                         let rate = n as f64 * steps as f64 / wall;
                         log(&format!(
                             "N = {n} {psd:?} {}: {name} {wall:.2} s, {rate:.3e} sphere-steps/s",
@@ -269,6 +297,7 @@ pub fn run(plan: &BenchPlan, work: &Path, log: &(dyn Fn(&str) + Sync)) -> Result
                             sphere_steps_per_s: rate,
                             bytes_per_sphere: bytes,
                             ratio_to_liggghts: None,
+                            peak_rss_mb,
                         });
                     }
                 }
@@ -287,13 +316,14 @@ pub fn run(plan: &BenchPlan, work: &Path, log: &(dyn Fn(&str) + Sync)) -> Result
 }
 
 /// A row's cells, numbers in full (`precise`) or rounded for reading.
-fn cells(r: &BenchRow, precise: bool) -> [String; 9] {
-    let (missing, wall, rate, ratio) = if precise {
+fn cells(r: &BenchRow, precise: bool) -> [String; 10] {
+    let (missing, wall, rate, ratio, peak) = if precise {
         (
             String::new(),
             r.wall_time_s.to_string(),
             r.sphere_steps_per_s.to_string(),
             r.ratio_to_liggghts.map(|x| x.to_string()),
+            r.peak_rss_mb.map(|x| x.to_string()),
         )
     } else {
         (
@@ -301,6 +331,7 @@ fn cells(r: &BenchRow, precise: bool) -> [String; 9] {
             format!("{:.2}", r.wall_time_s),
             format!("{:.3e}", r.sphere_steps_per_s),
             r.ratio_to_liggghts.map(|x| format!("{x:.2}")),
+            r.peak_rss_mb.map(|x| format!("{x:.0}")),
         )
     };
     let psd = format!("{:?}", r.psd);
@@ -314,13 +345,14 @@ fn cells(r: &BenchRow, precise: bool) -> [String; 9] {
         rate,
         r.bytes_per_sphere
             .map_or(missing.clone(), |b| b.to_string()),
-        ratio.unwrap_or(missing),
+        ratio.unwrap_or(missing.clone()),
+        peak.unwrap_or(missing),
     ]
 }
 
 pub fn csv(rows: &[BenchRow]) -> String {
     let mut out = String::from(
-        "engine,n_spheres,psd,grid,steps,wall_time_s,sphere_steps_per_s,bytes_per_sphere,ratio_to_liggghts_serial\n",
+        "engine,n_spheres,psd,grid,steps,wall_time_s,sphere_steps_per_s,bytes_per_sphere,ratio_to_liggghts_serial,peak_rss_MB\n",
     );
     for r in rows {
         let _ = writeln!(out, "{}", cells(r, true).join(","));
@@ -330,7 +362,7 @@ pub fn csv(rows: &[BenchRow]) -> String {
 
 pub fn markdown(rows: &[BenchRow]) -> String {
     let mut out = String::from(
-        "| engine | N | PSD | grid | steps | wall time (s) | sphere-steps/s | bytes/sphere | × LIGGGHTS serial |\n|---|---:|---|---|---:|---:|---:|---:|---:|\n",
+        "| engine | N | PSD | grid | steps | wall time (s) | sphere-steps/s | bytes/sphere | × LIGGGHTS serial | peak RSS (MB) |\n|---|---:|---|---|---:|---:|---:|---:|---:|---:|\n",
     );
     for r in rows {
         let _ = writeln!(out, "| {} |", cells(r, false).join(" | "));

@@ -44,6 +44,15 @@ fn a_tiny_bench_writes_rows_for_talus_and_liggghts() {
     assert_eq!(liggghts_ratio, 1.0, "ratios are to serial LIGGGHTS");
     let cpu_bytes: u64 = rows[0][7].parse().unwrap();
     assert!(cpu_bytes > 100, "{csv}");
+    // Peak memory of talus's own run, where Linux lets it be measured.
+    if std::fs::write("/proc/self/clear_refs", "5").is_ok() {
+        let peak_mb: f64 = rows[0][9].parse().unwrap();
+        assert!(peak_mb > 1.0 && peak_mb < 1e4, "{csv}");
+    }
+    assert_eq!(
+        rows[1][9], "",
+        "no peak memory for the reference codes: {csv}"
+    );
     assert!(stdout.contains("| cpu | 300 |"), "{stdout}");
     assert!(dir.path().join("throughput.png").exists());
     assert!(dir.path().join("bench.md").exists());

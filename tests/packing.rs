@@ -131,6 +131,14 @@ fn packing_poly_settles_and_writes_every_output() {
     );
 }
 
+/// How far φ of two realizations of the pour may be apart: 3σ of their
+/// difference. A pour is chaotic and the GPU's atomics make every run a new
+/// realization; over ten runs of this box (CPU; GPU with either grid, with
+/// and without the Verlet list) φ spread with σ = 0.0031 (0.5919 … 0.6016).
+/// The 0.005 of issue #3 is 1.1σ of a difference: it failed a run at 0.5946
+/// against the CPU's 0.6003.
+const REALIZATIONS_APART: f64 = 3.0 * 0.0031 * std::f64::consts::SQRT_2;
+
 #[test]
 fn gpu_engine_settles_to_the_cpu_packing_fraction_with_either_grid() {
     if common::gpu().is_none() {
@@ -149,18 +157,13 @@ fn gpu_engine_settles_to_the_cpu_packing_fraction_with_either_grid() {
         eprintln!("GPU engine, {grid} grid: packing fraction {phi:.4}, {} contacts, kinetic energy {kinetic:e} J", gpu.value("n_contacts"));
         assert!(kinetic < 1e-6, "{grid}: final kinetic energy {kinetic} J");
         assert!(
-            (phi - cpu_phi).abs() <= 0.005,
+            (phi - cpu_phi).abs() <= REALIZATIONS_APART,
             "{grid}: φ = {phi}, CPU φ = {cpu_phi}"
         );
         fractions.push(phi);
     }
-    // A pour is chaotic and the GPU's atomics make every run a different
-    // realization: over seven runs of this box (CPU, both grids) φ spread
-    // with σ ≈ 0.0021, and two grids once differed by 0.0055. Each grid is
-    // held to the CPU within 0.005 above; their agreement with each other is
-    // judged at 3σ of a difference of two realizations.
     assert!(
-        (fractions[0] - fractions[1]).abs() <= 3.0 * 0.0021 * 2f64.sqrt(),
+        (fractions[0] - fractions[1]).abs() <= REALIZATIONS_APART,
         "the two grids: {fractions:?}"
     );
 }
