@@ -59,7 +59,7 @@ enum Command {
         checkpoint_every: u64,
         /// Continue the run in DIR from its last checkpoint, on the engine
         /// it started on; the result is that of an uninterrupted run.
-        #[arg(long, value_name = "DIR", conflicts_with_all = ["scenario", "out", "grid", "force"])]
+        #[arg(long, value_name = "DIR", conflicts_with_all = ["scenario", "out", "grid", "force", "engine"])]
         resume: Option<PathBuf>,
     },
     /// Write a scenario's input for a reference code (LIGGGHTS or YADE).

@@ -256,7 +256,10 @@ impl CpuEngine {
         let history = 2 * ContactHistory::bytes_per_sphere(scenario.run.max_contacts_per_particle);
         let walls = 2 * scenario.walls.len().max(1) * std::mem::size_of::<Vec3>();
         let grid = NeighbourGrid::bytes(scenario.run.grid, 1, 0);
-        state + load + history + walls + grid
+        // The Verlet list's length depends on the state: 16 partners is a
+        // dense bed with the default skin (a pour in free fall lists ~2).
+        let list = NeighbourList::bytes_per_sphere(16);
+        state + load + history + walls + grid + list
     }
 
     fn update_neighbours(&mut self) {
