@@ -4,6 +4,7 @@
 
 mod common;
 
+use std::collections::BTreeSet;
 use std::process::Command;
 
 use talus::engine::cpu::CpuEngine;
@@ -482,4 +483,70 @@ fn a_gpu_that_does_not_finish_in_time_is_an_error_not_a_hang() {
     );
     assert!(stderr.contains("fix:"), "{stderr}");
     assert!(!dir.path().join("out/series.csv").exists());
+}
+
+/// The GPU's Verlet list misses no contact: after 0.3 s of the pour (the
+/// bed forming, hundreds of list builds), the contacts the engine recorded
+/// at its last force evaluation are exactly the overlapping pairs of its
+/// own positions, found by brute force in f64 — except pairs within f32
+/// round-off of touching. A stale list would leave overlaps unrecorded.
+#[test]
+fn the_gpu_verlet_list_misses_no_contact_while_a_bed_forms() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = common::variant(
+        "packing-poly",
+        dir.path(),
+        &[
+            ("duration_s = 1.0", "duration_s = 0.3"),
+            ("snapshot_times_s = [0.5]", "snapshot_times_s = []"),
+        ],
+    );
+    let s = common::load(&path);
+    assert!(s.run.neighbour_skin_m > 0.0);
+    let Some(mut gpu) = common::gpu_engine(&s) else {
+        return;
+    };
+    for _ in 0..s.run.steps {
+        gpu.step().unwrap();
+    }
+    let builds = gpu.neighbour_builds().unwrap();
+    assert!(builds > 10, "{builds} list builds");
+    let recorded: BTreeSet<(usize, usize)> = gpu.contact_pairs().unwrap().into_iter().collect();
+    let spheres = gpu.spheres().unwrap();
+    let mut geometric = BTreeSet::new();
+    let mut borderline = BTreeSet::new();
+    for (a, (i, si)) in spheres.iter().enumerate() {
+        for (j, sj) in &spheres[a + 1..] {
+            let gap = (si.position_m - sj.position_m).norm() - si.radius_m - sj.radius_m;
+            let pair = ((*i).min(*j), (*i).max(*j));
+            if gap.abs() < 1e-7 * si.radius_m {
+                borderline.insert(pair);
+            } else if gap < 0.0 {
+                geometric.insert(pair);
+            }
+        }
+    }
+    assert!(
+        geometric.len() > 1000,
+        "a bed: {} contacts",
+        geometric.len()
+    );
+    let missed: Vec<_> = geometric.difference(&recorded).collect();
+    let extra: Vec<_> = recorded
+        .difference(&geometric)
+        .filter(|p| !borderline.contains(p))
+        .collect();
+    eprintln!(
+        "{builds} list builds, {} contacts, {} borderline",
+        geometric.len(),
+        borderline.len()
+    );
+    assert!(
+        missed.is_empty(),
+        "overlaps the GPU did not record: {missed:?}"
+    );
+    assert!(
+        extra.is_empty(),
+        "recorded pairs that do not overlap: {extra:?}"
+    );
 }

@@ -90,3 +90,45 @@ fn result_does_not_depend_on_the_thread_count() {
         }
     }
 }
+
+/// The CPU engine's Verlet list misses no contact: after 0.3 s of the pour
+/// (a bed forming, hundreds of list builds) the recorded contacts are
+/// exactly the overlapping pairs of the positions, by brute force.
+#[test]
+fn the_verlet_list_misses_no_contact_while_a_bed_forms() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = common::variant(
+        "packing-poly",
+        dir.path(),
+        &[
+            ("duration_s = 1.0", "duration_s = 0.3"),
+            ("snapshot_times_s = [0.5]", "snapshot_times_s = []"),
+        ],
+    );
+    let s = common::load(&path);
+    let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
+    let (recorded, spheres, builds) = pool.install(|| {
+        let mut engine = CpuEngine::new(&s).unwrap();
+        for _ in 0..s.run.steps {
+            engine.step().unwrap();
+        }
+        let builds = engine.neighbour_stats().0;
+        (engine.contact_pairs(), engine.spheres().unwrap(), builds)
+    });
+    assert!(builds > 10, "{builds} list builds");
+    let mut geometric = Vec::new();
+    for (a, (i, si)) in spheres.iter().enumerate() {
+        for (j, sj) in &spheres[a + 1..] {
+            if (si.position_m - sj.position_m).norm() < si.radius_m + sj.radius_m {
+                geometric.push(((*i).min(*j), (*i).max(*j)));
+            }
+        }
+    }
+    geometric.sort_unstable();
+    assert!(
+        geometric.len() > 1000,
+        "a bed: {} contacts",
+        geometric.len()
+    );
+    assert_eq!(recorded, geometric, "{builds} list builds");
+}
