@@ -269,6 +269,9 @@ enum Start {
 const EXIT_UNSAFE: u8 = 3;
 
 fn run(start: Start, threads: Option<usize>, checkpoint_every: u64) -> Result<ExitCode> {
+    // The run folder's lock, held until the outputs are written: a second
+    // run or resume into the same folder is refused.
+    let mut folder_lock = None;
     let (scenario, out, gpu, resumed) = match start {
         Start::Fresh {
             scenario,
@@ -299,6 +302,7 @@ fn run(start: Start, threads: Option<usize>, checkpoint_every: u64) -> Result<Ex
                     .display()
                     .to_string(),
                 scenario_sha256: s.file_sha256.clone(),
+                initial_csv_sha256: output::sha256_hex(&output::initial_csv_bytes(&s)),
                 engine: if gpu.is_some() { "gpu" } else { "cpu" }.to_string(),
                 grid: s.run.grid.name().to_string(),
                 force_dt: force,
@@ -306,6 +310,9 @@ fn run(start: Start, threads: Option<usize>, checkpoint_every: u64) -> Result<Ex
             (s, out, gpu, (identity, None))
         }
         Start::Resume(dir) => {
+            if dir.is_dir() {
+                folder_lock = Some(output::lock::FolderLock::acquire(&dir, "run --resume")?);
+            }
             if !dir.join(checkpoint::FILE_NAME).exists() && dir.join("run.toml").exists() {
                 anyhow::bail!(
                     "{}: the run is complete (run.toml is written), there is nothing to resume (fix: start a new run with `talus run SCENARIO --out DIR`)",
@@ -323,6 +330,23 @@ fn run(start: Start, threads: Option<usize>, checkpoint_every: u64) -> Result<Ex
                     dir.display(),
                     id.scenario_sha256,
                     s.file_sha256
+                );
+            }
+            let initial = output::sha256_hex(&output::initial_csv_bytes(&s));
+            if initial != id.initial_csv_sha256 {
+                anyhow::bail!(
+                    "{}: its spheres changed since the run in {} started (initial.csv sha256 {} then, {initial} now) (fix: restore the sphere file, or start the run again)",
+                    scenario_path.display(),
+                    dir.display(),
+                    id.initial_csv_sha256
+                );
+            }
+            if id.talus_version != env!("CARGO_PKG_VERSION") {
+                anyhow::bail!(
+                    "{}: the checkpoint is from talus {}, this is {} (fix: resume with that version, or start the run again)",
+                    dir.join(checkpoint::FILE_NAME).display(),
+                    id.talus_version,
+                    env!("CARGO_PKG_VERSION")
                 );
             }
             s.run.grid = match id.grid.as_str() {
@@ -356,6 +380,7 @@ fn run(start: Start, threads: Option<usize>, checkpoint_every: u64) -> Result<Ex
             .expect("valid template")
             .progress_chars("=> "),
     );
+    let lock = &mut folder_lock;
     let outcome = pool.install(|| -> talus::error::Result<_> {
         let mut engine: Box<dyn Engine> = match gpu {
             Some(ctx) => Box::new(GpuEngine::new(ctx, &scenario)?),
@@ -369,10 +394,19 @@ fn run(start: Start, threads: Option<usize>, checkpoint_every: u64) -> Result<Ex
             None => {
                 // Only a scenario that loads and fits gets an output folder.
                 std::fs::create_dir_all(&out).map_err(|e| talus::error::Error::io(&out, e))?;
-                output::write_initial(&out, &scenario)?;
                 None
             }
         };
+        if lock.is_none() {
+            *lock = Some(output::lock::FolderLock::acquire(&out, "run")?);
+        }
+        if progress.is_none() {
+            // A previous run's checkpoint or run.toml must not stand beside
+            // this run's files.
+            output::remove_checkpoint(&out)?;
+            output::remove_file_if_present(&out.join("run.toml"))?;
+            output::write_initial(&out, &scenario)?;
+        }
         let hooks = driver::Hooks {
             progress: &mut |step| bar.set_position(step),
             checkpoint_every_samples: checkpoint_every,

@@ -79,6 +79,7 @@ fn assert_no_half_written_file(dir: &Path, n_spheres: usize, context: &str) {
         let name = path.file_name().unwrap().to_string_lossy().into_owned();
         match name.as_str() {
             n if n.starts_with('.') && n.ends_with(".partial") => {}
+            ".talus.lock" => {} // the folder's lock file (an empty marker)
             "initial.csv" | "final.csv" => {
                 let spheres = talus::spheres::read_csv(&path)
                     .unwrap_or_else(|e| panic!("{context}: {name} unreadable: {e}"));
@@ -221,6 +222,7 @@ fn resume_refuses_a_finished_run_a_changed_scenario_and_a_cut_checkpoint() {
             .display()
             .to_string(),
         scenario_sha256: loaded.file_sha256.clone(),
+        initial_csv_sha256: talus::output::sha256_hex(&talus::output::initial_csv_bytes(&loaded)),
         engine: "cpu".into(),
         grid: "linked-list".into(),
         force_dt: false,
@@ -236,6 +238,11 @@ fn resume_refuses_a_finished_run_a_changed_scenario_and_a_cut_checkpoint() {
     std::fs::write(&scenario, format!("{text}\n# edited\n")).unwrap();
     refused("scenario changed", "changed since the run");
     std::fs::write(&scenario, text).unwrap();
+    let spheres = dir.path().join("spheres.csv");
+    let csv = std::fs::read_to_string(&spheres).unwrap();
+    std::fs::write(&spheres, csv.replace("0,-0.00205,", "0,-0.00206,")).unwrap();
+    refused("sphere file changed", "its spheres changed since the run");
+    std::fs::write(&spheres, &csv).unwrap();
 
     let path = out.join(checkpoint::FILE_NAME);
     let bytes = std::fs::read(&path).unwrap();
@@ -246,6 +253,44 @@ fn resume_refuses_a_finished_run_a_changed_scenario_and_a_cut_checkpoint() {
     // The intact checkpoint resumes to the end.
     std::fs::write(&path, &bytes).unwrap();
     run_to_end(&["run", "--resume", out_s]);
+
+    // A fresh run into a used folder first removes the old run's
+    // checkpoint and run.toml, so neither stands beside its new files.
+    checkpoint::write(&out, &identity, &progress, &state).unwrap();
+    let mut fresh = talus()
+        .args([
+            "run",
+            "--engine",
+            "cpu",
+            "--checkpoint-every",
+            "0",
+            "--out",
+            out_s,
+            scenario_s,
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    while out.join("run.toml").exists() || out.join(checkpoint::FILE_NAME).exists() {
+        assert!(
+            started.elapsed().as_secs() < 60,
+            "the old run's files stayed"
+        );
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    // Meanwhile the folder is locked: a resume is refused.
+    let second = talus().args(["run", "--resume", out_s]).output().unwrap();
+    let stderr = String::from_utf8_lossy(&second.stderr);
+    if fresh.try_wait().unwrap().is_none() {
+        assert_eq!(second.status.code(), Some(2), "{stderr}");
+        assert!(
+            stderr.contains("being written by another talus"),
+            "{stderr}"
+        );
+    }
+    assert!(fresh.wait().unwrap().success());
 }
 
 #[test]

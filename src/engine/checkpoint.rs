@@ -122,6 +122,8 @@ pub struct RunIdentity {
     /// The scenario file, as given to `talus run`.
     pub scenario: String,
     pub scenario_sha256: String,
+    /// Of initial.csv: a sphere file the scenario reads may change too.
+    pub initial_csv_sha256: String,
     pub engine: String,
     pub grid: String,
     pub force_dt: bool,

@@ -26,6 +26,34 @@ impl FolderLock {
     pub fn acquire(dir: &Path, command: &str) -> Result<FolderLock> {
         let created = !dir.exists();
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        // A lock taken on a file that `abandon` removed meanwhile guards
+        // nothing: then try again on the new file.
+        for _ in 0..10 {
+            let lock = Self::try_acquire(dir, command, created)?;
+            if lock.still_linked() {
+                return Ok(lock);
+            }
+        }
+        Err(Error::Tool {
+            program: format!("talus {command}"),
+            message: format!(
+                "cannot lock {}: its lock file keeps being replaced",
+                dir.display()
+            ),
+            fix: "wait for the other talus to finish".into(),
+        })
+    }
+
+    /// Whether the locked file is still the one at the lock's path.
+    fn still_linked(&self) -> bool {
+        use std::os::unix::fs::MetadataExt;
+        match (self._file.metadata(), std::fs::metadata(&self.path)) {
+            (Ok(open), Ok(named)) => open.ino() == named.ino() && open.dev() == named.dev(),
+            _ => false,
+        }
+    }
+
+    fn try_acquire(dir: &Path, command: &str, created: bool) -> Result<FolderLock> {
         let path = dir.join(LOCK_FILE);
         let mut file = OpenOptions::new()
             .read(true)

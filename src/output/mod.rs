@@ -198,9 +198,12 @@ pub fn remove_partial_files(dir: &Path) -> Result<()> {
 
 /// Removes a finished run's checkpoint (its outputs are complete).
 pub fn remove_checkpoint(dir: &Path) -> Result<()> {
-    let path = dir.join(crate::engine::checkpoint::FILE_NAME);
-    match fs::remove_file(&path) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(Error::io(&path, e)),
+    remove_file_if_present(&dir.join(crate::engine::checkpoint::FILE_NAME))
+}
+
+pub fn remove_file_if_present(path: &Path) -> Result<()> {
+    match fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(Error::io(path, e)),
         _ => Ok(()),
     }
 }

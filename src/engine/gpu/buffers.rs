@@ -192,17 +192,23 @@ impl GpuData {
     ) -> Result<Self, GpuError> {
         let n = scenario.spheres.len();
         let slots = scenario.run.max_contacts_per_particle;
-        let (largest, _) = bytes_per_sphere(slots, walls.len());
+        // The largest per-sphere buffer: a shear table, or the Verlet list.
+        let (shear, _) = bytes_per_sphere(slots, walls.len());
+        let largest = shear.max(4 * params.sizes[3] as u64);
         let limit = ctx
             .limits
             .max_storage_buffer_binding_size
             .min(ctx.limits.max_buffer_size);
         if largest * n as u64 > limit {
             return Err(GpuError::TooLarge {
-                what: format!(
-                    "the tangential history of {n} spheres ({slots} slots + {} walls)",
-                    walls.len()
-                ),
+                what: if largest == shear {
+                    format!(
+                        "the tangential history of {n} spheres ({slots} slots + {} walls)",
+                        walls.len()
+                    )
+                } else {
+                    format!("the Verlet list of {n} spheres ({} slots)", params.sizes[3])
+                },
                 needed: largest * n as u64,
                 limit,
                 largest_spheres: limit / largest,
