@@ -304,7 +304,7 @@ fn run(start: Start, threads: Option<usize>, checkpoint_every: u64) -> Result<Ex
                 scenario_sha256: s.file_sha256.clone(),
                 initial_csv_sha256: output::sha256_hex(&output::initial_csv_bytes(&s)),
                 engine: if gpu.is_some() { "gpu" } else { "cpu" }.to_string(),
-                grid: s.run.grid.name().to_string(),
+                grid: s.run.grid,
                 force_dt: force,
             };
             (s, out, gpu, (identity, None))
@@ -349,10 +349,7 @@ fn run(start: Start, threads: Option<usize>, checkpoint_every: u64) -> Result<Ex
                     env!("CARGO_PKG_VERSION")
                 );
             }
-            s.run.grid = match id.grid.as_str() {
-                "sorted" => GridKind::Sorted,
-                _ => GridKind::LinkedList,
-            };
+            s.run.grid = id.grid;
             let gpu = (id.engine == "gpu").then(GpuContext::new).transpose()?;
             output::remove_partial_files(&dir)?;
             eprintln!(

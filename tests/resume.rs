@@ -224,11 +224,10 @@ fn resume_refuses_a_finished_run_a_changed_scenario_and_a_cut_checkpoint() {
         scenario_sha256: loaded.file_sha256.clone(),
         initial_csv_sha256: talus::output::sha256_hex(&talus::output::initial_csv_bytes(&loaded)),
         engine: "cpu".into(),
-        grid: "linked-list".into(),
+        grid: talus::scenario::GridKind::LinkedList,
         force_dt: false,
     };
     let progress = talus::engine::driver::Progress {
-        dt_s: loaded.run.dt_s,
         walls_enabled: vec![true; loaded.walls.len()],
         ..Default::default()
     };

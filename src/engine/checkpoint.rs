@@ -125,7 +125,7 @@ pub struct RunIdentity {
     /// Of initial.csv: a sphere file the scenario reads may change too.
     pub initial_csv_sha256: String,
     pub engine: String,
-    pub grid: String,
+    pub grid: crate::scenario::GridKind,
     pub force_dt: bool,
 }
 
@@ -164,8 +164,8 @@ pub fn write(
     };
     let path = dir.join(FILE_NAME);
     let json = serde_json::to_vec(&header).map_err(|e| Error::Simulation {
-        time_s: progress.t_s(),
-        message: format!("cannot write a checkpoint: {e}"),
+        time_s: f64::NAN,
+        message: format!("cannot write the checkpoint at step {}: {e}", progress.step),
         fix: "the state is not finite; see the series".into(),
     })?;
     write_atomically(&path, |w| {

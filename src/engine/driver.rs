@@ -47,19 +47,12 @@ pub struct RunRecord {
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct Progress {
     pub step: u64,
-    pub dt_s: f64,
     pub walls_enabled: Vec<bool>,
     pub samples: Vec<Sample>,
     pub snapshots: Vec<Snapshot>,
     pub trajectories: Vec<TrajectoryPoint>,
     /// Wall time spent before this (resumed) part of the run.
     pub wall_time_s: f64,
-}
-
-impl Progress {
-    pub fn t_s(&self) -> f64 {
-        self.step as f64 * self.dt_s
-    }
 }
 
 /// Hooks of a run beyond the loop itself.
@@ -101,7 +94,6 @@ pub fn run_from(
     let fresh = resumed.is_none();
     let mut p = resumed.unwrap_or_else(|| Progress {
         step: 0,
-        dt_s: dt,
         walls_enabled: scenario.walls.iter().map(|w| w.enabled).collect(),
         ..Progress::default()
     });
@@ -134,7 +126,7 @@ pub fn run_from(
                 let found =
                     safety::inspect(scenario, &limits, engine, step, &sample, &p.walls_enabled)?;
                 if let Some(violation) = found {
-                    let record = finish(engine, p.clone(), elapsed(&p))?;
+                    let record = finish(engine, p.clone(), dt, elapsed(&p))?;
                     return Err(Error::Unstable {
                         violation,
                         record: Box::new(record),
@@ -168,16 +160,16 @@ pub fn run_from(
         p.step += 1;
     }
     let wall = elapsed(&p);
-    finish(engine, p, wall)
+    finish(engine, p, dt, wall)
 }
 
-fn finish(engine: &mut dyn Engine, p: Progress, wall_time_s: f64) -> Result<RunRecord> {
+fn finish(engine: &mut dyn Engine, p: Progress, dt_s: f64, wall_time_s: f64) -> Result<RunRecord> {
     Ok(RunRecord {
         engine: engine.name(),
         device: engine.device(),
         final_state: Snapshot {
             step: p.step,
-            t_s: p.t_s(),
+            t_s: p.step as f64 * dt_s,
             spheres: engine.spheres()?,
         },
         samples: p.samples,
