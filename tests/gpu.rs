@@ -493,15 +493,7 @@ fn a_gpu_that_does_not_finish_in_time_is_an_error_not_a_hang() {
 #[test]
 fn the_gpu_verlet_list_misses_no_contact_while_a_bed_forms() {
     let dir = tempfile::tempdir().unwrap();
-    let path = common::variant(
-        "packing-poly",
-        dir.path(),
-        &[
-            ("duration_s = 1.0", "duration_s = 0.3"),
-            ("snapshot_times_s = [0.5]", "snapshot_times_s = []"),
-        ],
-    );
-    let s = common::load(&path);
+    let s = common::bed_forming(dir.path());
     assert!(s.run.neighbour_skin_m > 0.0);
     let Some(mut gpu) = common::gpu_engine(&s) else {
         return;
@@ -513,19 +505,11 @@ fn the_gpu_verlet_list_misses_no_contact_while_a_bed_forms() {
     assert!(builds > 10, "{builds} list builds");
     let recorded: BTreeSet<(usize, usize)> = gpu.contact_pairs().unwrap().into_iter().collect();
     let spheres = gpu.spheres().unwrap();
-    let mut geometric = BTreeSet::new();
-    let mut borderline = BTreeSet::new();
-    for (a, (i, si)) in spheres.iter().enumerate() {
-        for (j, sj) in &spheres[a + 1..] {
-            let gap = (si.position_m - sj.position_m).norm() - si.radius_m - sj.radius_m;
-            let pair = ((*i).min(*j), (*i).max(*j));
-            if gap.abs() < 1e-7 * si.radius_m {
-                borderline.insert(pair);
-            } else if gap < 0.0 {
-                geometric.insert(pair);
-            }
-        }
-    }
+    let (geometric, borderline) = common::overlapping_pairs(&spheres, 1e-7 * mean_radius(&s));
+    let (geometric, borderline): (BTreeSet<_>, BTreeSet<_>) = (
+        geometric.into_iter().collect(),
+        borderline.into_iter().collect(),
+    );
     assert!(
         geometric.len() > 1000,
         "a bed: {} contacts",

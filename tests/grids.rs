@@ -11,16 +11,8 @@ use talus::engine::Engine;
 use talus::scenario::{GridKind, Scenario};
 
 fn brute_force_contacts(s: &Scenario) -> Vec<(usize, usize)> {
-    let mut pairs = Vec::new();
-    for i in 0..s.spheres.len() {
-        for j in i + 1..s.spheres.len() {
-            let (a, b) = (&s.spheres[i], &s.spheres[j]);
-            if (a.position_m - b.position_m).norm() < a.radius_m + b.radius_m {
-                pairs.push((i, j));
-            }
-        }
-    }
-    pairs
+    let spheres: Vec<_> = s.spheres.iter().copied().enumerate().collect();
+    common::overlapping_pairs(&spheres, 0.0).0
 }
 
 fn with_grid(s: &Scenario, grid: GridKind) -> Scenario {
@@ -97,15 +89,7 @@ fn result_does_not_depend_on_the_thread_count() {
 #[test]
 fn the_verlet_list_misses_no_contact_while_a_bed_forms() {
     let dir = tempfile::tempdir().unwrap();
-    let path = common::variant(
-        "packing-poly",
-        dir.path(),
-        &[
-            ("duration_s = 1.0", "duration_s = 0.3"),
-            ("snapshot_times_s = [0.5]", "snapshot_times_s = []"),
-        ],
-    );
-    let s = common::load(&path);
+    let s = common::bed_forming(dir.path());
     let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
     let (recorded, spheres, builds) = pool.install(|| {
         let mut engine = CpuEngine::new(&s).unwrap();
@@ -116,15 +100,7 @@ fn the_verlet_list_misses_no_contact_while_a_bed_forms() {
         (engine.contact_pairs(), engine.spheres().unwrap(), builds)
     });
     assert!(builds > 10, "{builds} list builds");
-    let mut geometric = Vec::new();
-    for (a, (i, si)) in spheres.iter().enumerate() {
-        for (j, sj) in &spheres[a + 1..] {
-            if (si.position_m - sj.position_m).norm() < si.radius_m + sj.radius_m {
-                geometric.push(((*i).min(*j), (*i).max(*j)));
-            }
-        }
-    }
-    geometric.sort_unstable();
+    let (geometric, _) = common::overlapping_pairs(&spheres, 0.0);
     assert!(
         geometric.len() > 1000,
         "a bed: {} contacts",

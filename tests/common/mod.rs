@@ -117,3 +117,43 @@ pub fn run_gpu(scenario: &Scenario) -> Option<RunRecord> {
     let mut engine = gpu_engine(scenario)?;
     Some(driver::run(scenario, &mut engine, |_| {}).unwrap_or_else(|e| panic!("{e}")))
 }
+
+/// Sphere-id pairs, smaller id first.
+pub type Pairs = Vec<(usize, usize)>;
+
+/// Overlapping pairs (smaller id first, sorted) of spheres given with their
+/// ids, by brute force in f64; pairs within `margin_m` of touching are
+/// returned apart as borderline (neither in contact nor clear).
+pub fn overlapping_pairs(
+    spheres: &[(usize, talus::spheres::Sphere)],
+    margin_m: f64,
+) -> (Pairs, Pairs) {
+    let (mut overlapping, mut borderline) = (Vec::new(), Vec::new());
+    for (a, (i, si)) in spheres.iter().enumerate() {
+        for (j, sj) in &spheres[a + 1..] {
+            let gap = (si.position_m - sj.position_m).norm() - si.radius_m - sj.radius_m;
+            let pair = ((*i).min(*j), (*i).max(*j));
+            if gap.abs() < margin_m {
+                borderline.push(pair);
+            } else if gap < 0.0 {
+                overlapping.push(pair);
+            }
+        }
+    }
+    overlapping.sort_unstable();
+    borderline.sort_unstable();
+    (overlapping, borderline)
+}
+
+/// packing-poly cut to its first 0.3 s: the bed forming, contacts
+/// appearing and vanishing, hundreds of neighbour-list builds.
+pub fn bed_forming(dir: &Path) -> Scenario {
+    load(&variant(
+        "packing-poly",
+        dir,
+        &[
+            ("duration_s = 1.0", "duration_s = 0.3"),
+            ("snapshot_times_s = [0.5]", "snapshot_times_s = []"),
+        ],
+    ))
+}
