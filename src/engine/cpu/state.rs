@@ -8,6 +8,7 @@ use super::history::NO_PARTNER;
 use super::{CpuEngine, Load, Tally};
 use crate::engine::checkpoint::EngineState;
 use crate::error::{Error, Result};
+use crate::physics::Vec3;
 
 impl CpuEngine {
     pub(super) fn save(&self) -> EngineState {
@@ -27,40 +28,19 @@ impl CpuEngine {
         state.put_vec3s("previous_position_m", &s.previous_position_m);
         state.put("active", s.active.iter().map(|&a| a as u8).collect());
         let loads = &self.loads;
-        state.put_vec3s(
-            "force_n",
-            &loads.iter().map(|l| l.force_n).collect::<Vec<_>>(),
-        );
-        state.put_vec3s(
-            "torque_n_m",
-            &loads.iter().map(|l| l.torque_n_m).collect::<Vec<_>>(),
-        );
-        let tallies: Vec<&Tally> = loads.iter().map(|l| &l.tally).collect();
+        // One blob per field of the loads (what the next half kick reads).
+        let vec3s = |f: fn(&Load) -> Vec3| loads.iter().map(f).collect::<Vec<_>>();
+        let f64s = |f: fn(&Load) -> f64| loads.iter().map(f).collect::<Vec<_>>();
+        let u32s = |f: fn(&Load) -> u32| loads.iter().map(f).collect::<Vec<_>>();
+        state.put_vec3s("force_n", &vec3s(|l| l.force_n));
+        state.put_vec3s("torque_n_m", &vec3s(|l| l.torque_n_m));
         state.put_f64s(
             "tally_elastic_energy_j",
-            &tallies
-                .iter()
-                .map(|t| t.elastic_energy_j)
-                .collect::<Vec<_>>(),
+            &f64s(|l| l.tally.elastic_energy_j),
         );
-        state.put_f64s(
-            "tally_overlap_max_rel",
-            &tallies
-                .iter()
-                .map(|t| t.overlap_max_rel)
-                .collect::<Vec<_>>(),
-        );
-        state.put_u32s(
-            "tally_n_contacts",
-            &tallies.iter().map(|t| t.n_contacts).collect::<Vec<_>>(),
-        );
-        state.put_u32s(
-            "tally_n_wall_contacts",
-            &tallies
-                .iter()
-                .map(|t| t.n_wall_contacts)
-                .collect::<Vec<_>>(),
-        );
+        state.put_f64s("tally_overlap_max_rel", &f64s(|l| l.tally.overlap_max_rel));
+        state.put_u32s("tally_n_contacts", &u32s(|l| l.tally.n_contacts));
+        state.put_u32s("tally_n_wall_contacts", &u32s(|l| l.tally.n_wall_contacts));
         state.put_u32s("history_partners", &self.history.partners);
         state.put_vec3s("history_shear_m", &self.history.shear_m);
         state.put_vec3s("wall_shear_m", &self.wall_shear_m);
