@@ -202,24 +202,29 @@ fn a_scenario_larger_than_memory_says_how_many_spheres_fit() {
         eprintln!("no /proc/meminfo: skipped");
         return;
     };
-    // 4096 contact slots: about 230 kB per sphere; ask for 1.5× what fits.
-    let count = (available_kib * 1024 / 229_829) * 3 / 2;
+    // 4096 contact slots per sphere; ask for 1.5× what fits, at the size
+    // per sphere the engine itself counts.
     let dir = tempfile::tempdir().unwrap();
-    let scenario = common::variant(
-        "packing-small",
-        dir.path(),
-        &[
-            ("count = 1000", &format!("count = {count}")),
-            (
-                "min_m = 0.0016, max_m = 0.0024",
-                "min_m = 0.00005, max_m = 0.00005",
-            ),
-            (
-                "dt_s = 2.0e-5",
-                "dt_s = 2.0e-7\nmax_contacts_per_particle = 4096",
-            ),
-        ],
-    );
+    let case = |count: u64| {
+        common::variant(
+            "packing-small",
+            dir.path(),
+            &[
+                ("count = 1000", &format!("count = {count}")),
+                (
+                    "min_m = 0.0016, max_m = 0.0024",
+                    "min_m = 0.00005, max_m = 0.00005",
+                ),
+                (
+                    "dt_s = 2.0e-5",
+                    "dt_s = 2.0e-7\nmax_contacts_per_particle = 4096",
+                ),
+            ],
+        )
+    };
+    let per_sphere =
+        talus::engine::cpu::CpuEngine::bytes_per_sphere(&common::load(&case(1))) as u64;
+    let scenario = case((available_kib * 1024 / per_sphere) * 3 / 2);
     let out = dir.path().join("out");
     let o = talus_run(&scenario, &out);
     assert_eq!(o.status, Some(2), "{}", o.stderr);
