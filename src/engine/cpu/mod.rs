@@ -130,9 +130,15 @@ pub struct CpuEngine {
 }
 
 impl CpuEngine {
+    /// An engine for the scenario, refused if its tables would not fit in
+    /// the memory available now.
     pub fn new(scenario: &Scenario) -> Result<Self> {
-        let n = scenario.spheres.len();
         check_memory(scenario)?;
+        Self::build(scenario)
+    }
+
+    fn build(scenario: &Scenario) -> Result<Self> {
+        let n = scenario.spheres.len();
         let density = scenario.particle_material.density_kg_m3;
         let mass_kg: Vec<f64> = scenario
             .spheres
@@ -234,7 +240,8 @@ impl CpuEngine {
         for (wall, &enabled) in setup.walls.iter_mut().zip(walls_enabled) {
             wall.enabled = enabled;
         }
-        let mut engine = CpuEngine::new(&setup)?;
+        // Once per dumped sample: no memory check (a file read) each time.
+        let mut engine = CpuEngine::build(&setup)?;
         for (i, _) in seen.iter().enumerate().filter(|(_, &seen)| !seen) {
             engine.spheres.active[i] = false;
             if engine.discharge.is_some() {
