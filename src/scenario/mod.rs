@@ -19,6 +19,10 @@ use distribution::{SeededRng, SizeDistribution};
 pub use spec::GridKind;
 use spec::*;
 
+/// Wall surfaces a scenario may have: the CPU engine keeps one bit per
+/// surface and sphere for "this wall spring is live" (a u64).
+pub const MAX_WALL_SURFACES: usize = 64;
+
 /// A checked scenario: every value finite and in range, spheres set up.
 #[derive(Debug, Clone)]
 pub struct Scenario {
@@ -348,6 +352,17 @@ impl Validator<'_> {
                     enabled: w.enabled,
                 });
             }
+        }
+
+        if walls.len() > MAX_WALL_SURFACES {
+            return Err(self.err(
+                "walls",
+                format!(
+                    "{} wall surfaces (a box is up to 6), more than the {MAX_WALL_SURFACES} an engine tracks per sphere",
+                    walls.len()
+                ),
+                format!("use at most {MAX_WALL_SURFACES} wall surfaces"),
+            ));
         }
 
         let min_radius = spheres

@@ -1,16 +1,21 @@
 //! Tangential history in fixed contact slots per sphere: the partner's id and
-//! the tangential spring displacement. Each step writes a fresh table from
-//! the old one (double buffering), so spheres can be processed in parallel;
-//! the GPU keeps the same layout.
+//! the tangential spring displacement, and how many slots are in use. Each
+//! step writes a fresh table from the old one (double buffering), so spheres
+//! can be processed in parallel; the GPU keeps the same layout. Only the used
+//! slots are written: clearing all of them every step was most of what a
+//! step of a loose pour cost at 64 000 spheres (memory traffic, measured).
 
 use crate::physics::Vec3;
 
+/// What `contact_pairs`-style readers see past a sphere's used slots.
 pub const NO_PARTNER: u32 = u32::MAX;
 
 #[derive(Debug, Clone)]
 pub struct ContactHistory {
     pub capacity: usize,
-    /// `capacity` slots per sphere.
+    /// Used slots of each sphere (the first `count[i]` of its row).
+    pub count: Vec<u32>,
+    /// `capacity` slots per sphere; slots past `count` hold stale data.
     pub partners: Vec<u32>,
     pub shear_m: Vec<Vec3>,
 }
@@ -19,6 +24,7 @@ impl ContactHistory {
     pub fn new(n_spheres: usize, capacity: usize) -> Self {
         ContactHistory {
             capacity,
+            count: vec![0; n_spheres],
             partners: vec![NO_PARTNER; n_spheres * capacity],
             shear_m: vec![Vec3::zeros(); n_spheres * capacity],
         }
@@ -26,16 +32,22 @@ impl ContactHistory {
 
     /// Bytes per sphere of one table.
     pub fn bytes_per_sphere(capacity: usize) -> usize {
-        capacity * (std::mem::size_of::<u32>() + std::mem::size_of::<Vec3>())
+        4 + capacity * (std::mem::size_of::<u32>() + std::mem::size_of::<Vec3>())
+    }
+
+    /// Sphere `i`'s partners and their spring displacements, in the order
+    /// they were met.
+    pub fn row(&self, i: usize) -> (&[u32], &[Vec3]) {
+        let used = i * self.capacity..i * self.capacity + self.count[i] as usize;
+        (&self.partners[used.clone()], &self.shear_m[used])
     }
 
     /// The spring displacement sphere `i` kept for `partner`, zero if none.
     pub fn shear(&self, i: usize, partner: u32) -> Vec3 {
-        let slots = i * self.capacity..(i + 1) * self.capacity;
-        self.partners[slots.clone()]
+        let (partners, shear) = self.row(i);
+        partners
             .iter()
-            .take_while(|&&p| p != NO_PARTNER)
             .position(|&p| p == partner)
-            .map_or(Vec3::zeros(), |k| self.shear_m[slots.start + k])
+            .map_or(Vec3::zeros(), |k| shear[k])
     }
 }

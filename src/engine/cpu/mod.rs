@@ -12,7 +12,7 @@ mod state;
 use rayon::prelude::*;
 
 use self::grid::NeighbourGrid;
-use self::history::{ContactHistory, NO_PARTNER};
+use self::history::ContactHistory;
 use self::neighbours::NeighbourList;
 use super::{Engine, Sample};
 use crate::error::{Error, Result};
@@ -57,7 +57,7 @@ impl Spheres {
             .map(|&j| j as usize)
             .filter(move |&j| {
                 let reach = r + self.radius_m[j];
-                self.active[j] && (x - self.position_m[j]).norm_squared() < reach * reach
+                (x - self.position_m[j]).norm_squared() < reach * reach && self.active[j]
             })
     }
 
@@ -100,7 +100,6 @@ struct ForceContext<'a> {
     wall_pairs: &'a [PairMaterial],
     wall_enabled: &'a [bool],
     history: &'a ContactHistory,
-    wall_shear_m: &'a [Vec3],
     gravity_m_s2: Vec3,
     dt_s: f64,
     update_history: bool,
@@ -121,9 +120,11 @@ pub struct CpuEngine {
     neighbours: NeighbourList,
     history: ContactHistory,
     next_history: ContactHistory,
-    /// `walls.len()` slots per sphere (at least one, to keep chunking simple).
+    /// `walls.len()` slots per sphere (at least one, to keep chunking
+    /// simple), each read and written only by its sphere, so kept in place;
+    /// slot w holds a spring only while bit w of `wall_touching` is set.
     wall_shear_m: Vec<Vec3>,
-    next_wall_shear_m: Vec<Vec3>,
+    wall_touching: Vec<u64>,
     step_index: u64,
     removed_discharged_kg: f64,
     n_lost: u64,
@@ -198,7 +199,7 @@ impl CpuEngine {
             history: ContactHistory::new(n, capacity),
             next_history: ContactHistory::new(n, capacity),
             wall_shear_m: vec![Vec3::zeros(); n * wall_slots],
-            next_wall_shear_m: vec![Vec3::zeros(); n * wall_slots],
+            wall_touching: vec![0; n],
             step_index: 0,
             removed_discharged_kg: 0.0,
             n_lost: 0,
@@ -261,7 +262,7 @@ impl CpuEngine {
         let state = std::mem::size_of::<Vec3>() * 4 + std::mem::size_of::<f64>() * 4 + 1;
         let load = std::mem::size_of::<Load>();
         let history = 2 * ContactHistory::bytes_per_sphere(scenario.run.max_contacts_per_particle);
-        let walls = 2 * scenario.walls.len().max(1) * std::mem::size_of::<Vec3>();
+        let walls = scenario.walls.len().max(1) * std::mem::size_of::<Vec3>() + 8;
         let grid = NeighbourGrid::bytes(scenario.run.grid, 1, 0);
         // The Verlet list's length depends on the state: 16 partners is a
         // dense bed with the default skin (a pour in free fall lists ~2).
@@ -295,7 +296,6 @@ impl CpuEngine {
             wall_pairs: &self.wall_pairs,
             wall_enabled: &self.wall_enabled,
             history: &self.history,
-            wall_shear_m: &self.wall_shear_m,
             gravity_m_s2: self.gravity_m_s2,
             dt_s: self.dt_s,
             update_history,
@@ -308,19 +308,39 @@ impl CpuEngine {
         let wall_slots = self.walls.len().max(1);
         let mut loads = std::mem::take(&mut self.loads);
         let mut next = std::mem::replace(&mut self.next_history, ContactHistory::new(0, 0));
-        let mut next_wall = std::mem::take(&mut self.next_wall_shear_m);
+        let mut wall_shear = std::mem::take(&mut self.wall_shear_m);
+        let mut wall_touching = std::mem::take(&mut self.wall_touching);
         let overflow = {
             let ctx = self.context(law, update_history);
-            loads
-                .par_iter_mut()
-                .zip(next.partners.par_chunks_mut(capacity))
-                .zip(next.shear_m.par_chunks_mut(capacity))
-                .zip(next_wall.par_chunks_mut(wall_slots))
+            let next_rows = (
+                next.count.par_iter_mut(),
+                next.partners.par_chunks_mut(capacity),
+                next.shear_m.par_chunks_mut(capacity),
+            );
+            let wall_rows = (
+                wall_shear.par_chunks_mut(wall_slots),
+                wall_touching.par_iter_mut(),
+            );
+            (
+                loads.par_iter_mut(),
+                next_rows.into_par_iter(),
+                wall_rows.into_par_iter(),
+            )
+                .into_par_iter()
                 .enumerate()
-                .map(|(i, (((load, partners), shear), wall_shear))| {
-                    let needed = sphere_load(&ctx, i, load, partners, shear, wall_shear);
-                    (needed > capacity).then_some((i, needed))
-                })
+                .map(
+                    |(i, (load, (count, partners, shear), (wall_shear, touching)))| {
+                        let rows = HistoryRows {
+                            count,
+                            partners,
+                            shear_m: shear,
+                            wall_shear_m: wall_shear,
+                            wall_touching: touching,
+                        };
+                        let needed = sphere_load(&ctx, i, load, rows);
+                        (needed > capacity).then_some((i, needed))
+                    },
+                )
                 // The sphere with the most contacts (the lowest id of a tie):
                 // the same whatever the thread count.
                 .reduce(
@@ -333,7 +353,8 @@ impl CpuEngine {
         };
         self.loads = loads;
         self.next_history = next;
-        self.next_wall_shear_m = next_wall;
+        self.wall_shear_m = wall_shear;
+        self.wall_touching = wall_touching;
         if let Some((i, needed)) = overflow {
             return Err(Error::Simulation {
                 time_s: self.time_s(),
@@ -344,7 +365,6 @@ impl CpuEngine {
             });
         }
         std::mem::swap(&mut self.history, &mut self.next_history);
-        std::mem::swap(&mut self.wall_shear_m, &mut self.next_wall_shear_m);
         Ok(())
     }
 
@@ -385,16 +405,47 @@ impl CpuEngine {
             });
     }
 
-    fn dem_step(&mut self, law: ContactLaw) -> Result<()> {
-        self.kick();
+    /// First half kick and drift of every sphere in one pass (each sphere
+    /// reads and writes only its own state: one sweep over memory instead of
+    /// four). Returns whether some active sphere left the domain or passed
+    /// the removal plane, and whether some other moved past the neighbour
+    /// list's half skin.
+    fn kick_and_drift(&mut self) -> (bool, bool) {
         let dt = self.dt_s;
+        let (domain, discharge, list) = (&self.domain, self.discharge, &self.neighbours);
         let s = &mut self.spheres;
-        s.position_m
-            .par_iter_mut()
-            .zip(&s.velocity_m_s)
-            .for_each(|(x, v)| drift(x, v, dt));
-        self.remove_escaped();
-        self.update_neighbours();
+        let motion = (
+            &mut s.position_m,
+            &mut s.velocity_m_s,
+            &mut s.angular_velocity_rad_s,
+        );
+        let properties = (&self.loads, &s.inv_mass, &s.inv_inertia, &s.active);
+        (motion, properties)
+            .into_par_iter()
+            .enumerate()
+            .map(|(i, ((x, v, w), (load, &inv_m, &inv_i, &active)))| {
+                half_kick(v, w, &load.force_n, &load.torque_n_m, inv_m, inv_i, dt);
+                drift(x, v, dt);
+                if !active {
+                    (false, false)
+                } else if escape(domain, discharge, x).is_some() {
+                    (true, false)
+                } else {
+                    (false, list.outgrown_by(i, x))
+                }
+            })
+            .reduce(|| (false, false), |a, b| (a.0 || b.0, a.1 || b.1))
+    }
+
+    fn dem_step(&mut self, law: ContactLaw) -> Result<()> {
+        let (escaped, outgrown) = self.kick_and_drift();
+        if escaped {
+            self.remove_escaped();
+        }
+        if outgrown {
+            let s = &self.spheres;
+            self.neighbours.build(&s.position_m, &s.radius_m, &s.active);
+        }
         self.compute_loads(law, true)?;
         self.kick();
         Ok(())
@@ -513,13 +564,9 @@ impl CpuEngine {
 
     /// Sphere–sphere contacts as (i, j) with i < j, for tests of the grids.
     pub fn contact_pairs(&self) -> Vec<(usize, usize)> {
-        let cap = self.history.capacity;
         let mut pairs = Vec::new();
         for i in 0..self.spheres.active.len() {
-            for &j in self.history.partners[i * cap..(i + 1) * cap]
-                .iter()
-                .take_while(|&&p| p != NO_PARTNER)
-            {
+            for &j in self.history.row(i).0 {
                 if (i as u32) < j {
                     pairs.push((i, j as usize));
                 }
@@ -537,15 +584,13 @@ impl CpuEngine {
     /// Each sphere's contact partners and tangential displacements, sorted
     /// by partner (for tests of the GPU twin).
     pub fn history_by_id(&self) -> Vec<Vec<(u32, Vec3)>> {
-        let cap = self.history.capacity;
         (0..self.spheres.active.len())
             .map(|i| {
-                let slots = i * cap..(i + 1) * cap;
-                let mut row: Vec<(u32, Vec3)> = self.history.partners[slots.clone()]
+                let (partners, shear) = self.history.row(i);
+                let mut row: Vec<(u32, Vec3)> = partners
                     .iter()
-                    .zip(&self.history.shear_m[slots])
-                    .take_while(|(&p, _)| p != NO_PARTNER)
-                    .map(|(&p, &s)| (p, s))
+                    .copied()
+                    .zip(shear.iter().copied())
                     .collect();
                 row.sort_unstable_by_key(|(p, _)| *p);
                 row
@@ -589,20 +634,23 @@ fn available_memory_bytes() -> Option<u64> {
     Some(kib * 1024)
 }
 
+/// Sphere i's rows of the contact history: its row of the next sphere
+/// table, and its wall springs (updated in place).
+struct HistoryRows<'a> {
+    count: &'a mut u32,
+    partners: &'a mut [u32],
+    shear_m: &'a mut [Vec3],
+    wall_shear_m: &'a mut [Vec3],
+    wall_touching: &'a mut u64,
+}
+
 /// Force, torque and contact history of sphere `i`. Returns the number of
 /// sphere–sphere contacts it has (which may exceed the slots it could fill).
-fn sphere_load(
-    ctx: &ForceContext,
-    i: usize,
-    load: &mut Load,
-    partners: &mut [u32],
-    shear: &mut [Vec3],
-    wall_shear: &mut [Vec3],
-) -> usize {
-    partners.fill(NO_PARTNER);
-    wall_shear.fill(Vec3::zeros());
+fn sphere_load(ctx: &ForceContext, i: usize, load: &mut Load, rows: HistoryRows) -> usize {
     let s = ctx.spheres;
     *load = Load::default();
+    *rows.count = 0;
+    let previously_touching = std::mem::take(rows.wall_touching);
     if !s.active[i] {
         return 0;
     }
@@ -623,12 +671,13 @@ fn sphere_load(
         torque += r.torque_n_m;
         tally.elastic_energy_j += 0.5 * r.elastic_energy_j;
         tally.overlap_max_rel = tally.overlap_max_rel.max(c.overlap_ratio());
-        if n_contacts < partners.len() {
-            partners[n_contacts] = j as u32;
-            shear[n_contacts] = r.shear_m;
+        if n_contacts < rows.partners.len() {
+            rows.partners[n_contacts] = j as u32;
+            rows.shear_m[n_contacts] = r.shear_m;
         }
         n_contacts += 1;
     }
+    *rows.count = n_contacts.min(rows.partners.len()) as u32;
     tally.n_contacts = n_contacts as u32;
     for (w, wall) in ctx.walls.iter().enumerate() {
         if !ctx.wall_enabled[w] {
@@ -638,17 +687,18 @@ fn sphere_load(
             continue;
         };
         let c = contact::sphere_wall(&me, p.normal, p.distance_m);
-        let slot = i * wall_shear.len() + w;
-        let r = ctx.law.respond(
-            &ctx.wall_pairs[w],
-            &c,
-            ctx.wall_shear_m[slot],
-            ctx.dt_s,
-            ctx.update_history,
-        );
+        let old = if previously_touching & (1 << w) != 0 {
+            rows.wall_shear_m[w]
+        } else {
+            Vec3::zeros()
+        };
+        let r = ctx
+            .law
+            .respond(&ctx.wall_pairs[w], &c, old, ctx.dt_s, ctx.update_history);
         force += r.force_n;
         torque += r.torque_n_m;
-        wall_shear[w] = r.shear_m;
+        rows.wall_shear_m[w] = r.shear_m;
+        *rows.wall_touching |= 1 << w;
         tally.elastic_energy_j += r.elastic_energy_j;
         tally.n_wall_contacts += 1;
         tally.overlap_max_rel = tally.overlap_max_rel.max(c.overlap_ratio());

@@ -82,10 +82,16 @@ impl NeighbourList {
     }
 
     fn moved_past_half_skin(&self, positions: &[Vec3], active: &[bool]) -> bool {
-        let limit_sq = 0.25 * self.skin_m * self.skin_m;
-        (positions, &self.built_at_m, active)
+        (0..positions.len())
             .into_par_iter()
-            .any(|(x, x0, &on)| on && (x - x0).norm_squared() > limit_sq)
+            .any(|i| active[i] && self.outgrown_by(i, &positions[i]))
+    }
+
+    /// Whether the list is not valid for sphere `i` at `x` (never built, or
+    /// `i` moved more than half the skin since): for engines that test each
+    /// sphere in a pass of their own and then call `build`.
+    pub fn outgrown_by(&self, i: usize, x: &Vec3) -> bool {
+        !self.built || (x - self.built_at_m[i]).norm_squared() > 0.25 * self.skin_m * self.skin_m
     }
 
     pub fn build(&mut self, positions: &[Vec3], radii: &[f64], active: &[bool]) {

@@ -41,9 +41,43 @@ impl CpuEngine {
         state.put_f64s("tally_overlap_max_rel", &f64s(|l| l.tally.overlap_max_rel));
         state.put_u32s("tally_n_contacts", &u32s(|l| l.tally.n_contacts));
         state.put_u32s("tally_n_wall_contacts", &u32s(|l| l.tally.n_wall_contacts));
-        state.put_u32s("history_partners", &self.history.partners);
-        state.put_vec3s("history_shear_m", &self.history.shear_m);
-        state.put_vec3s("wall_shear_m", &self.wall_shear_m);
+        // Unused slots are saved cleared (NO_PARTNER, zero springs), so the
+        // blobs say what the tables mean, not what stale memory they hold.
+        let h = &self.history;
+        let cap = h.capacity;
+        let slot_used = |k: usize| (k % cap) < h.count[k / cap] as usize;
+        let partners: Vec<u32> = (0..h.partners.len())
+            .map(|k| {
+                if slot_used(k) {
+                    h.partners[k]
+                } else {
+                    NO_PARTNER
+                }
+            })
+            .collect();
+        state.put_u32s("history_partners", &partners);
+        let shear: Vec<Vec3> = (0..h.shear_m.len())
+            .map(|k| {
+                if slot_used(k) {
+                    h.shear_m[k]
+                } else {
+                    Vec3::zeros()
+                }
+            })
+            .collect();
+        state.put_vec3s("history_shear_m", &shear);
+        let walls = self.walls.len().max(1);
+        let wall_shear: Vec<Vec3> = (0..self.wall_shear_m.len())
+            .map(|k| {
+                let touching = self.wall_touching[k / walls] & (1 << (k % walls)) != 0;
+                if touching {
+                    self.wall_shear_m[k]
+                } else {
+                    Vec3::zeros()
+                }
+            })
+            .collect();
+        state.put_vec3s("wall_shear_m", &wall_shear);
         self.neighbours.save(&mut state);
         state
     }
@@ -81,8 +115,16 @@ impl CpuEngine {
             return Err(bad("active"));
         }
         let partners = state.u32s("history_partners", Some(n * cap))?;
-        if partners.iter().any(|&p| p != NO_PARTNER && p as usize >= n) {
-            return Err(bad("history_partners"));
+        // Each row: used slots (valid ids) first, then only NO_PARTNER.
+        let mut count = Vec::with_capacity(n);
+        for row in partners.chunks(cap.max(1)) {
+            let used = row.iter().take_while(|&&p| p != NO_PARTNER).count();
+            let valid = row[..used].iter().all(|&p| (p as usize) < n)
+                && row[used..].iter().all(|&p| p == NO_PARTNER);
+            if !valid {
+                return Err(bad("history_partners"));
+            }
+            count.push(used as u32);
         }
         let s = &mut self.spheres;
         s.position_m = state.vec3s("position_m", n)?;
@@ -103,8 +145,22 @@ impl CpuEngine {
             })
             .collect();
         self.history.partners = partners;
+        self.history.count = count;
         self.history.shear_m = state.vec3s("history_shear_m", n * cap)?;
         self.wall_shear_m = state.vec3s("wall_shear_m", wall_slots_total)?;
+        // A spring of exactly zero and no spring act the same (a new contact
+        // starts from zero), so the bits can be read back off the values.
+        let walls = self.walls.len().max(1);
+        self.wall_touching = self
+            .wall_shear_m
+            .chunks(walls)
+            .map(|row| {
+                row.iter()
+                    .enumerate()
+                    .filter(|(_, s)| **s != Vec3::zeros())
+                    .fold(0u64, |bits, (w, _)| bits | 1 << w)
+            })
+            .collect();
         self.neighbours.restore(state, n)?;
         self.step_index = step_index;
         self.removed_discharged_kg = removed;
