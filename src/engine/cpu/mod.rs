@@ -7,6 +7,7 @@
 pub mod grid;
 pub mod history;
 pub mod neighbours;
+mod order;
 mod state;
 
 use rayon::prelude::*;
@@ -25,7 +26,8 @@ use crate::physics::Vec3;
 use crate::scenario::{escape, sphere_mass_kg, Discharge, Domain, Escape, Model, Scenario};
 use crate::spheres::Sphere;
 
-/// Sphere state, one entry per sphere id (removed spheres stay, inactive).
+/// Sphere state, one entry per slot (removed spheres stay, inactive). Slots
+/// are kept in grid-cell order (see `order`); `id` names each slot's sphere.
 #[derive(Debug, Clone)]
 struct Spheres {
     position_m: Vec<Vec3>,
@@ -38,6 +40,8 @@ struct Spheres {
     active: Vec<bool>,
     /// Position one step ago (the relaxation model's implicit velocity).
     previous_position_m: Vec<Vec3>,
+    /// The scenario's id of the sphere in each slot.
+    id: Vec<u32>,
 }
 
 impl Spheres {
@@ -116,6 +120,8 @@ pub struct CpuEngine {
     wall_pairs: Vec<PairMaterial>,
     wall_enabled: Vec<bool>,
     spheres: Spheres,
+    /// Inverse of `spheres.id`.
+    slot_of_id: Vec<u32>,
     loads: Vec<Load>,
     neighbours: NeighbourList,
     history: ContactHistory,
@@ -169,6 +175,7 @@ impl CpuEngine {
                 .iter()
                 .map(|s| s.position_m - scenario.run.dt_s * s.velocity_m_s)
                 .collect(),
+            id: (0..n as u32).collect(),
         };
         let capacity = scenario.run.max_contacts_per_particle;
         let wall_slots = scenario.walls.len().max(1);
@@ -188,6 +195,7 @@ impl CpuEngine {
                 .collect(),
             wall_enabled: scenario.walls.iter().map(|w| w.enabled).collect(),
             spheres,
+            slot_of_id: (0..n as u32).collect(),
             loads: vec![Load::default(); n],
             neighbours: NeighbourList::new(
                 scenario.run.grid,
@@ -243,7 +251,8 @@ impl CpuEngine {
         }
         // Once per dumped sample: no memory check (a file read) each time.
         let mut engine = CpuEngine::build(&setup)?;
-        for (i, _) in seen.iter().enumerate().filter(|(_, &seen)| !seen) {
+        for (id, _) in seen.iter().enumerate().filter(|(_, &seen)| !seen) {
+            let i = engine.slot_of_id[id] as usize;
             engine.spheres.active[i] = false;
             if engine.discharge.is_some() {
                 engine.removed_discharged_kg += engine.spheres.mass_kg[i];
@@ -259,7 +268,8 @@ impl CpuEngine {
 
     /// Bytes the engine holds per sphere, for memory estimates.
     pub fn bytes_per_sphere(scenario: &Scenario) -> usize {
-        let state = std::mem::size_of::<Vec3>() * 4 + std::mem::size_of::<f64>() * 4 + 1;
+        // State (with id and slot), and one table at a time re-sorted.
+        let state = std::mem::size_of::<Vec3>() * 4 + std::mem::size_of::<f64>() * 4 + 1 + 8;
         let load = std::mem::size_of::<Load>();
         let history = 2 * ContactHistory::bytes_per_sphere(scenario.run.max_contacts_per_particle);
         let walls = scenario.walls.len().max(1) * std::mem::size_of::<Vec3>() + 8;
@@ -356,10 +366,11 @@ impl CpuEngine {
         self.wall_shear_m = wall_shear;
         self.wall_touching = wall_touching;
         if let Some((i, needed)) = overflow {
+            let id = self.spheres.id[i];
             return Err(Error::Simulation {
                 time_s: self.time_s(),
                 message: format!(
-                    "up to {needed} contacts on one sphere (sphere {i}), more than the {capacity} history slots"
+                    "up to {needed} contacts on one sphere (sphere {id}), more than the {capacity} history slots"
                 ),
                 fix: format!("raise run.max_contacts_per_particle to at least {needed}"),
             });
@@ -443,6 +454,7 @@ impl CpuEngine {
             self.remove_escaped();
         }
         if outgrown {
+            self.sort_by_cell();
             let s = &self.spheres;
             self.neighbours.build(&s.position_m, &s.radius_m, &s.active);
         }
@@ -562,13 +574,16 @@ impl CpuEngine {
         });
     }
 
-    /// Sphere–sphere contacts as (i, j) with i < j, for tests of the grids.
+    /// Sphere–sphere contacts as ids (i, j) with i < j, for tests of the
+    /// grids.
     pub fn contact_pairs(&self) -> Vec<(usize, usize)> {
+        let id = &self.spheres.id;
         let mut pairs = Vec::new();
-        for i in 0..self.spheres.active.len() {
-            for &j in self.history.row(i).0 {
-                if (i as u32) < j {
-                    pairs.push((i, j as usize));
+        for slot in 0..id.len() {
+            for &partner in self.history.row(slot).0 {
+                let (i, j) = (id[slot] as usize, id[partner as usize] as usize);
+                if i < j {
+                    pairs.push((i, j));
                 }
             }
         }
@@ -576,20 +591,28 @@ impl CpuEngine {
         pairs
     }
 
-    /// Sphere ids per grid cell of the last build (for tests).
+    /// Sphere ids per grid cell of the last build, sorted (for tests).
     pub fn cell_contents(&self) -> Vec<Vec<u32>> {
-        self.neighbours.cell_contents()
+        let mut cells = self.neighbours.cell_contents();
+        for cell in &mut cells {
+            cell.iter_mut()
+                .for_each(|slot| *slot = self.spheres.id[*slot as usize]);
+            cell.sort_unstable();
+        }
+        cells
     }
 
     /// Each sphere's contact partners and tangential displacements, sorted
     /// by partner (for tests of the GPU twin).
     pub fn history_by_id(&self) -> Vec<Vec<(u32, Vec3)>> {
-        (0..self.spheres.active.len())
-            .map(|i| {
-                let (partners, shear) = self.history.row(i);
+        let id = &self.spheres.id;
+        self.slot_of_id
+            .iter()
+            .map(|&slot| {
+                let (partners, shear) = self.history.row(slot as usize);
                 let mut row: Vec<(u32, Vec3)> = partners
                     .iter()
-                    .copied()
+                    .map(|&p| id[p as usize])
                     .zip(shear.iter().copied())
                     .collect();
                 row.sort_unstable_by_key(|(p, _)| *p);
@@ -600,7 +623,10 @@ impl CpuEngine {
 
     /// Forces on every sphere, in id order (for tests).
     pub fn forces_n(&self) -> Vec<Vec3> {
-        self.loads.iter().map(|l| l.force_n).collect()
+        self.slot_of_id
+            .iter()
+            .map(|&slot| self.loads[slot as usize].force_n)
+            .collect()
     }
 }
 
@@ -780,10 +806,11 @@ impl Engine for CpuEngine {
     fn spheres(&mut self) -> Result<Vec<(usize, Sphere)>> {
         let s = &self.spheres;
         Ok((0..s.active.len())
-            .filter(|&i| s.active[i])
-            .map(|i| {
+            .map(|id| (id, self.slot_of_id[id] as usize))
+            .filter(|&(_, i)| s.active[i])
+            .map(|(id, i)| {
                 (
-                    i,
+                    id,
                     Sphere {
                         position_m: s.position_m[i],
                         radius_m: s.radius_m[i],

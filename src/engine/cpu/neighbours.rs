@@ -161,7 +161,12 @@ impl NeighbourList {
         Ok(())
     }
 
-    /// Sphere ids per grid cell of the last build (for tests).
+    /// The cells the list is binned in.
+    pub fn cells(&self) -> &CellGrid {
+        &self.grid.cells
+    }
+
+    /// Sphere slots per grid cell of the last build (for tests).
     pub fn cell_contents(&self) -> Vec<Vec<u32>> {
         self.grid.cell_contents()
     }

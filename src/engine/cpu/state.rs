@@ -27,6 +27,8 @@ impl CpuEngine {
         state.put_vec3s("angular_velocity_rad_s", &s.angular_velocity_rad_s);
         state.put_vec3s("previous_position_m", &s.previous_position_m);
         state.put("active", s.active.iter().map(|&a| a as u8).collect());
+        // Every table is saved in slot order, with the id of each slot.
+        state.put_u32s("sphere_id_of_slot", &s.id);
         let loads = &self.loads;
         // One blob per field of the loads (what the next half kick reads).
         let vec3s = |f: fn(&Load) -> Vec3| loads.iter().map(f).collect::<Vec<_>>();
@@ -126,7 +128,24 @@ impl CpuEngine {
             }
             count.push(used as u32);
         }
+        let id = state.u32s("sphere_id_of_slot", Some(n))?;
+        let mut slot_of_id = vec![u32::MAX; n];
+        for (slot, &i) in id.iter().enumerate() {
+            match slot_of_id.get_mut(i as usize) {
+                Some(entry) if *entry == u32::MAX => *entry = slot as u32,
+                _ => return Err(bad("sphere_id_of_slot")),
+            }
+        }
+        // Radius, mass and inertia are the scenario's (not saved): moved
+        // from this engine's slots to the saved ones.
+        let order: Vec<u32> = id.iter().map(|&i| self.slot_of_id[i as usize]).collect();
         let s = &mut self.spheres;
+        super::order::gather(&mut s.radius_m, &order);
+        super::order::gather(&mut s.mass_kg, &order);
+        super::order::gather(&mut s.inv_mass, &order);
+        super::order::gather(&mut s.inv_inertia, &order);
+        s.id = id;
+        self.slot_of_id = slot_of_id;
         s.position_m = state.vec3s("position_m", n)?;
         s.velocity_m_s = state.vec3s("velocity_m_s", n)?;
         s.angular_velocity_rad_s = state.vec3s("angular_velocity_rad_s", n)?;

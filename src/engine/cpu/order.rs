@@ -1,0 +1,96 @@
+//! Spatial re-sorting: the engine keeps its spheres in the order of their
+//! grid cells, re-sorted at every neighbour-list build, so a sphere's
+//! neighbours lie close to it in memory. Generated spheres have random ids
+//! (random sequential addition), and at 64 000 spheres two thirds of the
+//! force pass went on cache misses fetching listed partners (profiled:
+//! `radius_m[j]`, `position_m[j]`).
+//!
+//! A sphere's place in the arrays is its *slot*; its *id* (the scenario's
+//! numbering) is what every output uses. The GPU's `reorder.wgsl` and
+//! `reorder_history.wgsl` do the same for its sorted grid.
+
+use rayon::prelude::*;
+
+use super::CpuEngine;
+
+/// `values` rearranged so that new slot k holds what old slot `order[k]` did.
+pub(super) fn gather<T: Copy + Send + Sync>(values: &mut Vec<T>, order: &[u32]) {
+    *values = order.par_iter().map(|&old| values[old as usize]).collect();
+}
+
+/// As `gather`, for tables of `width` entries per sphere.
+fn gather_rows<T: Copy + Send + Sync>(values: &mut Vec<T>, width: usize, order: &[u32]) {
+    let mut sorted = values.clone();
+    sorted
+        .par_chunks_mut(width)
+        .zip(order)
+        .for_each(|(row, &old)| {
+            let old = old as usize * width;
+            row.copy_from_slice(&values[old..old + width]);
+        });
+    *values = sorted;
+}
+
+impl CpuEngine {
+    /// Puts the spheres in cell order (inactive ones last), keeping slots in
+    /// a cell in their present order, so the result is deterministic.
+    pub(super) fn sort_by_cell(&mut self) {
+        let cells = self.neighbours.cells();
+        let s = &self.spheres;
+        let key = |slot: usize| {
+            if s.active[slot] {
+                cells.index(cells.coords(&s.position_m[slot])) as u32
+            } else {
+                u32::MAX
+            }
+        };
+        let keys: Vec<u32> = (0..s.active.len()).into_par_iter().map(key).collect();
+        let mut order: Vec<u32> = (0..keys.len() as u32).collect();
+        order.par_sort_by_key(|&slot| keys[slot as usize]);
+        if order.iter().enumerate().all(|(k, &old)| k == old as usize) {
+            return;
+        }
+        self.reorder(&order);
+    }
+
+    /// Moves every per-sphere table to the new slot order.
+    fn reorder(&mut self, order: &[u32]) {
+        let s = &mut self.spheres;
+        gather(&mut s.position_m, order);
+        gather(&mut s.velocity_m_s, order);
+        gather(&mut s.angular_velocity_rad_s, order);
+        gather(&mut s.radius_m, order);
+        gather(&mut s.mass_kg, order);
+        gather(&mut s.inv_mass, order);
+        gather(&mut s.inv_inertia, order);
+        gather(&mut s.active, order);
+        gather(&mut s.previous_position_m, order);
+        gather(&mut s.id, order);
+        for (slot, &id) in s.id.iter().enumerate() {
+            self.slot_of_id[id as usize] = slot as u32;
+        }
+        gather(&mut self.loads, order);
+        gather(&mut self.wall_touching, order);
+        gather_rows(&mut self.wall_shear_m, self.walls.len().max(1), order);
+        // History partners are slots too: renamed to their new slots.
+        let h = &mut self.history;
+        let mut new_slot = vec![0u32; order.len()];
+        for (slot, &old) in order.iter().enumerate() {
+            new_slot[old as usize] = slot as u32;
+        }
+        gather(&mut h.count, order);
+        gather_rows(&mut h.partners, h.capacity, order);
+        gather_rows(&mut h.shear_m, h.capacity, order);
+        let cap = h.capacity;
+        h.partners
+            .par_chunks_mut(cap.max(1))
+            .zip(&h.count)
+            .for_each(|(row, &count)| {
+                for p in &mut row[..count as usize] {
+                    *p = new_slot[*p as usize];
+                }
+            });
+        // The list's build positions are per slot: it is rebuilt next.
+        self.neighbours.invalidate();
+    }
+}
