@@ -126,6 +126,9 @@ pub struct CpuEngine {
     neighbours: NeighbourList,
     history: ContactHistory,
     next_history: ContactHistory,
+    /// Spare velocity tables the force pass writes the kicked velocities to.
+    kicked_velocity_m_s: Vec<Vec3>,
+    kicked_angular_velocity_rad_s: Vec<Vec3>,
     /// `walls.len()` slots per sphere (at least one, to keep chunking
     /// simple), each read and written only by its sphere, so kept in place;
     /// slot w holds a spring only while bit w of `wall_touching` is set.
@@ -203,9 +206,16 @@ impl CpuEngine {
                 scenario.max_radius_m(),
                 scenario.run.neighbour_skin_m,
                 n,
+                &scenario
+                    .walls
+                    .iter()
+                    .map(|w| w.geometry)
+                    .collect::<Vec<_>>(),
             ),
             history: ContactHistory::new(n, capacity),
             next_history: ContactHistory::new(n, capacity),
+            kicked_velocity_m_s: vec![Vec3::zeros(); n],
+            kicked_angular_velocity_rad_s: vec![Vec3::zeros(); n],
             wall_shear_m: vec![Vec3::zeros(); n * wall_slots],
             wall_touching: vec![0; n],
             step_index: 0,
@@ -269,7 +279,7 @@ impl CpuEngine {
     /// Bytes the engine holds per sphere, for memory estimates.
     pub fn bytes_per_sphere(scenario: &Scenario) -> usize {
         // State (with id and slot), and one table at a time re-sorted.
-        let state = std::mem::size_of::<Vec3>() * 4 + std::mem::size_of::<f64>() * 4 + 1 + 8;
+        let state = std::mem::size_of::<Vec3>() * 6 + std::mem::size_of::<f64>() * 4 + 1 + 8;
         let load = std::mem::size_of::<Load>();
         let history = 2 * ContactHistory::bytes_per_sphere(scenario.run.max_contacts_per_particle);
         let walls = scenario.walls.len().max(1) * std::mem::size_of::<Vec3>() + 8;
@@ -312,16 +322,24 @@ impl CpuEngine {
         }
     }
 
-    /// Forces on every sphere; writes the next contact history and swaps it in.
-    fn compute_loads(&mut self, law: ContactLaw, update_history: bool) -> Result<()> {
+    /// Forces on every sphere; writes the next contact history and swaps it
+    /// in. In a step (`in_step`: not the setup evaluation) the history
+    /// advances, and each sphere's second half kick is applied in the same
+    /// pass, written to the spare velocity tables (partners still read the
+    /// half-step velocities) that are then swapped in.
+    fn compute_loads(&mut self, law: ContactLaw, in_step: bool) -> Result<()> {
         let capacity = self.history.capacity;
         let wall_slots = self.walls.len().max(1);
+        let dt = self.dt_s;
         let mut loads = std::mem::take(&mut self.loads);
+        let mut kicked_v = std::mem::take(&mut self.kicked_velocity_m_s);
+        let mut kicked_w = std::mem::take(&mut self.kicked_angular_velocity_rad_s);
         let mut next = std::mem::replace(&mut self.next_history, ContactHistory::new(0, 0));
         let mut wall_shear = std::mem::take(&mut self.wall_shear_m);
         let mut wall_touching = std::mem::take(&mut self.wall_touching);
         let overflow = {
-            let ctx = self.context(law, update_history);
+            let ctx = self.context(law, in_step);
+            let s = ctx.spheres;
             let next_rows = (
                 next.count.par_iter_mut(),
                 next.partners.par_chunks_mut(capacity),
@@ -331,28 +349,35 @@ impl CpuEngine {
                 wall_shear.par_chunks_mut(wall_slots),
                 wall_touching.par_iter_mut(),
             );
+            let kicked = (kicked_v.par_iter_mut(), kicked_w.par_iter_mut());
             (
                 loads.par_iter_mut(),
+                kicked.into_par_iter(),
                 next_rows.into_par_iter(),
                 wall_rows.into_par_iter(),
             )
                 .into_par_iter()
                 .enumerate()
-                .map(
-                    |(i, (load, (count, partners, shear), (wall_shear, touching)))| {
-                        let rows = HistoryRows {
-                            count,
-                            partners,
-                            shear_m: shear,
-                            wall_shear_m: wall_shear,
-                            wall_touching: touching,
-                        };
-                        let needed = sphere_load(&ctx, i, load, rows);
-                        (needed > capacity).then_some((i, needed))
-                    },
-                )
-                // The sphere with the most contacts (the lowest id of a tie):
-                // the same whatever the thread count.
+                .map(|(i, (load, (v, w), history, walls))| {
+                    let (count, partners, shear_m) = history;
+                    let (wall_shear_m, wall_touching) = walls;
+                    let rows = HistoryRows {
+                        count,
+                        partners,
+                        shear_m,
+                        wall_shear_m,
+                        wall_touching,
+                    };
+                    let needed = sphere_load(&ctx, i, load, rows);
+                    (*v, *w) = (s.velocity_m_s[i], s.angular_velocity_rad_s[i]);
+                    if in_step {
+                        let (inv_m, inv_i) = (s.inv_mass[i], s.inv_inertia[i]);
+                        half_kick(v, w, &load.force_n, &load.torque_n_m, inv_m, inv_i, dt);
+                    }
+                    (needed > capacity).then_some((i, needed))
+                })
+                // The sphere with the most contacts (the lowest slot of a
+                // tie): the same whatever the thread count.
                 .reduce(
                     || None,
                     |a, b| match (a, b) {
@@ -362,6 +387,8 @@ impl CpuEngine {
                 )
         };
         self.loads = loads;
+        self.kicked_velocity_m_s = kicked_v;
+        self.kicked_angular_velocity_rad_s = kicked_w;
         self.next_history = next;
         self.wall_shear_m = wall_shear;
         self.wall_touching = wall_touching;
@@ -376,6 +403,12 @@ impl CpuEngine {
             });
         }
         std::mem::swap(&mut self.history, &mut self.next_history);
+        let s = &mut self.spheres;
+        std::mem::swap(&mut s.velocity_m_s, &mut self.kicked_velocity_m_s);
+        std::mem::swap(
+            &mut s.angular_velocity_rad_s,
+            &mut self.kicked_angular_velocity_rad_s,
+        );
         Ok(())
     }
 
@@ -398,22 +431,6 @@ impl CpuEngine {
                 }
             }
         }
-    }
-
-    fn kick(&mut self) {
-        let dt = self.dt_s;
-        let s = &mut self.spheres;
-        (
-            &mut s.velocity_m_s,
-            &mut s.angular_velocity_rad_s,
-            &self.loads,
-            &s.inv_mass,
-            &s.inv_inertia,
-        )
-            .into_par_iter()
-            .for_each(|(v, w, load, &inv_m, &inv_i)| {
-                half_kick(v, w, &load.force_n, &load.torque_n_m, inv_m, inv_i, dt)
-            });
     }
 
     /// First half kick and drift of every sphere in one pass (each sphere
@@ -458,9 +475,7 @@ impl CpuEngine {
             let s = &self.spheres;
             self.neighbours.build(&s.position_m, &s.radius_m, &s.active);
         }
-        self.compute_loads(law, true)?;
-        self.kick();
-        Ok(())
+        self.compute_loads(law, true)
     }
 
     fn relaxation_step(&mut self, iterations: u32, factor: f64) {
@@ -705,8 +720,9 @@ fn sphere_load(ctx: &ForceContext, i: usize, load: &mut Load, rows: HistoryRows)
     }
     *rows.count = n_contacts.min(rows.partners.len()) as u32;
     tally.n_contacts = n_contacts as u32;
+    let near = ctx.neighbours.near_walls(i);
     for (w, wall) in ctx.walls.iter().enumerate() {
-        if !ctx.wall_enabled[w] {
+        if near & (1 << w) == 0 || !ctx.wall_enabled[w] {
             continue;
         }
         let Some(p) = wall.proximity(&me.position_m, me.radius_m) else {

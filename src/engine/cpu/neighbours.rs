@@ -7,6 +7,12 @@
 //! instead of 27 cells — the search is what a step costs when contacts are
 //! few (measured: 85 % of a CPU step of the pour without the list).
 //!
+//! Walls get the same treatment: a build notes, per sphere, the walls within
+//! its radius plus the skin, and only those are tested until the next build
+//! (walls do not move; events only switch them). In a pour most spheres are
+//! far from every wall, and testing all five faces of the box for each was
+//! a tenth of a CPU step (profiled).
+//!
 //! A skin of 0 rebuilds whenever anything moved: every step, like the grid
 //! alone. Lists are built in the grid's fixed visiting order, so sums over a
 //! sphere's contacts do not depend on the thread count.
@@ -16,6 +22,7 @@ use rayon::prelude::*;
 use super::grid::{CellGrid, NeighbourGrid};
 use crate::engine::checkpoint::EngineState;
 use crate::error::{Error, Result};
+use crate::physics::walls::WallGeometry;
 use crate::physics::Vec3;
 use crate::scenario::{Domain, GridKind};
 
@@ -28,18 +35,28 @@ pub struct NeighbourList {
     partners: Vec<u32>,
     /// Positions at the last build, for the displacement test.
     built_at_m: Vec<Vec3>,
+    walls: Vec<WallGeometry>,
+    /// Bit w of sphere i: wall w was within reach of i at the last build.
+    near_walls: Vec<u64>,
     built: bool,
     builds: u64,
 }
 
 impl NeighbourList {
+    /// A list for `n_spheres` among `walls` (at most 64, see
+    /// `scenario::MAX_WALL_SURFACES`).
     pub fn new(
         kind: GridKind,
         domain: &Domain,
         max_radius_m: f64,
         skin_m: f64,
         n_spheres: usize,
+        walls: &[WallGeometry],
     ) -> Self {
+        assert!(
+            walls.len() <= 64,
+            "scenario validation allows at most 64 walls"
+        );
         let cells = CellGrid::new(domain, 2.0 * max_radius_m + skin_m);
         NeighbourList {
             skin_m,
@@ -47,6 +64,8 @@ impl NeighbourList {
             start: vec![0; n_spheres + 1],
             partners: Vec::new(),
             built_at_m: vec![Vec3::zeros(); n_spheres],
+            walls: walls.to_vec(),
+            near_walls: vec![0; n_spheres],
             built: false,
             builds: 0,
         }
@@ -55,7 +74,7 @@ impl NeighbourList {
     /// Bytes per sphere beyond the grid: offsets, build positions, and
     /// `partners_per_sphere` listed partners.
     pub fn bytes_per_sphere(partners_per_sphere: usize) -> usize {
-        4 + std::mem::size_of::<Vec3>() + 4 * partners_per_sphere
+        4 + std::mem::size_of::<Vec3>() + 8 + 4 * partners_per_sphere
     }
 
     /// How many times the list was built (for benchmarks and tests).
@@ -122,8 +141,30 @@ impl NeighbourList {
             self.start[i + 1] = self.partners.len() as u32;
         }
         self.built_at_m.copy_from_slice(positions);
+        self.note_near_walls(radii);
         self.built = true;
         self.builds += 1;
+    }
+
+    /// Walls within a sphere's radius plus the skin of where it was at the
+    /// build: it moves less than half the skin before the next one, so no
+    /// other wall can reach it.
+    fn note_near_walls(&mut self, radii: &[f64]) {
+        let (walls, skin) = (&self.walls, self.skin_m);
+        (&mut self.near_walls, &self.built_at_m, radii)
+            .into_par_iter()
+            .for_each(|(bits, x, &r)| {
+                *bits = walls
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, wall)| wall.proximity(x, r + skin).is_some())
+                    .fold(0, |bits, (w, _)| bits | 1 << w);
+            });
+    }
+
+    /// Bit w is set if wall w may touch sphere i before the next build.
+    pub fn near_walls(&self, i: usize) -> u64 {
+        self.near_walls[i]
     }
 
     /// Sphere i's listed partners in build order (some may have been removed
@@ -141,7 +182,8 @@ impl NeighbourList {
         state.put_u32s("neighbour_built", &[self.built as u32]);
     }
 
-    pub fn restore(&mut self, state: &EngineState, n_spheres: usize) -> Result<()> {
+    /// The list of a checkpoint; `radii` in the checkpoint's slot order.
+    pub fn restore(&mut self, state: &EngineState, n_spheres: usize, radii: &[f64]) -> Result<()> {
         let start = state.u32s("neighbour_start", Some(n_spheres + 1))?;
         let partners = state.u32s("neighbour_partners", None)?;
         let consistent = start.windows(2).all(|w| w[0] <= w[1])
@@ -158,6 +200,7 @@ impl NeighbourList {
         self.partners = partners;
         self.built_at_m = state.vec3s("neighbour_built_at_m", n_spheres)?;
         self.built = state.u32s("neighbour_built", Some(1))?[0] != 0;
+        self.note_near_walls(radii);
         Ok(())
     }
 
@@ -191,7 +234,7 @@ mod tests {
         let radii: Vec<f64> = (0..n).map(|_| 0.02 + 0.03 * rng.uniform()).collect();
         let active: Vec<bool> = (0..n).map(|i| i % 9 != 0).collect();
         let skin = 0.02;
-        let mut list = NeighbourList::new(GridKind::Sorted, &domain, 0.05, skin, n);
+        let mut list = NeighbourList::new(GridKind::Sorted, &domain, 0.05, skin, n, &[]);
         list.update(&positions, &radii, &active);
         for i in (0..n).filter(|&i| active[i]) {
             let listed = list.partners_of(i);
@@ -209,5 +252,53 @@ mod tests {
         positions[1].x += 0.02 * skin;
         list.update(&positions, &radii, &active);
         assert_eq!(list.builds(), 2);
+    }
+
+    #[test]
+    fn notes_every_wall_a_sphere_can_reach_before_the_next_build() {
+        let domain = Domain {
+            min_m: Vec3::zeros(),
+            max_m: Vec3::new(1.0, 1.0, 1.0),
+        };
+        let walls = [
+            WallGeometry::HalfSpace {
+                point_m: Vec3::new(0.0, 0.0, 0.1),
+                normal: Vec3::new(0.0, 0.0, 1.0),
+            },
+            WallGeometry::HalfSpace {
+                point_m: Vec3::new(0.9, 0.0, 0.0),
+                normal: Vec3::new(-1.0, 0.0, 0.0),
+            },
+        ];
+        let mut rng = SeededRng::new(8);
+        let n = 2000;
+        let positions: Vec<Vec3> = (0..n)
+            .map(|_| Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()))
+            .collect();
+        let radii = vec![0.01; n];
+        let skin = 0.05;
+        let mut list = NeighbourList::new(GridKind::LinkedList, &domain, 0.01, skin, n, &walls);
+        list.update(&positions, &radii, &vec![true; n]);
+        let (mut reachable, mut noted) = (0, 0);
+        for i in 0..n {
+            for (w, wall) in walls.iter().enumerate() {
+                let bit = list.near_walls(i) & (1 << w) != 0;
+                noted += bit as usize;
+                // Moved by just under half the skin straight at the wall.
+                let Some(p) = wall.proximity(&positions[i], 1.0) else {
+                    continue;
+                };
+                let moved = positions[i] - 0.499 * skin * p.normal;
+                if wall.proximity(&moved, radii[i]).is_some() {
+                    reachable += 1;
+                    assert!(bit, "sphere {i} can reach wall {w} but it is not noted");
+                }
+            }
+        }
+        // Both kinds occur, and far spheres are left out.
+        assert!(
+            reachable > 50 && noted < n / 2,
+            "{reachable} reachable, {noted} noted"
+        );
     }
 }

@@ -180,7 +180,7 @@ impl CpuEngine {
                     .fold(0u64, |bits, (w, _)| bits | 1 << w)
             })
             .collect();
-        self.neighbours.restore(state, n)?;
+        self.neighbours.restore(state, n, &self.spheres.radius_m)?;
         self.step_index = step_index;
         self.removed_discharged_kg = removed;
         self.n_lost = n_lost;
