@@ -29,6 +29,10 @@
 @group(0) @binding(17) var<storage, read> neighbour_count: array<u32>;
 
 override GRID_SORTED: bool = false;
+// The contact law (params.switches.x), fixed when the pipeline is made: a
+// branch on a value read from a buffer runs both laws on lavapipe (measured:
+// Hooke's pow() made Hertz-Mindlin pours 20 % slower).
+override CONTACT_LAW: u32 = LAW_HERTZ_MINDLIN;
 
 struct Accumulator {
     force: vec3<f32>,
@@ -65,8 +69,23 @@ fn touches(i: u32, j: u32) -> bool {
     return dot(delta, delta) < radius_sum * radius_sum;
 }
 
-// Pass 2: the force of contact slot k, partner j.
-fn respond_to(i: u32, j: u32, k: u32, acc: ptr<function, Accumulator>) {
+// Pass 2 gathers what the contact law needs for one contact, sphere or
+// wall, and calls it from one place: on SIMD hardware (GPUs, lavapipe) a
+// call site runs for every lane whenever any lane needs it, so one loop over
+// all of a sphere's contacts runs the law max(contacts) times per lane,
+// where a loop over partners and then one per wall ran it once per wall any
+// lane touched (measured on lavapipe: walls were half of a pour's step).
+struct Pending {
+    c: Kinematics,
+    pair: vec4<f32>,
+    shear_old: vec3<f32>,
+    // Where the advanced spring goes in the new table.
+    slot: u32,
+    // A sphere pair's energy is shared by both spheres, a wall's is not.
+    energy_share: f32,
+}
+
+fn sphere_contact(i: u32, j: u32, k: u32) -> Pending {
     let a = pos_r[i];
     let b = pos_r[j];
     let delta = separation(params, cell_status[i].xyz, a.xyz, cell_status[j].xyz, b.xyz);
@@ -80,13 +99,16 @@ fn respond_to(i: u32, j: u32, k: u32, acc: ptr<function, Accumulator>) {
     let mj = 1.0 / vel_im[j].w;
     let c = kinematics(delta / distance, overlap, vel_im[i].xyz - vel_im[j].xyz, rolling, lever_i,
                        a.w * b.w / radius_sum, mi * mj / (mi + mj));
-    let r = respond(params.switches.x, params.sphere_pair, c, old_shear(i, j), params.gravity_dt.w,
-                    params.switches.y != 0u, params.extra.z);
-    (*acc).force += r.force;
-    (*acc).torque += r.torque;
-    (*acc).energy += 0.5 * r.elastic_energy;
-    (*acc).overlap_max = max((*acc).overlap_max, c.overlap / c.effective_radius);
-    shear_new[i * (params.sizes.y + params.sizes.z) + k] = vec4<f32>(r.shear, 0.0);
+    return Pending(c, params.sphere_pair, old_shear(i, j), i * (params.sizes.y + params.sizes.z) + k, 0.5);
+}
+
+fn wall_contact(i: u32, x: vec3<f32>, w: u32) -> Pending {
+    let r_i = pos_r[i].w;
+    let wall = walls[w];
+    let prox = wall_proximity(wall, x, r_i);
+    let c = sphere_wall(x, vel_im[i].xyz, omega_ii[i].xyz, r_i, 1.0 / vel_im[i].w, prox.xyz, prox.w);
+    let slot = i * (params.sizes.y + params.sizes.z) + params.sizes.y + w;
+    return Pending(c, wall.pair, shear_old[slot].xyz, slot, 1.0);
 }
 
 // Records contact partner j of sphere i in the next free slot.
@@ -164,31 +186,38 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     if (n_contacts < slots) {
         partners_new[i * slots + n_contacts] = NO_PARTNER;
     }
-    for (var k = 0u; k < min(n_contacts, slots); k++) {
-        respond_to(i, partners_new[i * slots + k], k, &acc);
-    }
+    // Walls touched, as bits (at most 64 walls: scenario::MAX_WALL_SURFACES);
+    // the springs of the others are cleared.
+    var wall_bits = vec2<u32>(0u);
     var n_wall_contacts = 0u;
     for (var w = 0u; w < n_walls; w++) {
         let wall = walls[w];
-        if (wall.kind_enabled.y == 0u) {
+        if (wall.kind_enabled.y != 0u && wall_proximity(wall, x, r_i).w < r_i) {
+            wall_bits[w / 32u] |= 1u << (w % 32u);
+            n_wall_contacts += 1u;
+        } else {
             shear_new[i * stride + slots + w] = vec4<f32>(0.0);
-            continue;
         }
-        let prox = wall_proximity(wall, x, r_i);
-        if (prox.w >= r_i) {
-            shear_new[i * stride + slots + w] = vec4<f32>(0.0);
-            continue;
+    }
+    // Sphere contacts first, then walls in order: the CPU's order of sums.
+    let n_sphere = min(n_contacts, slots);
+    for (var k = 0u; k < n_sphere + n_wall_contacts; k++) {
+        var p: Pending;
+        if (k < n_sphere) {
+            p = sphere_contact(i, partners_new[i * slots + k], k);
+        } else {
+            let word = select(1u, 0u, wall_bits.x != 0u);
+            let w = 32u * word + countTrailingZeros(wall_bits[word]);
+            wall_bits[word] &= wall_bits[word] - 1u;
+            p = wall_contact(i, x, w);
         }
-        let k = sphere_wall(x, vel_im[i].xyz, omega_ii[i].xyz, r_i, 1.0 / vel_im[i].w, prox.xyz, prox.w);
-        let slot = i * stride + slots + w;
-        let r = respond(params.switches.x, wall.pair, k, shear_old[slot].xyz, params.gravity_dt.w,
+        let r = respond(CONTACT_LAW, p.pair, p.c, p.shear_old, params.gravity_dt.w,
                         params.switches.y != 0u, params.extra.z);
         acc.force += r.force;
         acc.torque += r.torque;
-        acc.energy += r.elastic_energy;
-        acc.overlap_max = max(acc.overlap_max, k.overlap / k.effective_radius);
-        shear_new[slot] = vec4<f32>(r.shear, 0.0);
-        n_wall_contacts += 1u;
+        acc.energy += p.energy_share * r.elastic_energy;
+        acc.overlap_max = max(acc.overlap_max, p.c.overlap / p.c.effective_radius);
+        shear_new[p.slot] = vec4<f32>(r.shear, 0.0);
     }
     force_e[i] = vec4<f32>(acc.force, acc.energy);
     torque_o[i] = vec4<f32>(acc.torque, acc.overlap_max);

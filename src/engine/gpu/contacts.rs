@@ -13,7 +13,8 @@ pub struct WgContacts {
 }
 
 impl WgContacts {
-    pub fn new(ctx: &GpuContext, data: &GpuData) -> Result<Self, GpuError> {
+    /// `law`: the contact law's code (GpuParams::switches[0]).
+    pub fn new(ctx: &GpuContext, data: &GpuData, law: u32) -> Result<Self, GpuError> {
         use Binding::*;
         let family = KernelFamily::new(
             &ctx.device,
@@ -50,7 +51,7 @@ impl WgContacts {
             compute_loads: family.pipeline(
                 &ctx.device,
                 "compute_loads",
-                &[("GRID_SORTED", sorted)],
+                &[("GRID_SORTED", sorted), ("CONTACT_LAW", law as f64)],
             )?,
             bind_groups: [bind(0), bind(1)],
         })

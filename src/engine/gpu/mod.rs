@@ -121,7 +121,7 @@ impl GpuEngine {
         };
         let mut engine = GpuEngine {
             integrate: integrate::WgIntegrate::new(&ctx, &data)?,
-            contacts: contacts::WgContacts::new(&ctx, &data)?,
+            contacts: contacts::WgContacts::new(&ctx, &data, params.switches[0])?,
             neighbours: if verlet {
                 Some(neighbours::WgNeighbours::new(&ctx, &data)?)
             } else {
