@@ -340,51 +340,48 @@ impl CpuEngine {
         let overflow = {
             let ctx = self.context(law, in_step);
             let s = ctx.spheres;
-            let next_rows = (
-                next.count.par_iter_mut(),
-                next.partners.par_chunks_mut(capacity),
-                next.shear_m.par_chunks_mut(capacity),
+            // Blocks of spheres per rayon item: per-item costs of the zipped
+            // producers were a fifth of the pass with one sphere per item.
+            let b = BLOCK;
+            let outputs = (
+                loads.par_chunks_mut(b),
+                kicked_v.par_chunks_mut(b),
+                kicked_w.par_chunks_mut(b),
             );
-            let wall_rows = (
-                wall_shear.par_chunks_mut(wall_slots),
-                wall_touching.par_iter_mut(),
+            let history = (
+                next.count.par_chunks_mut(b),
+                next.partners.par_chunks_mut(b * capacity),
+                next.shear_m.par_chunks_mut(b * capacity),
+                wall_shear.par_chunks_mut(b * wall_slots),
+                wall_touching.par_chunks_mut(b),
             );
-            let kicked = (kicked_v.par_iter_mut(), kicked_w.par_iter_mut());
-            (
-                loads.par_iter_mut(),
-                kicked.into_par_iter(),
-                next_rows.into_par_iter(),
-                wall_rows.into_par_iter(),
-            )
+            (outputs.into_par_iter(), history.into_par_iter())
                 .into_par_iter()
                 .enumerate()
-                .map(|(i, (load, (v, w), history, walls))| {
-                    let (count, partners, shear_m) = history;
-                    let (wall_shear_m, wall_touching) = walls;
-                    let rows = HistoryRows {
-                        count,
-                        partners,
-                        shear_m,
-                        wall_shear_m,
-                        wall_touching,
-                    };
-                    let needed = sphere_load(&ctx, i, load, rows);
-                    (*v, *w) = (s.velocity_m_s[i], s.angular_velocity_rad_s[i]);
-                    if in_step {
-                        let (inv_m, inv_i) = (s.inv_mass[i], s.inv_inertia[i]);
-                        half_kick(v, w, &load.force_n, &load.torque_n_m, inv_m, inv_i, dt);
+                .map(|(block, ((loads, vs, ws), history))| {
+                    let (counts, partners, shear, wall_shear, touching) = history;
+                    let mut worst = None;
+                    for (k, load) in loads.iter_mut().enumerate() {
+                        let i = block * b + k;
+                        let rows = HistoryRows {
+                            count: &mut counts[k],
+                            partners: &mut partners[k * capacity..(k + 1) * capacity],
+                            shear_m: &mut shear[k * capacity..(k + 1) * capacity],
+                            wall_shear_m: &mut wall_shear[k * wall_slots..(k + 1) * wall_slots],
+                            wall_touching: &mut touching[k],
+                        };
+                        let needed = sphere_load(&ctx, i, load, rows);
+                        let (v, w) = (&mut vs[k], &mut ws[k]);
+                        (*v, *w) = (s.velocity_m_s[i], s.angular_velocity_rad_s[i]);
+                        if in_step {
+                            let (inv_m, inv_i) = (s.inv_mass[i], s.inv_inertia[i]);
+                            half_kick(v, w, &load.force_n, &load.torque_n_m, inv_m, inv_i, dt);
+                        }
+                        worst = most_contacts(worst, (needed > capacity).then_some((i, needed)));
                     }
-                    (needed > capacity).then_some((i, needed))
+                    worst
                 })
-                // The sphere with the most contacts (the lowest slot of a
-                // tie): the same whatever the thread count.
-                .reduce(
-                    || None,
-                    |a, b| match (a, b) {
-                        (Some(x), Some(y)) => Some(if y.1 > x.1 { y } else { x }),
-                        (x, y) => x.or(y),
-                    },
-                )
+                .reduce(|| None, most_contacts)
         };
         self.loads = loads;
         self.kicked_velocity_m_s = kicked_v;
@@ -442,25 +439,33 @@ impl CpuEngine {
         let dt = self.dt_s;
         let (domain, discharge, list) = (&self.domain, self.discharge, &self.neighbours);
         let s = &mut self.spheres;
+        let b = BLOCK;
         let motion = (
-            &mut s.position_m,
-            &mut s.velocity_m_s,
-            &mut s.angular_velocity_rad_s,
+            s.position_m.par_chunks_mut(b),
+            s.velocity_m_s.par_chunks_mut(b),
+            s.angular_velocity_rad_s.par_chunks_mut(b),
         );
-        let properties = (&self.loads, &s.inv_mass, &s.inv_inertia, &s.active);
-        (motion, properties)
+        (motion.into_par_iter(), self.loads.par_chunks(b))
             .into_par_iter()
             .enumerate()
-            .map(|(i, ((x, v, w), (load, &inv_m, &inv_i, &active)))| {
-                half_kick(v, w, &load.force_n, &load.torque_n_m, inv_m, inv_i, dt);
-                drift(x, v, dt);
-                if !active {
-                    (false, false)
-                } else if escape(domain, discharge, x).is_some() {
-                    (true, false)
-                } else {
-                    (false, list.outgrown_by(i, x))
+            .map(|(block, ((xs, vs, ws), loads))| {
+                let (mut escaped, mut outgrown) = (false, false);
+                for (k, load) in loads.iter().enumerate() {
+                    let i = block * b + k;
+                    let (x, v, w) = (&mut xs[k], &mut vs[k], &mut ws[k]);
+                    let (inv_m, inv_i) = (s.inv_mass[i], s.inv_inertia[i]);
+                    half_kick(v, w, &load.force_n, &load.torque_n_m, inv_m, inv_i, dt);
+                    drift(x, v, dt);
+                    if !s.active[i] {
+                        continue;
+                    }
+                    if escape(domain, discharge, x).is_some() {
+                        escaped = true;
+                    } else {
+                        outgrown |= list.outgrown_by(i, x);
+                    }
                 }
+                (escaped, outgrown)
             })
             .reduce(|| (false, false), |a, b| (a.0 || b.0, a.1 || b.1))
     }
@@ -642,6 +647,19 @@ impl CpuEngine {
             .iter()
             .map(|&slot| self.loads[slot as usize].force_n)
             .collect()
+    }
+}
+
+/// Spheres per rayon work item in the per-sphere passes.
+const BLOCK: usize = 256;
+
+/// Of two (slot, contacts needed) overflows, the one with the most contacts
+/// (the earlier of a tie, with `a` before `b`): the same whatever the thread
+/// count.
+fn most_contacts(a: Option<(usize, usize)>, b: Option<(usize, usize)>) -> Option<(usize, usize)> {
+    match (a, b) {
+        (Some(x), Some(y)) => Some(if y.1 > x.1 { y } else { x }),
+        (x, y) => x.or(y),
     }
 }
 
