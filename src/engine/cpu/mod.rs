@@ -3,6 +3,14 @@
 //! is evaluated twice, once from each side) so no two threads write the same
 //! memory and the result does not depend on the thread count. The GPU engine
 //! mirrors this structure kernel by kernel.
+//!
+//! A DEM step is two passes over the spheres: `kick_and_drift` (first half
+//! kick, drift, escape and skin tests) and `compute_loads` (forces from the
+//! Verlet list, then the second half kick); the list is rebuilt, and the
+//! spheres re-sorted into cell order (`order`), only when a sphere has moved
+//! half the skin. Where speed needed more than the plain form (profiled on
+//! the pour at 8 000 and 64 000 spheres), the comment at that place says
+//! what it bought.
 
 pub mod grid;
 pub mod history;

@@ -72,24 +72,30 @@ impl CpuEngine {
         gather(&mut self.loads, order);
         gather(&mut self.wall_touching, order);
         gather_rows(&mut self.wall_shear_m, self.walls.len().max(1), order);
-        // History partners are slots too: renamed to their new slots.
-        let h = &mut self.history;
+        // History partners are slots too: renamed to their new slots. The
+        // used slots of each row are copied into the spare table, swapped in.
         let mut new_slot = vec![0u32; order.len()];
         for (slot, &old) in order.iter().enumerate() {
             new_slot[old as usize] = slot as u32;
         }
-        gather(&mut h.count, order);
-        gather_rows(&mut h.partners, h.capacity, order);
-        gather_rows(&mut h.shear_m, h.capacity, order);
-        let cap = h.capacity;
-        h.partners
-            .par_chunks_mut(cap.max(1))
-            .zip(&h.count)
-            .for_each(|(row, &count)| {
-                for p in &mut row[..count as usize] {
-                    *p = new_slot[*p as usize];
+        let (history, next) = (&self.history, &mut self.next_history);
+        let cap = history.capacity;
+        (
+            next.count.par_iter_mut(),
+            next.partners.par_chunks_mut(cap),
+            next.shear_m.par_chunks_mut(cap),
+            order.par_iter(),
+        )
+            .into_par_iter()
+            .for_each(|(count, partners, shear, &old)| {
+                let (old_partners, old_shear) = history.row(old as usize);
+                *count = old_partners.len() as u32;
+                for (k, (&p, &spring)) in old_partners.iter().zip(old_shear).enumerate() {
+                    partners[k] = new_slot[p as usize];
+                    shear[k] = spring;
                 }
             });
+        std::mem::swap(&mut self.history, &mut self.next_history);
         // The list's build positions are per slot: it is rebuilt next.
         self.neighbours.invalidate();
     }
