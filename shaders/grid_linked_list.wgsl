@@ -7,18 +7,13 @@
 @group(0) @binding(1) var<storage, read> cell_status: array<vec4<i32>>;
 @group(0) @binding(2) var<storage, read_write> heads: array<atomic<u32>>;
 @group(0) @binding(3) var<storage, read_write> next: array<u32>;
-// The Verlet list's rebuild flag (neighbours.wgsl): with a list
-// (params.sizes.w > 0) the grid is rebuilt only when the list is.
-@group(0) @binding(4) var<storage, read> neighbour_flag: array<u32, 4>;
-
-fn skip_build() -> bool {
-    return params.sizes.w != 0u && neighbour_flag[0] == 0u;
-}
+// With a Verlet list both kernels are dispatched indirectly, with no
+// workgroups on the steps that do not rebuild it (neighbours.wgsl).
 
 @compute @workgroup_size(64)
 fn clear_heads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let c = thread_index(gid, groups);
-    if (c < params.grid_dims.w && !skip_build()) {
+    if (c < params.grid_dims.w) {
         atomicStore(&heads[c], NO_PARTNER);
     }
 }
@@ -26,7 +21,7 @@ fn clear_heads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
 @compute @workgroup_size(64)
 fn insert(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if (i >= params.sizes.x || cell_status[i].w != ACTIVE || skip_build()) {
+    if (i >= params.sizes.x || cell_status[i].w != ACTIVE) {
         return;
     }
     next[i] = atomicExchange(&heads[grid_cell(params, cell_status[i].xyz)], i);

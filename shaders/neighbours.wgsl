@@ -3,8 +3,10 @@
 // the last build; the list (and the linked-list grid it is built from) is
 // rebuilt only when some sphere has moved more than half the skin since.
 // The decision stays on the device — no read-back per step: check_skin
-// raises flag[0], the grid kernels and build_list run only while it is up,
-// finish_build lowers it.
+// raises flag[0]; plan_rebuild turns it into the indirect dispatch
+// arguments of the grid kernels and build_list (their full sizes, or no
+// workgroups at all: on lavapipe three dispatches over every sphere that
+// returned at once were a fifth of a pour's step) and lowers it.
 //
 // flag: [0] rebuild now, [1] most partners a sphere needed beyond its list
 // slots, [2] that sphere, [3] builds so far.
@@ -20,6 +22,9 @@
 @group(0) @binding(8) var<storage, read_write> list_count: array<u32>;
 @group(0) @binding(9) var<storage, read_write> built_at: array<vec4<f32>>;
 @group(0) @binding(10) var<storage, read_write> flag: array<atomic<u32>, 4>;
+// [0..3] per-sphere and [3..6] per-cell dispatch arguments of this step,
+// [6..12] those of a rebuilding step (GpuNeighbours::rebuild_dispatch).
+@group(0) @binding(11) var<storage, read_write> rebuild_dispatch: array<u32, 12>;
 
 @compute @workgroup_size(64)
 fn check_skin(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -53,7 +58,7 @@ fn consider(i: u32, j: u32, n: ptr<function, u32>) {
 @compute @workgroup_size(64)
 fn build_list(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if (i >= params.sizes.x || atomicLoad(&flag[0]) == 0u) {
+    if (i >= params.sizes.x) {
         return;
     }
     var n = 0u;
@@ -83,8 +88,14 @@ fn build_list(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
 }
 
 @compute @workgroup_size(1)
-fn finish_build() {
-    if (atomicLoad(&flag[0]) != 0u) {
+fn plan_rebuild() {
+    let rebuild = atomicLoad(&flag[0]) != 0u;
+    for (var k = 0u; k < 6u; k++) {
+        // An x count of 0 dispatches nothing.
+        let skip = !rebuild && k % 3u == 0u;
+        rebuild_dispatch[k] = select(rebuild_dispatch[6u + k], 0u, skip);
+    }
+    if (rebuild) {
         atomicStore(&flag[0], 0u);
         atomicAdd(&flag[3], 1u);
     }

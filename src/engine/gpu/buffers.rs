@@ -5,6 +5,7 @@ use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
 use super::context::{GpuContext, GpuError};
+use super::kernel::groups;
 use super::params::{GpuParams, GpuWall};
 use crate::physics::Vec3;
 use crate::scenario::{sphere_mass_kg, GridKind, Scenario};
@@ -96,6 +97,10 @@ pub struct GpuNeighbours {
     pub count: wgpu::Buffer,
     pub built_at: wgpu::Buffer,
     pub flag: wgpu::Buffer,
+    /// Indirect dispatch arguments of the rebuild kernels, written on the
+    /// device each step (neighbours.wgsl `plan_rebuild`): [0..3] per
+    /// sphere, [3..6] per cell, [6..12] the same for a step that rebuilds.
+    pub rebuild_dispatch: wgpu::Buffer,
 }
 
 pub struct GpuData {
@@ -312,6 +317,17 @@ impl GpuData {
                     built_at: zeroed(ctx, "neighbours built at", 16 * n64),
                     // Up: the first step builds the list.
                     flag: storage(ctx, "neighbour flag", &[1u32, 0, 0, 0]),
+                    rebuild_dispatch: {
+                        let (sx, sy) = groups(params.sizes[0], 64);
+                        let (cx, cy) = groups(params.grid_dims[3], 64);
+                        let args = [0, sy, 1, 0, cy, 1, sx, sy, 1, cx, cy, 1];
+                        ctx.device
+                            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                                label: Some("rebuild dispatch"),
+                                contents: bytemuck::cast_slice(&args),
+                                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT,
+                            })
+                    },
                 }
             },
         })

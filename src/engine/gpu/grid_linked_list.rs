@@ -4,7 +4,7 @@
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
-use super::kernel::{dispatch, Binding, KernelFamily};
+use super::kernel::{dispatch, dispatch_indirect, Binding, KernelFamily};
 
 pub struct WgLinkedList {
     clear_heads: wgpu::ComputePipeline,
@@ -19,7 +19,7 @@ impl WgLinkedList {
             &ctx.device,
             "grid_linked_list",
             include_str!("../../../shaders/grid_linked_list.wgsl"),
-            &[Read, Read, ReadWrite, ReadWrite, Read],
+            &[Read, Read, ReadWrite, ReadWrite],
         )?;
         let s = &data.spheres;
         Ok(WgLinkedList {
@@ -27,13 +27,7 @@ impl WgLinkedList {
             insert: family.pipeline(&ctx.device, "insert", &[])?,
             bind_group: family.bind(
                 &ctx.device,
-                &[
-                    &data.params,
-                    &s.cell_status,
-                    &data.grid.a,
-                    &data.grid.b,
-                    &data.neighbours.flag,
-                ],
+                &[&data.params, &s.cell_status, &data.grid.a, &data.grid.b],
             ),
         })
     }
@@ -41,5 +35,12 @@ impl WgLinkedList {
     pub fn build(&self, pass: &mut wgpu::ComputePass, n_spheres: u32, n_cells: u32) {
         dispatch(pass, &self.clear_heads, &self.bind_group, n_cells, 64);
         dispatch(pass, &self.insert, &self.bind_group, n_spheres, 64);
+    }
+
+    /// As `build`, on the steps the Verlet list rebuilds (`args`: see
+    /// GpuNeighbours::rebuild_dispatch).
+    pub fn build_indirect(&self, pass: &mut wgpu::ComputePass, args: &wgpu::Buffer) {
+        dispatch_indirect(pass, &self.clear_heads, &self.bind_group, args, 12);
+        dispatch_indirect(pass, &self.insert, &self.bind_group, args, 0);
     }
 }

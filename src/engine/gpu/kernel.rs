@@ -132,6 +132,21 @@ pub fn groups(threads: u32, workgroup: u32) -> (u32, u32) {
     (x, n.div_ceil(x))
 }
 
+/// A dispatch whose workgroup counts the device wrote into `args` at
+/// `offset` (bytes): zero workgroups cost a command, not a pass over the
+/// spheres.
+pub fn dispatch_indirect(
+    pass: &mut wgpu::ComputePass,
+    pipeline: &wgpu::ComputePipeline,
+    bind_group: &wgpu::BindGroup,
+    args: &wgpu::Buffer,
+    offset: u64,
+) {
+    pass.set_pipeline(pipeline);
+    pass.set_bind_group(0, bind_group, &[]);
+    pass.dispatch_workgroups_indirect(args, offset);
+}
+
 pub fn dispatch(
     pass: &mut wgpu::ComputePass,
     pipeline: &wgpu::ComputePipeline,

@@ -229,15 +229,14 @@ impl GpuEngine {
     /// With a Verlet list, the grid and the list are rebuilt only when a
     /// sphere has moved half the skin (decided on the device).
     fn build_grid(&self, pass: &mut wgpu::ComputePass, history: usize) {
-        if let Some(list) = &self.neighbours {
-            list.check(pass, self.n);
-        }
-        match &self.grid {
-            GridKernels::LinkedList(g) => g.build(pass, self.n, self.n_cells),
-            GridKernels::Sorted(g) => g.build(pass, self.n, self.n_cells, history),
-        }
-        if let Some(list) = &self.neighbours {
-            list.build(pass, self.n);
+        match (&self.grid, &self.neighbours) {
+            (GridKernels::LinkedList(g), Some(list)) => {
+                list.check(pass, self.n);
+                g.build_indirect(pass, list.rebuild_dispatch());
+                list.build(pass);
+            }
+            (GridKernels::LinkedList(g), None) => g.build(pass, self.n, self.n_cells),
+            (GridKernels::Sorted(g), _) => g.build(pass, self.n, self.n_cells, history),
         }
     }
 

@@ -3,15 +3,19 @@
 //! at every build and the relaxation model moves them within a step, so
 //! both keep the grid rebuilt every step (a skin of 0).
 
-use super::buffers::GpuData;
+use super::buffers::{zeroed, GpuData};
 use super::context::{GpuContext, GpuError};
-use super::kernel::{dispatch, Binding, KernelFamily};
+use super::kernel::{dispatch, dispatch_indirect, Binding, KernelFamily};
 
 pub struct WgNeighbours {
     check_skin: wgpu::ComputePipeline,
     build_list: wgpu::ComputePipeline,
-    finish_build: wgpu::ComputePipeline,
+    plan_rebuild: wgpu::ComputePipeline,
     bind_group: wgpu::BindGroup,
+    /// As `bind_group` with a stand-in for the dispatch arguments: a
+    /// dispatch may not read its own arguments buffer as storage.
+    build_bind_group: wgpu::BindGroup,
+    rebuild_dispatch: wgpu::Buffer,
 }
 
 impl WgNeighbours {
@@ -23,15 +27,12 @@ impl WgNeighbours {
             include_str!("../../../shaders/neighbours.wgsl"),
             &[
                 Read, Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite,
-                ReadWrite,
+                ReadWrite, ReadWrite,
             ],
         )?;
         let l = &data.neighbours;
-        Ok(WgNeighbours {
-            check_skin: family.pipeline(&ctx.device, "check_skin", &[])?,
-            build_list: family.pipeline(&ctx.device, "build_list", &[])?,
-            finish_build: family.pipeline(&ctx.device, "finish_build", &[])?,
-            bind_group: family.bind(
+        let bind = |dispatch_args: &wgpu::Buffer| {
+            family.bind(
                 &ctx.device,
                 &data.bindings(&[
                     &data.grid.a,
@@ -40,20 +41,42 @@ impl WgNeighbours {
                     &l.count,
                     &l.built_at,
                     &l.flag,
+                    dispatch_args,
                 ]),
-            ),
+            )
+        };
+        Ok(WgNeighbours {
+            check_skin: family.pipeline(&ctx.device, "check_skin", &[])?,
+            build_list: family.pipeline(&ctx.device, "build_list", &[])?,
+            plan_rebuild: family.pipeline(&ctx.device, "plan_rebuild", &[])?,
+            bind_group: bind(&l.rebuild_dispatch),
+            build_bind_group: bind(&zeroed(ctx, "rebuild dispatch stand-in", 48)),
+            rebuild_dispatch: l.rebuild_dispatch.clone(),
         })
     }
 
-    /// Raises the rebuild flag if a sphere moved more than half the skin.
+    /// Decides on the device whether this step rebuilds (a sphere moved
+    /// more than half the skin): the rebuild kernels' dispatch arguments
+    /// become full or empty.
     pub fn check(&self, pass: &mut wgpu::ComputePass, n_spheres: u32) {
         dispatch(pass, &self.check_skin, &self.bind_group, n_spheres, 64);
+        dispatch(pass, &self.plan_rebuild, &self.bind_group, 1, 1);
     }
 
-    /// Lists every sphere's neighbours from the grid, if the flag is up,
-    /// and lowers it.
-    pub fn build(&self, pass: &mut wgpu::ComputePass, n_spheres: u32) {
-        dispatch(pass, &self.build_list, &self.bind_group, n_spheres, 64);
-        dispatch(pass, &self.finish_build, &self.bind_group, 1, 1);
+    /// The arguments of a per-sphere (offset 0) and a per-cell (offset 12)
+    /// rebuild kernel.
+    pub fn rebuild_dispatch(&self) -> &wgpu::Buffer {
+        &self.rebuild_dispatch
+    }
+
+    /// Lists every sphere's neighbours from the grid, on a rebuilding step.
+    pub fn build(&self, pass: &mut wgpu::ComputePass) {
+        dispatch_indirect(
+            pass,
+            &self.build_list,
+            &self.build_bind_group,
+            &self.rebuild_dispatch,
+            0,
+        );
     }
 }
