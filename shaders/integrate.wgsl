@@ -1,7 +1,9 @@
 // Velocity Verlet in LIGGGHTS' split, mirroring CpuEngine::dem_step and
 // physics/integrator.rs: `first_half` kicks, drifts (and re-homes the
-// offset, see common.wgsl) and removes escaped spheres; `second_half`
-// kicks with the new forces.
+// offset, see common.wgsl), removes escaped spheres and, with a Verlet list,
+// raises its rebuild flag when the sphere moved past half the skin (as
+// CpuEngine::kick_and_drift: one pass instead of two); `second_half` kicks
+// with the new forces.
 
 @group(0) @binding(0) var<storage, read> params: Params;
 @group(0) @binding(1) var<storage, read_write> pos_r: array<vec4<f32>>;
@@ -10,6 +12,9 @@
 @group(0) @binding(4) var<storage, read_write> cell_status: array<vec4<i32>>;
 @group(0) @binding(5) var<storage, read> force_e: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read> torque_o: array<vec4<f32>>;
+// The Verlet list's build positions and flags (neighbours.wgsl).
+@group(0) @binding(7) var<storage, read> built_at: array<vec4<f32>>;
+@group(0) @binding(8) var<storage, read_write> neighbour_flag: array<atomic<u32>, 4>;
 
 fn half_kick(i: u32) {
     let half_dt = 0.5 * params.gravity_dt.w;
@@ -34,6 +39,12 @@ fn first_half(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     if (removed != ACTIVE) {
         vel_im[i] = vec4<f32>(0.0, 0.0, 0.0, vel_im[i].w);
         omega_ii[i] = vec4<f32>(0.0, 0.0, 0.0, omega_ii[i].w);
+    } else if (params.sizes.w != 0u) {
+        let moved = from_domain_min(params, homed.cell, homed.offset) - built_at[i].xyz;
+        let half_skin = 0.5 * params.domain_max.w;
+        if (dot(moved, moved) > half_skin * half_skin) {
+            atomicStore(&neighbour_flag[0], 1u);
+        }
     }
 }
 

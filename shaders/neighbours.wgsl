@@ -2,8 +2,8 @@
 // sphere lists the spheres whose surfaces were within `skin` of its own at
 // the last build; the list (and the linked-list grid it is built from) is
 // rebuilt only when some sphere has moved more than half the skin since.
-// The decision stays on the device — no read-back per step: check_skin
-// raises flag[0]; plan_rebuild turns it into the indirect dispatch
+// The decision stays on the device — no read-back per step: the drift
+// (integrate.wgsl first_half) raises flag[0]; plan_rebuild turns it into the indirect dispatch
 // arguments of the grid kernels and build_list (their full sizes, or no
 // workgroups at all: on lavapipe three dispatches over every sphere that
 // returned at once were a fifth of a pour's step) and lowers it.
@@ -25,19 +25,6 @@
 // [0..3] per-sphere and [3..6] per-cell dispatch arguments of this step,
 // [6..12] those of a rebuilding step (GpuNeighbours::rebuild_dispatch).
 @group(0) @binding(11) var<storage, read_write> rebuild_dispatch: array<u32, 12>;
-
-@compute @workgroup_size(64)
-fn check_skin(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let i = thread_index(gid, groups);
-    if (i >= params.sizes.x || cell_status[i].w != ACTIVE) {
-        return;
-    }
-    let moved = from_domain_min(params, cell_status[i].xyz, pos_r[i].xyz) - built_at[i].xyz;
-    let half_skin = 0.5 * params.domain_max.w;
-    if (dot(moved, moved) > half_skin * half_skin) {
-        atomicStore(&flag[0], 1u);
-    }
-}
 
 fn consider(i: u32, j: u32, n: ptr<function, u32>) {
     if (j == i) {

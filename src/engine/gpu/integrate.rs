@@ -17,19 +17,26 @@ impl WgIntegrate {
             &ctx.device,
             "integrate",
             include_str!("../../../shaders/integrate.wgsl"),
-            &[Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite, Read, Read],
+            &[
+                Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite, Read, Read, Read, ReadWrite,
+            ],
         )?;
         Ok(WgIntegrate {
             first_half: family.pipeline(&ctx.device, "first_half", &[])?,
             second_half: family.pipeline(&ctx.device, "second_half", &[])?,
             bind_group: family.bind(
                 &ctx.device,
-                &data.bindings(&[&data.loads.force_e, &data.loads.torque_o]),
+                &data.bindings(&[
+                    &data.loads.force_e,
+                    &data.loads.torque_o,
+                    &data.neighbours.built_at,
+                    &data.neighbours.flag,
+                ]),
             ),
         })
     }
 
-    /// Half kick, drift, removal of escaped spheres.
+    /// Half kick, drift, removal of escaped spheres, the Verlet skin test.
     pub fn first_half(&self, pass: &mut wgpu::ComputePass, n: u32) {
         dispatch(pass, &self.first_half, &self.bind_group, n, 64);
     }

@@ -231,7 +231,7 @@ impl GpuEngine {
     fn build_grid(&self, pass: &mut wgpu::ComputePass, history: usize) {
         match (&self.grid, &self.neighbours) {
             (GridKernels::LinkedList(g), Some(list)) => {
-                list.check(pass, self.n);
+                list.plan(pass);
                 g.build_indirect(pass, list.rebuild_dispatch());
                 list.build(pass);
             }

@@ -8,7 +8,6 @@ use super::context::{GpuContext, GpuError};
 use super::kernel::{dispatch, dispatch_indirect, Binding, KernelFamily};
 
 pub struct WgNeighbours {
-    check_skin: wgpu::ComputePipeline,
     build_list: wgpu::ComputePipeline,
     plan_rebuild: wgpu::ComputePipeline,
     bind_group: wgpu::BindGroup,
@@ -46,7 +45,6 @@ impl WgNeighbours {
             )
         };
         Ok(WgNeighbours {
-            check_skin: family.pipeline(&ctx.device, "check_skin", &[])?,
             build_list: family.pipeline(&ctx.device, "build_list", &[])?,
             plan_rebuild: family.pipeline(&ctx.device, "plan_rebuild", &[])?,
             bind_group: bind(&l.rebuild_dispatch),
@@ -55,11 +53,10 @@ impl WgNeighbours {
         })
     }
 
-    /// Decides on the device whether this step rebuilds (a sphere moved
-    /// more than half the skin): the rebuild kernels' dispatch arguments
-    /// become full or empty.
-    pub fn check(&self, pass: &mut wgpu::ComputePass, n_spheres: u32) {
-        dispatch(pass, &self.check_skin, &self.bind_group, n_spheres, 64);
+    /// Decides on the device whether this step rebuilds (the drift raised
+    /// the flag: a sphere moved more than half the skin): the rebuild
+    /// kernels' dispatch arguments become full or empty.
+    pub fn plan(&self, pass: &mut wgpu::ComputePass) {
         dispatch(pass, &self.plan_rebuild, &self.bind_group, 1, 1);
     }
 
