@@ -117,28 +117,39 @@ impl NeighbourList {
         self.grid.build(positions, active);
         let grid = &self.grid;
         let skin = self.skin_m;
-        let lists: Vec<Vec<u32>> = (0..positions.len())
+        // One list per block of spheres (not per sphere: an allocation
+        // each), joined in block order.
+        const BLOCK: usize = 256;
+        let n = positions.len();
+        let blocks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(BLOCK))
             .into_par_iter()
-            .map(|i| {
-                let mut list = Vec::new();
-                if !active[i] {
-                    return list;
-                }
-                let x = &positions[i];
-                grid.for_each_candidate(x, |j| {
-                    let reach = radii[i] + radii[j] + skin;
-                    if j != i && (x - positions[j]).norm_squared() < reach * reach {
-                        list.push(j as u32);
+            .map(|b| {
+                let (mut partners, mut counts) = (Vec::new(), Vec::new());
+                for i in b * BLOCK..((b + 1) * BLOCK).min(n) {
+                    let before = partners.len();
+                    if active[i] {
+                        let x = &positions[i];
+                        grid.for_each_candidate(x, |j| {
+                            let reach = radii[i] + radii[j] + skin;
+                            if j != i && (x - positions[j]).norm_squared() < reach * reach {
+                                partners.push(j as u32);
+                            }
+                        });
                     }
-                });
-                list
+                    counts.push((partners.len() - before) as u32);
+                }
+                (partners, counts)
             })
             .collect();
         self.partners.clear();
         self.start[0] = 0;
-        for (i, list) in lists.iter().enumerate() {
-            self.partners.extend_from_slice(list);
-            self.start[i + 1] = self.partners.len() as u32;
+        let mut i = 0;
+        for (partners, counts) in &blocks {
+            self.partners.extend_from_slice(partners);
+            for &count in counts {
+                self.start[i + 1] = self.start[i] + count;
+                i += 1;
+            }
         }
         self.built_at_m.copy_from_slice(positions);
         self.note_near_walls(radii);
