@@ -100,3 +100,77 @@ impl CpuEngine {
         self.neighbours.invalidate();
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+    use crate::engine::Engine;
+    use crate::physics::Vec3;
+    use crate::scenario::distribution::SeededRng;
+    use crate::scenario::{LoadOptions, Scenario};
+    use crate::spheres::Sphere;
+
+    /// Re-sorting moves state between slots and nothing else: every sphere
+    /// keeps its state, contacts and springs, and forces recomputed in the
+    /// new order agree to round-off (their sums run in another order).
+    #[test]
+    fn re_sorting_changes_no_sphere_contact_or_spring() {
+        let path =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("reference/packing-small/scenario.toml");
+        let mut scenario = Scenario::load(&path, LoadOptions::default()).unwrap();
+        // A jittered lattice of touching spheres, moving, with ids shuffled
+        // so that id order is far from cell order.
+        let mut rng = SeededRng::new(11);
+        let mut ids: Vec<usize> = (0..scenario.spheres.len()).collect();
+        for k in (1..ids.len()).rev() {
+            ids.swap(k, (rng.uniform() * (k + 1) as f64) as usize % (k + 1));
+        }
+        for (k, &id) in ids.iter().enumerate() {
+            let cell = Vec3::new((k % 10) as f64, (k / 10 % 10) as f64, (k / 100) as f64);
+            let mut jitter = || 2e-4 * (rng.uniform() - 0.5);
+            let sphere = &mut scenario.spheres[id];
+            sphere.position_m = Vec3::new(-0.0175, -0.0175, 0.003)
+                + 3.9e-3 * cell
+                + Vec3::new(jitter(), jitter(), jitter());
+            sphere.velocity_m_s = Vec3::new(jitter(), jitter(), jitter()) * 1e3;
+            sphere.angular_velocity_rad_s = Vec3::new(jitter(), jitter(), jitter()) * 1e5;
+        }
+        let mut engine = CpuEngine::new(&scenario).unwrap();
+        engine.step().unwrap();
+        engine.setup_loads().unwrap();
+        let (spheres, pairs) = (engine.spheres().unwrap(), engine.contact_pairs());
+        let (history, forces) = (engine.history_by_id(), engine.forces_n());
+        assert!(pairs.len() > 500, "{} contacts", pairs.len());
+        assert!(history.iter().flatten().any(|(_, s)| s.norm() > 0.0));
+
+        engine.sort_by_cell();
+        assert_ne!(
+            engine.spheres.id,
+            (0..1000).collect::<Vec<u32>>(),
+            "nothing moved"
+        );
+        engine.setup_loads().unwrap();
+        let same = |a: &Sphere, b: &Sphere| {
+            a.position_m == b.position_m
+                && a.velocity_m_s == b.velocity_m_s
+                && a.angular_velocity_rad_s == b.angular_velocity_rad_s
+                && a.radius_m == b.radius_m
+        };
+        let after = engine.spheres().unwrap();
+        assert!(spheres
+            .iter()
+            .zip(&after)
+            .all(|(a, b)| a.0 == b.0 && same(&a.1, &b.1)));
+        assert_eq!(engine.contact_pairs(), pairs);
+        assert_eq!(engine.history_by_id(), history);
+        let largest = forces.iter().map(|f| f.norm()).fold(0.0, f64::max);
+        for (id, (a, b)) in forces.iter().zip(engine.forces_n()).enumerate() {
+            assert!(
+                (a - b).norm() <= 1e-12 * largest,
+                "sphere {id}: {a} against {b}"
+            );
+        }
+    }
+}
