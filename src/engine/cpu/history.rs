@@ -43,8 +43,15 @@ impl ContactHistory {
     }
 
     /// The spring displacement sphere `i` kept for `partner`, zero if none.
-    pub fn shear(&self, i: usize, partner: u32) -> Vec3 {
+    /// `hint`: the slot to look at first. A sphere meets its partners in
+    /// the same order step after step (the list's order), so a contact is
+    /// usually where it was, and the search of the row (quadratic in the
+    /// contacts of a sphere) is skipped.
+    pub fn shear(&self, i: usize, partner: u32, hint: usize) -> Vec3 {
         let (partners, shear) = self.row(i);
+        if partners.get(hint) == Some(&partner) {
+            return shear[hint];
+        }
         partners
             .iter()
             .position(|&p| p == partner)

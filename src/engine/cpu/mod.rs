@@ -730,7 +730,7 @@ fn sphere_load(ctx: &ForceContext, i: usize, load: &mut Load, rows: HistoryRows)
         let Some(c) = contact::sphere_sphere(&me, &s.body(j)) else {
             continue;
         };
-        let old = ctx.history.shear(i, j as u32);
+        let old = ctx.history.shear(i, j as u32, n_contacts);
         let r = ctx
             .law
             .respond(ctx.sphere_pair, &c, old, ctx.dt_s, ctx.update_history);
