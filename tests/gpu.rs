@@ -534,3 +534,33 @@ fn the_gpu_verlet_list_misses_no_contact_while_a_bed_forms() {
         "recorded pairs that do not overlap: {extra:?}"
     );
 }
+
+/// A GPU sample describes the state at its own time, not one sample
+/// earlier: each row of the head-on impact's series (sampled every step)
+/// matches the CPU's row of the same time to f32 round-off (measured: 1.2e-4
+/// of the initial energy at worst). Before the fix the reduce ran ahead of
+/// the steps it was to follow, and every row held the previous sample's
+/// energies (2.7e-3 apart at the impact).
+#[test]
+fn samples_hold_the_state_of_their_own_time() {
+    let s = common::load(&common::reference_scenario("collision-pair"));
+    let Some(gpu) = common::run_gpu(&s) else {
+        return;
+    };
+    let cpu = common::run_cpu(&s);
+    assert_eq!(gpu.samples.len(), cpu.samples.len());
+    let scale = cpu.samples[0].ke_trans_j;
+    let worst = gpu
+        .samples
+        .iter()
+        .zip(&cpu.samples)
+        .map(|(g, c)| {
+            assert_eq!(g.t_s, c.t_s);
+            (g.ke_trans_j - c.ke_trans_j).abs() / scale
+        })
+        .fold(0.0, f64::max);
+    assert!(
+        worst < 1e-3,
+        "kinetic energies differ by {worst:e} of the initial energy"
+    );
+}

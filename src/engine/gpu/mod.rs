@@ -498,6 +498,9 @@ impl Engine for GpuEngine {
     }
 
     fn sample(&mut self) -> Result<Sample> {
+        // The steps not yet recorded first: the reduce must follow them
+        // (recorded before them, it summed the previous sample's state).
+        self.submit();
         self.record(|e, pass| e.reduce.dispatch(pass));
         self.submit();
         let partials_bytes = 48 * self.reduce.n_blocks as u64;
