@@ -95,7 +95,7 @@ impl NeighbourList {
     }
 
     /// Forgets the list, so the next `update` rebuilds it (after spheres
-    /// were placed by hand).
+    /// were placed by hand, or moved to other slots).
     pub fn invalidate(&mut self) {
         self.built = false;
     }
