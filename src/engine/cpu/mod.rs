@@ -4,9 +4,9 @@
 //! memory and the result does not depend on the thread count. The GPU engine
 //! mirrors this structure kernel by kernel.
 //!
-//! A DEM step is two passes over the spheres: `kick_and_drift` (first half
-//! kick, drift, escape and skin tests) and `compute_loads` (forces from the
-//! Verlet list, then the second half kick); the list is rebuilt, and the
+//! A DEM step is three passes over the spheres: `kick_and_drift` (first
+//! half kick, drift, escape and skin tests), `compute_loads` (forces from
+//! the Verlet list) and `kick`; the list is rebuilt, and the
 //! spheres re-sorted into cell order (`order`), only when a sphere has moved
 //! half the skin. Where speed needed more than the plain form (profiled on
 //! the pour at 8 000 and 64 000 spheres), the comment at that place says
@@ -134,9 +134,6 @@ pub struct CpuEngine {
     neighbours: NeighbourList,
     history: ContactHistory,
     next_history: ContactHistory,
-    /// Spare velocity tables the force pass writes the kicked velocities to.
-    kicked_velocity_m_s: Vec<Vec3>,
-    kicked_angular_velocity_rad_s: Vec<Vec3>,
     /// `walls.len()` slots per sphere (at least one, to keep chunking
     /// simple), each read and written only by its sphere, so kept in place;
     /// slot w holds a spring only while bit w of `wall_touching` is set.
@@ -222,8 +219,6 @@ impl CpuEngine {
             ),
             history: ContactHistory::new(n, capacity),
             next_history: ContactHistory::new(n, capacity),
-            kicked_velocity_m_s: vec![Vec3::zeros(); n],
-            kicked_angular_velocity_rad_s: vec![Vec3::zeros(); n],
             wall_shear_m: vec![Vec3::zeros(); n * wall_slots],
             wall_touching: vec![0; n],
             step_index: 0,
@@ -287,7 +282,7 @@ impl CpuEngine {
     /// Bytes the engine holds per sphere, for memory estimates.
     pub fn bytes_per_sphere(scenario: &Scenario) -> usize {
         // State (with id and slot), and one table at a time re-sorted.
-        let state = std::mem::size_of::<Vec3>() * 6 + std::mem::size_of::<f64>() * 4 + 1 + 8;
+        let state = std::mem::size_of::<Vec3>() * 4 + std::mem::size_of::<f64>() * 4 + 1 + 8;
         let load = std::mem::size_of::<Load>();
         let history = 2 * ContactHistory::bytes_per_sphere(scenario.run.max_contacts_per_particle);
         let walls = scenario.walls.len().max(1) * std::mem::size_of::<Vec3>() + 8;
@@ -331,31 +326,19 @@ impl CpuEngine {
     }
 
     /// Forces on every sphere; writes the next contact history and swaps it
-    /// in. In a step (`in_step`: not the setup evaluation) the history
-    /// advances, and each sphere's second half kick is applied in the same
-    /// pass, written to the spare velocity tables (partners still read the
-    /// half-step velocities) that are then swapped in.
-    fn compute_loads(&mut self, law: ContactLaw, in_step: bool) -> Result<()> {
+    /// in.
+    fn compute_loads(&mut self, law: ContactLaw, update_history: bool) -> Result<()> {
         let capacity = self.history.capacity;
         let wall_slots = self.walls.len().max(1);
-        let dt = self.dt_s;
         let mut loads = std::mem::take(&mut self.loads);
-        let mut kicked_v = std::mem::take(&mut self.kicked_velocity_m_s);
-        let mut kicked_w = std::mem::take(&mut self.kicked_angular_velocity_rad_s);
         let mut next = std::mem::replace(&mut self.next_history, ContactHistory::new(0, 0));
         let mut wall_shear = std::mem::take(&mut self.wall_shear_m);
         let mut wall_touching = std::mem::take(&mut self.wall_touching);
         let overflow = {
-            let ctx = self.context(law, in_step);
-            let s = ctx.spheres;
+            let ctx = self.context(law, update_history);
             // Blocks of spheres per rayon item: per-item costs of the zipped
             // producers were a fifth of the pass with one sphere per item.
             let b = BLOCK;
-            let outputs = (
-                loads.par_chunks_mut(b),
-                kicked_v.par_chunks_mut(b),
-                kicked_w.par_chunks_mut(b),
-            );
             let history = (
                 next.count.par_chunks_mut(b),
                 next.partners.par_chunks_mut(b * capacity),
@@ -363,10 +346,10 @@ impl CpuEngine {
                 wall_shear.par_chunks_mut(b * wall_slots),
                 wall_touching.par_chunks_mut(b),
             );
-            (outputs.into_par_iter(), history.into_par_iter())
+            (loads.par_chunks_mut(b), history.into_par_iter())
                 .into_par_iter()
                 .enumerate()
-                .map(|(block, ((loads, vs, ws), history))| {
+                .map(|(block, (loads, history))| {
                     let (counts, partners, shear, wall_shear, touching) = history;
                     let mut worst = None;
                     for (k, load) in loads.iter_mut().enumerate() {
@@ -379,12 +362,6 @@ impl CpuEngine {
                             wall_touching: &mut touching[k],
                         };
                         let needed = sphere_load(&ctx, i, load, rows);
-                        let (v, w) = (&mut vs[k], &mut ws[k]);
-                        (*v, *w) = (s.velocity_m_s[i], s.angular_velocity_rad_s[i]);
-                        if in_step {
-                            let (inv_m, inv_i) = (s.inv_mass[i], s.inv_inertia[i]);
-                            half_kick(v, w, &load.force_n, &load.torque_n_m, inv_m, inv_i, dt);
-                        }
                         worst = most_contacts(worst, (needed > capacity).then_some((i, needed)));
                     }
                     worst
@@ -392,8 +369,6 @@ impl CpuEngine {
                 .reduce(|| None, most_contacts)
         };
         self.loads = loads;
-        self.kicked_velocity_m_s = kicked_v;
-        self.kicked_angular_velocity_rad_s = kicked_w;
         self.next_history = next;
         self.wall_shear_m = wall_shear;
         self.wall_touching = wall_touching;
@@ -408,12 +383,6 @@ impl CpuEngine {
             });
         }
         std::mem::swap(&mut self.history, &mut self.next_history);
-        let s = &mut self.spheres;
-        std::mem::swap(&mut s.velocity_m_s, &mut self.kicked_velocity_m_s);
-        std::mem::swap(
-            &mut s.angular_velocity_rad_s,
-            &mut self.kicked_angular_velocity_rad_s,
-        );
         Ok(())
     }
 
@@ -478,6 +447,35 @@ impl CpuEngine {
             .reduce(|| (false, false), |a, b| (a.0 || b.0, a.1 || b.1))
     }
 
+    /// Second half kick with the new forces.
+    fn kick(&mut self) {
+        let dt = self.dt_s;
+        let s = &mut self.spheres;
+        let b = BLOCK;
+        let motion = (
+            s.velocity_m_s.par_chunks_mut(b),
+            s.angular_velocity_rad_s.par_chunks_mut(b),
+        );
+        (motion.into_par_iter(), self.loads.par_chunks(b))
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(block, ((vs, ws), loads))| {
+                for (k, load) in loads.iter().enumerate() {
+                    let i = block * b + k;
+                    let (inv_m, inv_i) = (s.inv_mass[i], s.inv_inertia[i]);
+                    half_kick(
+                        &mut vs[k],
+                        &mut ws[k],
+                        &load.force_n,
+                        &load.torque_n_m,
+                        inv_m,
+                        inv_i,
+                        dt,
+                    );
+                }
+            });
+    }
+
     fn dem_step(&mut self, law: ContactLaw) -> Result<()> {
         let (escaped, outgrown) = self.kick_and_drift();
         if escaped {
@@ -488,7 +486,9 @@ impl CpuEngine {
             let s = &self.spheres;
             self.neighbours.build(&s.position_m, &s.radius_m, &s.active);
         }
-        self.compute_loads(law, true)
+        self.compute_loads(law, true)?;
+        self.kick();
+        Ok(())
     }
 
     fn relaxation_step(&mut self, iterations: u32, factor: f64) {
