@@ -20,15 +20,19 @@ pub(super) fn gather<T: Copy + Send + Sync>(values: &mut Vec<T>, order: &[u32]) 
 
 /// As `gather`, for tables of `width` entries per sphere.
 fn gather_rows<T: Copy + Send + Sync>(values: &mut Vec<T>, width: usize, order: &[u32]) {
-    let mut sorted = values.clone();
-    sorted
-        .par_chunks_mut(width)
-        .zip(order)
-        .for_each(|(row, &old)| {
-            let old = old as usize * width;
-            row.copy_from_slice(&values[old..old + width]);
-        });
-    *values = sorted;
+    *values = order
+        .par_iter()
+        .flat_map_iter(|&old| values[old as usize * width..][..width].iter().copied())
+        .collect();
+}
+
+/// The inverse of a permutation: `inverse(p)[p[k]] == k`.
+fn inverse(permutation: &[u32]) -> Vec<u32> {
+    let mut inverse = vec![0u32; permutation.len()];
+    for (k, &p) in permutation.iter().enumerate() {
+        inverse[p as usize] = k as u32;
+    }
+    inverse
 }
 
 impl CpuEngine {
@@ -66,18 +70,13 @@ impl CpuEngine {
         gather(&mut s.active, order);
         gather(&mut s.previous_position_m, order);
         gather(&mut s.id, order);
-        for (slot, &id) in s.id.iter().enumerate() {
-            self.slot_of_id[id as usize] = slot as u32;
-        }
+        self.slot_of_id = inverse(&s.id);
         gather(&mut self.loads, order);
         gather(&mut self.wall_touching, order);
         gather_rows(&mut self.wall_shear_m, self.walls.len().max(1), order);
         // History partners are slots too: renamed to their new slots. The
         // used slots of each row are copied into the spare table, swapped in.
-        let mut new_slot = vec![0u32; order.len()];
-        for (slot, &old) in order.iter().enumerate() {
-            new_slot[old as usize] = slot as u32;
-        }
+        let new_slot = inverse(order);
         let (history, next) = (&self.history, &mut self.next_history);
         let cap = history.capacity;
         (

@@ -46,40 +46,25 @@ impl CpuEngine {
         // Unused slots are saved cleared (NO_PARTNER, zero springs), so the
         // blobs say what the tables mean, not what stale memory they hold.
         let h = &self.history;
-        let cap = h.capacity;
-        let slot_used = |k: usize| (k % cap) < h.count[k / cap] as usize;
-        let partners: Vec<u32> = (0..h.partners.len())
-            .map(|k| {
-                if slot_used(k) {
-                    h.partners[k]
-                } else {
-                    NO_PARTNER
-                }
-            })
-            .collect();
-        state.put_u32s("history_partners", &partners);
-        let shear: Vec<Vec3> = (0..h.shear_m.len())
-            .map(|k| {
-                if slot_used(k) {
-                    h.shear_m[k]
-                } else {
-                    Vec3::zeros()
-                }
-            })
-            .collect();
-        state.put_vec3s("history_shear_m", &shear);
-        let walls = self.walls.len().max(1);
-        let wall_shear: Vec<Vec3> = (0..self.wall_shear_m.len())
-            .map(|k| {
-                let touching = self.wall_touching[k / walls] & (1 << (k % walls)) != 0;
-                if touching {
-                    self.wall_shear_m[k]
-                } else {
-                    Vec3::zeros()
-                }
-            })
-            .collect();
-        state.put_vec3s("wall_shear_m", &wall_shear);
+        let used = |row: usize, k: usize| k < h.count[row] as usize;
+        state.put_u32s(
+            "history_partners",
+            &live_only(&h.partners, h.capacity, NO_PARTNER, used),
+        );
+        state.put_vec3s(
+            "history_shear_m",
+            &live_only(&h.shear_m, h.capacity, Vec3::zeros(), used),
+        );
+        let touching = |row: usize, w: usize| self.wall_touching[row] & (1 << w) != 0;
+        state.put_vec3s(
+            "wall_shear_m",
+            &live_only(
+                &self.wall_shear_m,
+                self.walls.len().max(1),
+                Vec3::zeros(),
+                touching,
+            ),
+        );
         self.neighbours.save(&mut state);
         state
     }
@@ -187,4 +172,25 @@ impl CpuEngine {
         self.wall_enabled = wall_enabled;
         Ok(())
     }
+}
+
+/// `values` in rows of `width`, with each slot that `live(row, slot)` rejects
+/// replaced by `empty`.
+fn live_only<T: Copy>(
+    values: &[T],
+    width: usize,
+    empty: T,
+    live: impl Fn(usize, usize) -> bool,
+) -> Vec<T> {
+    values
+        .chunks(width)
+        .enumerate()
+        .flat_map(|(row, slots)| {
+            let live = &live;
+            slots
+                .iter()
+                .enumerate()
+                .map(move |(k, &v)| if live(row, k) { v } else { empty })
+        })
+        .collect()
 }
