@@ -3,10 +3,11 @@
 // the last build; the list (and the linked-list grid it is built from) is
 // rebuilt only when some sphere has moved more than half the skin since.
 // The decision stays on the device — no read-back per step: the drift
-// (integrate.wgsl first_half) raises flag[0]; plan_rebuild turns it into the indirect dispatch
-// arguments of the grid kernels and build_list (their full sizes, or no
-// workgroups at all: on lavapipe three dispatches over every sphere that
-// returned at once were a fifth of a pour's step) and lowers it.
+// (integrate.wgsl first_half) raises flag[0]; plan_rebuild turns it into
+// the indirect dispatch arguments of the grid kernels and build_list (their
+// full sizes, or no workgroups at all: on lavapipe three dispatches over
+// every sphere that returned at once were a fifth of a pour's step) and
+// lowers it.
 //
 // flag: [0] rebuild now, [1] most partners a sphere needed beyond its list
 // slots, [2] that sphere, [3] builds so far.

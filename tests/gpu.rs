@@ -563,4 +563,18 @@ fn samples_hold_the_state_of_their_own_time() {
         worst < 1e-3,
         "kinetic energies differ by {worst:e} of the initial energy"
     );
+    // Closer to the CPU row of its own time than to the one a sample
+    // before, summed over the series: what a one-sample lag reverses.
+    let distance = |cpu_rows: &[talus::engine::Sample]| -> f64 {
+        gpu.samples[1..]
+            .iter()
+            .zip(cpu_rows)
+            .map(|(g, c)| (g.ke_trans_j - c.ke_trans_j).abs())
+            .sum()
+    };
+    let (aligned, lagged) = (distance(&cpu.samples[1..]), distance(&cpu.samples));
+    assert!(
+        aligned < 0.5 * lagged,
+        "rows are {aligned:e} from their own time, {lagged:e} from the sample before"
+    );
 }
