@@ -138,18 +138,21 @@ mod tests {
         }
         let mut engine = CpuEngine::new(&scenario).unwrap();
         engine.step().unwrap();
+        // The engine starts in cell order: scatter its slots first.
+        let mut scattered: Vec<u32> = (0..1000).collect();
+        for k in (1..scattered.len()).rev() {
+            scattered.swap(k, (rng.uniform() * (k + 1) as f64) as usize % (k + 1));
+        }
+        engine.reorder(&scattered);
         engine.setup_loads().unwrap();
         let (spheres, pairs) = (engine.spheres().unwrap(), engine.contact_pairs());
         let (history, forces) = (engine.history_by_id(), engine.forces_n());
         assert!(pairs.len() > 500, "{} contacts", pairs.len());
         assert!(history.iter().flatten().any(|(_, s)| s.norm() > 0.0));
 
+        let scattered_ids = engine.spheres.id.clone();
         engine.sort_by_cell();
-        assert_ne!(
-            engine.spheres.id,
-            (0..1000).collect::<Vec<u32>>(),
-            "nothing moved"
-        );
+        assert_ne!(engine.spheres.id, scattered_ids, "nothing moved");
         engine.setup_loads().unwrap();
         let same = |a: &Sphere, b: &Sphere| {
             a.position_m == b.position_m
