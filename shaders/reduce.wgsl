@@ -2,7 +2,8 @@
 // CpuEngine::sample: the host adds the partials in f64.
 // Each workgroup of 256 spheres writes three vec4s:
 //   energies: translational, rotational kinetic, gravitational, elastic (J)
-//   mass_max: mass below the counting plane or discharged (kg), max δ/R*, 0, 0
+//   mass_max: mass below the counting plane or discharged (kg), max δ/R*,
+//             max speed (m/s), 0
 //   tallies:  sphere-sphere contact ends, wall contacts, active, lost
 
 struct Partial {
@@ -52,7 +53,7 @@ fn reduce(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index
             if (params.switches.z != 0u && lifted.z + params.domain_min_cell.z < params.extra.x) {
                 below = mass;
             }
-            m = vec4<f32>(below, torque_o[i].w, 0.0, 0.0);
+            m = vec4<f32>(below, torque_o[i].w, length(v), 0.0);
             t = vec4<u32>(counts[i].x, counts[i].y, 1u, 0u);
         } else if (s == DISCHARGED) {
             m = vec4<f32>(mass, 0.0, 0.0, 0.0);
@@ -69,7 +70,7 @@ fn reduce(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index
             energies[lid] += energies[lid + half];
             let a = mass_max[lid];
             let b = mass_max[lid + half];
-            mass_max[lid] = vec4<f32>(a.x + b.x, max(a.y, b.y), 0.0, 0.0);
+            mass_max[lid] = vec4<f32>(a.x + b.x, max(a.y, b.y), max(a.z, b.z), 0.0);
             tallies[lid] += tallies[lid + half];
         }
         workgroupBarrier();

@@ -147,3 +147,24 @@ fn a_speed_above_the_bound_stops_the_run() {
     );
     assert!(s.run_toml.contains("status = \"stopped\""));
 }
+
+/// The GPU finds its fastest sphere in the sample's reduce (not by reading
+/// every sphere back): that value alone must be enough to stop the run.
+#[test]
+fn a_speed_above_the_bound_stops_the_gpu_run_too() {
+    if common::gpu().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = common::variant(
+        "packing-small",
+        dir.path(),
+        &[("dt_s = 2.0e-5", "dt_s = 2.0e-5\nmax_speed_m_s = 0.5")],
+    );
+    let s = stopped_run_on("gpu", &scenario, &dir.path().join("out"), &[]);
+    assert!(
+        s.message.contains("above the bound 5.0000e-1 m/s"),
+        "{}",
+        s.message
+    );
+}

@@ -85,6 +85,10 @@ pub trait Engine {
     fn sample(&mut self) -> Result<Sample>;
     /// The spheres still in the simulation, with their ids.
     fn spheres(&mut self) -> Result<Vec<(usize, Sphere)>>;
+    /// The largest speed of a sphere still in the simulation (m/s), at the
+    /// current time: for the safety check, which reads every sphere back
+    /// only when this or the sample shows something wrong.
+    fn fastest_speed_m_s(&mut self) -> Result<f64>;
     /// The complete state, for a checkpoint.
     fn save_state(&mut self) -> Result<checkpoint::EngineState>;
     /// Puts back a state `save_state` gave, on an engine made from the same

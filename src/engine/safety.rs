@@ -3,19 +3,23 @@
 //! radius has left DEM's range of validity; it is stopped at the sample that
 //! shows it, naming the sphere, the time and the likely cause.
 //!
-//! Every engine is checked the same way, from its sample first: a sample
-//! whose sums are finite, whose translational kinetic energy is below what
-//! one lightest sphere at the speed bound would carry, and whose largest
-//! δ/R* is at most 0.5 (R* ≤ the smaller radius, so δ/R* bounds δ/r from
-//! above) cannot hide a violation. Only a sample that fails this test costs a
-//! read-back of the spheres to find the culprit.
+//! Every engine is checked the same way, from its sample and its fastest
+//! sphere first: a sample whose sums are finite and whose largest δ/R* is at
+//! most 0.5 (R* ≤ the smaller radius, so δ/R* bounds δ/r from above), with no
+//! sphere above the speed bound, cannot hide a violation. Only a sample that
+//! fails this test costs a read-back of the spheres (and a contact search on
+//! the host) to find the culprit. The GPU finds its fastest sphere in the
+//! sample's own reduce: an earlier test on the kinetic energy instead (below
+//! what one lightest sphere at the bound would carry) failed on every sample
+//! of any pour of more than a few hundred spheres, so each sample read every
+//! sphere back.
 
 use super::{Engine, Sample};
 use crate::error::Result;
 use crate::metrics::contacts::Contacts;
 use crate::physics::timestep::MAX_RAYLEIGH_FRACTION;
 use crate::physics::walls::WallGeometry;
-use crate::scenario::{sphere_mass_kg, Scenario};
+use crate::scenario::Scenario;
 
 /// Default of `run.max_overlap_per_radius`: overlaps beyond this fraction
 /// of the smaller radius stop a run.
@@ -46,25 +50,19 @@ impl std::fmt::Display for Violation {
 pub struct Limits {
     pub max_speed_m_s: f64,
     pub max_overlap_per_radius: f64,
-    lightest_kg: f64,
 }
 
 impl Limits {
     pub fn of(scenario: &Scenario) -> Limits {
-        let r_min = scenario
-            .spheres
-            .iter()
-            .map(|s| s.radius_m)
-            .fold(f64::INFINITY, f64::min);
         Limits {
             max_speed_m_s: scenario.run.max_speed_m_s,
             max_overlap_per_radius: scenario.run.max_overlap_per_radius,
-            lightest_kg: sphere_mass_kg(r_min, scenario.particle_material.density_kg_m3),
         }
     }
 
-    /// Whether a sample could hide a violation (see the module comment).
-    fn suspicious(&self, s: &Sample) -> bool {
+    /// Whether a sample, and the speed of the fastest sphere at its time,
+    /// could hide a violation (see the module comment).
+    fn suspicious(&self, s: &Sample, fastest_m_s: f64) -> bool {
         let sums = [
             s.ke_trans_j,
             s.ke_rot_j,
@@ -72,8 +70,12 @@ impl Limits {
             s.e_elastic_j,
             s.overlap_max_rel,
         ];
+        // The GPU's speed is an f32 norm, the read-back check's an f64 one
+        // of the same f32 components: a margin far above f32 round-off keeps
+        // a sphere at the bound from slipping between the two.
         sums.iter().any(|v| !v.is_finite())
-            || s.ke_trans_j > 0.5 * self.lightest_kg * self.max_speed_m_s.powi(2)
+            || !fastest_m_s.is_finite()
+            || fastest_m_s > self.max_speed_m_s * (1.0 - 1e-5)
             || s.overlap_max_rel > self.max_overlap_per_radius
     }
 }
@@ -88,7 +90,7 @@ pub fn inspect(
     sample: &Sample,
     walls_enabled: &[bool],
 ) -> Result<Option<Violation>> {
-    if !limits.suspicious(sample) {
+    if !limits.suspicious(sample, engine.fastest_speed_m_s()?) {
         return Ok(None);
     }
     let t_s = sample.t_s;
@@ -200,5 +202,39 @@ fn time_step_cause(scenario: &Scenario) -> String {
              spheres that start concentric or deeply overlapping, or inside a wall, or an extreme initial \
              velocity: check the sphere file"
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A pour of many spheres at ordinary speeds carries far more kinetic
+    /// energy than one sphere at the bound: only the fastest sphere's speed
+    /// may make it suspicious, and anything non-finite always does.
+    #[test]
+    fn only_a_fast_sphere_a_deep_overlap_or_a_non_finite_sum_is_suspicious() {
+        let limits = Limits {
+            max_speed_m_s: 40.0,
+            max_overlap_per_radius: 0.5,
+        };
+        let pour = Sample {
+            ke_trans_j: 1e6,
+            overlap_max_rel: 0.01,
+            ..Sample::default()
+        };
+        assert!(!limits.suspicious(&pour, 2.0));
+        assert!(limits.suspicious(&pour, 40.5));
+        assert!(limits.suspicious(&pour, f64::NAN));
+        let deep = Sample {
+            overlap_max_rel: 0.6,
+            ..pour
+        };
+        assert!(limits.suspicious(&deep, 2.0));
+        let broken = Sample {
+            e_elastic_j: f64::INFINITY,
+            ..pour
+        };
+        assert!(limits.suspicious(&broken, 2.0));
     }
 }

@@ -854,6 +854,14 @@ impl Engine for CpuEngine {
         Ok(sample)
     }
 
+    fn fastest_speed_m_s(&mut self) -> Result<f64> {
+        let s = &self.spheres;
+        Ok((0..s.active.len())
+            .filter(|&i| s.active[i])
+            .map(|i| s.velocity_m_s[i].norm())
+            .fold(0.0, f64::max))
+    }
+
     fn spheres(&mut self) -> Result<Vec<(usize, Sphere)>> {
         let s = &self.spheres;
         Ok((0..s.active.len())

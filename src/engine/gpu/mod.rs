@@ -67,6 +67,8 @@ pub struct GpuEngine {
     unrecorded_steps: u32,
     /// Steps recorded (the time of the state the next readback sees).
     step_index: u64,
+    /// The largest speed the last sample's reduce found, and its step.
+    fastest_m_s: Option<(u64, f64)>,
     dt_s: f64,
 }
 
@@ -141,6 +143,7 @@ impl GpuEngine {
             pending: Vec::new(),
             unrecorded_steps: 0,
             step_index: 0,
+            fastest_m_s: None,
             dt_s: scenario.run.dt_s,
         };
         engine.record(|e, pass| {
@@ -481,6 +484,7 @@ impl Engine for GpuEngine {
         self.walls.truncate(self.walls.len().min(self.n_walls()));
         self.history_read = history_read as usize % 2;
         self.step_index = step_index;
+        self.fastest_m_s = None;
         self.ctx.wait()?;
         Ok(())
     }
@@ -543,7 +547,9 @@ impl Engine for GpuEngine {
             ..Sample::default()
         };
         let mut pair_ends = 0u64;
+        let mut fastest_m_s = 0.0f64;
         for p in &partials {
+            fastest_m_s = fastest_m_s.max(p.mass_max[2] as f64);
             s.ke_trans_j += p.energies[0] as f64;
             s.ke_rot_j += p.energies[1] as f64;
             s.pe_grav_j += p.energies[2] as f64;
@@ -556,7 +562,19 @@ impl Engine for GpuEngine {
             s.n_lost += p.tallies[3] as u64;
         }
         s.n_contacts = pair_ends / 2;
+        self.fastest_m_s = Some((self.step_index, fastest_m_s));
         Ok(s)
+    }
+
+    fn fastest_speed_m_s(&mut self) -> Result<f64> {
+        self.submit();
+        match self.fastest_m_s {
+            Some((step, v)) if step == self.step_index => Ok(v),
+            _ => {
+                self.sample()?;
+                Ok(self.fastest_m_s.map_or(0.0, |(_, v)| v))
+            }
+        }
     }
 
     fn spheres(&mut self) -> Result<Vec<(usize, Sphere)>> {

@@ -15,7 +15,8 @@ const BLOCK: u32 = 256;
 pub struct GpuPartial {
     /// Translational, rotational kinetic, gravitational, elastic energy (J).
     pub energies: [f32; 4],
-    /// Discharged mass (kg), largest overlap ratio, unused, unused.
+    /// Discharged mass (kg), largest overlap ratio, largest speed (m/s),
+    /// unused.
     pub mass_max: [f32; 4],
     /// Sphere–sphere contact ends, wall contacts, active, lost.
     pub tallies: [u32; 4],
