@@ -719,10 +719,10 @@ struct HistoryRows<'a> {
 /// sphere–sphere contacts it has (which may exceed the slots it could fill).
 fn sphere_load(ctx: &ForceContext, i: usize, load: &mut Load, rows: HistoryRows) -> usize {
     let s = ctx.spheres;
-    *load = Load::default();
     *rows.count = 0;
     let previously_touching = std::mem::take(rows.wall_touching);
     if !s.active[i] {
+        *load = Load::default();
         return 0;
     }
     // The full state of sphere i is gathered at its first contact: most
@@ -754,9 +754,13 @@ fn sphere_load(ctx: &ForceContext, i: usize, load: &mut Load, rows: HistoryRows)
     }
     *rows.count = n_contacts.min(rows.partners.len()) as u32;
     tally.n_contacts = n_contacts as u32;
-    let near = ctx.neighbours.near_walls(i);
-    for (w, wall) in ctx.walls.iter().enumerate() {
-        if near & (1 << w) == 0 || !ctx.wall_enabled[w] {
+    // Only the walls noted near i at the list build, in wall order.
+    let mut near = ctx.neighbours.near_walls(i);
+    while near != 0 {
+        let w = near.trailing_zeros() as usize;
+        near &= near - 1;
+        let wall = &ctx.walls[w];
+        if !ctx.wall_enabled[w] {
             continue;
         }
         let Some(p) = wall.proximity(&x, r) else {
