@@ -9,6 +9,7 @@ use super::material::PairMaterial;
 /// √(5/6), the factor of LIGGGHTS' damping.
 const SQRT_FIVE_SIXTHS: f64 = 0.912_870_929_175_276_9;
 
+#[inline]
 pub fn coefficients(pair: &PairMaterial, c: &ContactKinematics) -> Coefficients {
     let sqrt_rd = (c.effective_radius_m * c.overlap_m).sqrt();
     let sn = 2.0 * pair.effective_youngs_pa * sqrt_rd;

@@ -12,6 +12,7 @@ pub struct TangentialResponse {
     pub elastic_energy_j: f64,
 }
 
+#[inline]
 pub fn respond(
     k: &Coefficients,
     friction: f64,

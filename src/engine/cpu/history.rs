@@ -37,6 +37,7 @@ impl ContactHistory {
 
     /// Sphere `i`'s partners and their spring displacements, in the order
     /// they were met.
+    #[inline]
     pub fn row(&self, i: usize) -> (&[u32], &[Vec3]) {
         let used = i * self.capacity..i * self.capacity + self.count[i] as usize;
         (&self.partners[used.clone()], &self.shear_m[used])
@@ -47,6 +48,7 @@ impl ContactHistory {
     /// the same order step after step (the list's order), so a contact is
     /// usually where it was, and the search of the row (quadratic in the
     /// contacts of a sphere) is skipped.
+    #[inline]
     pub fn shear(&self, i: usize, partner: u32, hint: usize) -> Vec3 {
         let (partners, shear) = self.row(i);
         if partners.get(hint) == Some(&partner) {

@@ -73,6 +73,7 @@ impl Spheres {
             })
     }
 
+    #[inline]
     fn body(&self, i: usize) -> Body {
         Body {
             position_m: self.position_m[i],
