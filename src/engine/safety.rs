@@ -70,13 +70,14 @@ impl Limits {
             s.e_elastic_j,
             s.overlap_max_rel,
         ];
-        // The GPU's speed is an f32 norm, the read-back check's an f64 one
-        // of the same f32 components: a margin far above f32 round-off keeps
-        // a sphere at the bound from slipping between the two.
+        // The GPU's speed and overlap are f32 arithmetic, the read-back
+        // check's f64 of the same f32 state: a margin far above f32
+        // round-off keeps a value at a bound from slipping between the two.
+        let near = |bound: f64| bound * (1.0 - 1e-5);
         sums.iter().any(|v| !v.is_finite())
             || !fastest_m_s.is_finite()
-            || fastest_m_s > self.max_speed_m_s * (1.0 - 1e-5)
-            || s.overlap_max_rel > self.max_overlap_per_radius
+            || fastest_m_s > near(self.max_speed_m_s)
+            || s.overlap_max_rel > near(self.max_overlap_per_radius)
     }
 }
 
