@@ -27,6 +27,8 @@
 // The Verlet list (neighbours.wgsl), when params.sizes.w > 0.
 @group(0) @binding(16) var<storage, read> neighbour_list: array<u32>;
 @group(0) @binding(17) var<storage, read> neighbour_count: array<u32>;
+// Walls within reach since the list's build (neighbours.wgsl), with a list.
+@group(0) @binding(18) var<storage, read> near_walls: array<vec2<u32>>;
 
 override GRID_SORTED: bool = false;
 // The contact law (params.switches.x), fixed when the pipeline is made: a
@@ -190,7 +192,15 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     // the springs of the others are cleared.
     var wall_bits = vec2<u32>(0u);
     var n_wall_contacts = 0u;
+    var near = vec2<u32>(0xffffffffu);
+    if (params.sizes.w != 0u) {
+        near = near_walls[i];
+    }
     for (var w = 0u; w < n_walls; w++) {
+        if ((near[w / 32u] & (1u << (w % 32u))) == 0u) {
+            shear_new[i * stride + slots + w] = vec4<f32>(0.0);
+            continue;
+        }
         let wall = walls[w];
         if (wall.kind_enabled.y != 0u && wall_proximity(wall, x, r_i).w < r_i) {
             wall_bits[w / 32u] |= 1u << (w % 32u);

@@ -11,6 +11,11 @@
 //
 // flag: [0] rebuild now, [1] most partners a sphere needed beyond its list
 // slots, [2] that sphere, [3] builds so far.
+//
+// A build also notes, per sphere, the walls within its radius plus the skin
+// of its build position (as the CPU's NeighbourList): only those can touch it
+// before the next build, and compute_loads tests no other (on lavapipe the
+// five faces of a box were a seventh of a pour's step).
 
 @group(0) @binding(0) var<storage, read> params: Params;
 @group(0) @binding(1) var<storage, read> pos_r: array<vec4<f32>>;
@@ -26,6 +31,31 @@
 // [0..3] per-sphere and [3..6] per-cell dispatch arguments of this step,
 // [6..12] those of a rebuilding step (GpuNeighbours::rebuild_dispatch).
 @group(0) @binding(11) var<storage, read_write> rebuild_dispatch: array<u32, 12>;
+@group(0) @binding(12) var<storage, read> walls: array<Wall>;
+@group(0) @binding(13) var<storage, read_write> near_walls: array<vec2<u32>>;
+
+// Bit w: wall w (enabled or not: events switch walls) within reach of the
+// build position. Distance to a wall changes no faster than the sphere
+// moves, and it moves less than half the skin before the next build.
+fn near_wall_bits(i: u32) -> vec2<u32> {
+    var bits = vec2<u32>(0u);
+    let x = params.domain_min_cell.xyz + built_at[i].xyz;
+    let reach = pos_r[i].w + params.domain_max.w;
+    for (var w = 0u; w < params.sizes.z; w++) {
+        if (wall_proximity(walls[w], x, reach).w < reach) {
+            bits[w / 32u] |= 1u << (w % 32u);
+        }
+    }
+    return bits;
+}
+
+@compute @workgroup_size(64)
+fn note_near_walls(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = thread_index(gid, groups);
+    if (i < params.sizes.x) {
+        near_walls[i] = near_wall_bits(i);
+    }
+}
 
 fn consider(i: u32, j: u32, n: ptr<function, u32>) {
     if (j == i) {
@@ -73,6 +103,7 @@ fn build_list(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     }
     list_count[i] = min(n, params.sizes.w);
     built_at[i] = vec4<f32>(from_domain_min(params, home.xyz, pos_r[i].xyz), 0.0);
+    near_walls[i] = near_wall_bits(i);
 }
 
 @compute @workgroup_size(1)

@@ -533,6 +533,31 @@ fn the_gpu_verlet_list_misses_no_contact_while_a_bed_forms() {
         extra.is_empty(),
         "recorded pairs that do not overlap: {extra:?}"
     );
+    // Wall contacts too: the force pass tests only the walls each build
+    // noted near a sphere. Its count lies between the overlaps deeper than
+    // the tolerance and those within it.
+    let wall_contacts = gpu.sample().unwrap().n_wall_contacts as usize;
+    let tolerance = 1e-7 * mean_radius(&s);
+    let overlapping = |extra_reach: f64| {
+        let walls = s.walls.iter().filter(|w| w.enabled);
+        walls
+            .map(|w| {
+                spheres
+                    .iter()
+                    .filter(|(_, b)| {
+                        let reach = b.radius_m + extra_reach;
+                        w.geometry.proximity(&b.position_m, reach).is_some()
+                    })
+                    .count()
+            })
+            .sum::<usize>()
+    };
+    let (certain, possible) = (overlapping(-tolerance), overlapping(tolerance));
+    assert!(certain > 100, "a bed on the floor: {certain} wall contacts");
+    assert!(
+        (certain..=possible).contains(&wall_contacts),
+        "{wall_contacts} wall contacts recorded, {certain} to {possible} overlaps"
+    );
 }
 
 /// A GPU sample describes the state at its own time, not one sample

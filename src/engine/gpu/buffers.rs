@@ -91,11 +91,13 @@ pub struct GpuGrid {
 
 /// The Verlet list (shaders/neighbours.wgsl): `slots` partners per sphere
 /// (params.sizes.w; 0 = no list, then these are placeholders), their count,
-/// each sphere's position at the last build, and the rebuild flag.
+/// each sphere's position at the last build, the walls within its reach
+/// from there (two words of bits), and the rebuild flag.
 pub struct GpuNeighbours {
     pub list: wgpu::Buffer,
     pub count: wgpu::Buffer,
     pub built_at: wgpu::Buffer,
+    pub near_walls: wgpu::Buffer,
     pub flag: wgpu::Buffer,
     /// Indirect dispatch arguments of the rebuild kernels, written on the
     /// device each step (neighbours.wgsl `plan_rebuild`): [0..3] per
@@ -163,7 +165,7 @@ pub fn bytes_per_sphere(slots: usize, walls: usize) -> (u64, u64) {
         + 2 * 16 + 8 // loads
         + 2 * (shear + partners)
         + 2 * 4 // grid per sphere
-        + 4 * neighbour_slots(slots) as u64 + 4 + 16; // Verlet list
+        + 4 * neighbour_slots(slots) as u64 + 4 + 16 + 8; // Verlet list
     (shear, total)
 }
 
@@ -315,6 +317,7 @@ impl GpuData {
                     list: zeroed(ctx, "neighbour list", 4 * n64 * listed),
                     count: zeroed(ctx, "neighbour count", 4 * n64),
                     built_at: zeroed(ctx, "neighbours built at", 16 * n64),
+                    near_walls: zeroed(ctx, "neighbours near walls", 8 * n64),
                     // Up: the first step builds the list.
                     flag: storage(ctx, "neighbour flag", &[1u32, 0, 0, 0]),
                     rebuild_dispatch: {

@@ -22,7 +22,7 @@ impl WgContacts {
             include_str!("../../../shaders/contacts.wgsl"),
             &[
                 Read, Read, Read, Read, Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite,
-                ReadWrite, ReadWrite, ReadWrite, ReadWrite, Read, Read,
+                ReadWrite, ReadWrite, ReadWrite, ReadWrite, Read, Read, Read,
             ],
         )?;
         let sorted = (data.grid.kind == GridKind::Sorted) as u32 as f64;
@@ -44,6 +44,7 @@ impl WgContacts {
                     &l.overflow,
                     &data.neighbours.list,
                     &data.neighbours.count,
+                    &data.neighbours.near_walls,
                 ]),
             )
         };

@@ -3,8 +3,8 @@
 
 use std::sync::{Arc, Mutex};
 
-/// Storage buffers one kernel binds at most (contacts.wgsl binds 18).
-pub const STORAGE_BUFFERS_PER_STAGE: u32 = 18;
+/// Storage buffers one kernel binds at most (contacts.wgsl binds 19).
+pub const STORAGE_BUFFERS_PER_STAGE: u32 = 19;
 
 #[derive(Debug, thiserror::Error)]
 pub enum GpuError {

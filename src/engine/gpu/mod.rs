@@ -485,6 +485,14 @@ impl Engine for GpuEngine {
         self.history_read = history_read as usize % 2;
         self.step_index = step_index;
         self.fastest_m_s = None;
+        if self.neighbours.is_some() {
+            self.record(|e, pass| {
+                if let Some(list) = &e.neighbours {
+                    list.note_near_walls(pass, e.n);
+                }
+            });
+            self.submit();
+        }
         self.ctx.wait()?;
         Ok(())
     }

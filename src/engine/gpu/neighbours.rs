@@ -10,6 +10,7 @@ use super::kernel::{dispatch, dispatch_indirect, Binding, KernelFamily};
 pub struct WgNeighbours {
     build_list: wgpu::ComputePipeline,
     plan_rebuild: wgpu::ComputePipeline,
+    note_near_walls: wgpu::ComputePipeline,
     bind_group: wgpu::BindGroup,
     /// As `bind_group` with a stand-in for the dispatch arguments: a
     /// dispatch may not read its own arguments buffer as storage.
@@ -26,7 +27,7 @@ impl WgNeighbours {
             include_str!("../../../shaders/neighbours.wgsl"),
             &[
                 Read, Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite,
-                ReadWrite, ReadWrite,
+                ReadWrite, ReadWrite, Read, ReadWrite,
             ],
         )?;
         let l = &data.neighbours;
@@ -41,12 +42,15 @@ impl WgNeighbours {
                     &l.built_at,
                     &l.flag,
                     dispatch_args,
+                    &data.walls,
+                    &l.near_walls,
                 ]),
             )
         };
         Ok(WgNeighbours {
             build_list: family.pipeline(&ctx.device, "build_list", &[])?,
             plan_rebuild: family.pipeline(&ctx.device, "plan_rebuild", &[])?,
+            note_near_walls: family.pipeline(&ctx.device, "note_near_walls", &[])?,
             bind_group: bind(&l.rebuild_dispatch),
             build_bind_group: bind(&zeroed(ctx, "rebuild dispatch stand-in", 48)),
             rebuild_dispatch: l.rebuild_dispatch.clone(),
@@ -64,6 +68,12 @@ impl WgNeighbours {
     /// rebuild kernel.
     pub fn rebuild_dispatch(&self) -> &wgpu::Buffer {
         &self.rebuild_dispatch
+    }
+
+    /// The walls near each sphere from the build positions alone (after a
+    /// checkpoint restored the list: the bits are not saved).
+    pub fn note_near_walls(&self, pass: &mut wgpu::ComputePass, n: u32) {
+        dispatch(pass, &self.note_near_walls, &self.bind_group, n, 64);
     }
 
     /// Lists every sphere's neighbours from the grid, on a rebuilding step.
