@@ -142,6 +142,9 @@ pub struct BenchRow {
     pub bytes_per_sphere: Option<u64>,
     /// Throughput relative to serial LIGGGHTS at the same N and PSD.
     pub ratio_to_liggghts: Option<f64>,
+    /// The same relative to LIGGGHTS under `mpirun -np 2` (what two cores
+    /// of the other code give: the CPU engine's yardstick).
+    pub ratio_to_liggghts_np2: Option<f64>,
     /// Peak resident memory of the talus process during the run (Linux:
     /// VmHWM after resetting it); None for the reference codes.
     pub peak_rss_mb: Option<f64>,
@@ -297,6 +300,7 @@ pub fn run(plan: &BenchPlan, work: &Path, log: &(dyn Fn(&str) + Sync)) -> Result
                             sphere_steps_per_s: rate,
                             bytes_per_sphere: bytes,
                             ratio_to_liggghts: None,
+                            ratio_to_liggghts_np2: None,
                             peak_rss_mb,
                         });
                     }
@@ -306,8 +310,13 @@ pub fn run(plan: &BenchPlan, work: &Path, log: &(dyn Fn(&str) + Sync)) -> Result
                 .iter()
                 .find(|r| r.engine == "liggghts")
                 .map(|r| r.sphere_steps_per_s);
+            let np2 = group
+                .iter()
+                .find(|r| r.engine == "liggghts-np2")
+                .map(|r| r.sphere_steps_per_s);
             for r in &mut group {
                 r.ratio_to_liggghts = serial.map(|l| r.sphere_steps_per_s / l);
+                r.ratio_to_liggghts_np2 = np2.map(|l| r.sphere_steps_per_s / l);
             }
             rows.extend(group);
         }
@@ -316,13 +325,19 @@ pub fn run(plan: &BenchPlan, work: &Path, log: &(dyn Fn(&str) + Sync)) -> Result
 }
 
 /// A row's cells, numbers in full (`precise`) or rounded for reading.
-fn cells(r: &BenchRow, precise: bool) -> [String; 10] {
-    let (missing, wall, rate, ratio, peak) = if precise {
+fn cells(r: &BenchRow, precise: bool) -> [String; 11] {
+    let ratio = |x: Option<f64>| {
+        if precise {
+            x.map(|x| x.to_string())
+        } else {
+            x.map(|x| format!("{x:.2}"))
+        }
+    };
+    let (missing, wall, rate, peak) = if precise {
         (
             String::new(),
             r.wall_time_s.to_string(),
             r.sphere_steps_per_s.to_string(),
-            r.ratio_to_liggghts.map(|x| x.to_string()),
             r.peak_rss_mb.map(|x| x.to_string()),
         )
     } else {
@@ -330,7 +345,6 @@ fn cells(r: &BenchRow, precise: bool) -> [String; 10] {
             "–".to_string(),
             format!("{:.2}", r.wall_time_s),
             format!("{:.3e}", r.sphere_steps_per_s),
-            r.ratio_to_liggghts.map(|x| format!("{x:.2}")),
             r.peak_rss_mb.map(|x| format!("{x:.0}")),
         )
     };
@@ -345,14 +359,15 @@ fn cells(r: &BenchRow, precise: bool) -> [String; 10] {
         rate,
         r.bytes_per_sphere
             .map_or(missing.clone(), |b| b.to_string()),
-        ratio.unwrap_or(missing.clone()),
+        ratio(r.ratio_to_liggghts).unwrap_or(missing.clone()),
+        ratio(r.ratio_to_liggghts_np2).unwrap_or(missing.clone()),
         peak.unwrap_or(missing),
     ]
 }
 
 pub fn csv(rows: &[BenchRow]) -> String {
     let mut out = String::from(
-        "engine,n_spheres,psd,grid,steps,wall_time_s,sphere_steps_per_s,bytes_per_sphere,ratio_to_liggghts_serial,peak_rss_MB\n",
+        "engine,n_spheres,psd,grid,steps,wall_time_s,sphere_steps_per_s,bytes_per_sphere,ratio_to_liggghts_serial,ratio_to_liggghts_np2,peak_rss_MB\n",
     );
     for r in rows {
         let _ = writeln!(out, "{}", cells(r, true).join(","));
@@ -362,7 +377,7 @@ pub fn csv(rows: &[BenchRow]) -> String {
 
 pub fn markdown(rows: &[BenchRow]) -> String {
     let mut out = String::from(
-        "| engine | N | PSD | grid | steps | wall time (s) | sphere-steps/s | bytes/sphere | × LIGGGHTS serial | peak RSS (MB) |\n|---|---:|---|---|---:|---:|---:|---:|---:|---:|\n",
+        "| engine | N | PSD | grid | steps | wall time (s) | sphere-steps/s | bytes/sphere | × LIGGGHTS serial | × LIGGGHTS -np 2 | peak RSS (MB) |\n|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     for r in rows {
         let _ = writeln!(out, "| {} |", cells(r, false).join(" | "));

@@ -42,15 +42,21 @@ fn a_tiny_bench_writes_rows_for_talus_and_liggghts() {
     }
     let liggghts_ratio: f64 = rows[1][8].parse().unwrap();
     assert_eq!(liggghts_ratio, 1.0, "ratios are to serial LIGGGHTS");
+    // And to LIGGGHTS on two processes, in the next column.
+    let rate = |r: &Vec<&str>| r[6].parse::<f64>().unwrap();
+    let np2_ratio: f64 = rows[0][9].parse().unwrap();
+    let expected = rate(&rows[0]) / rate(&rows[2]);
+    assert!((np2_ratio - expected).abs() <= 1e-12 * expected, "{csv}");
+    assert_eq!(rows[2][9].parse::<f64>().unwrap(), 1.0, "{csv}");
     let cpu_bytes: u64 = rows[0][7].parse().unwrap();
     assert!(cpu_bytes > 100, "{csv}");
     // Peak memory of talus's own run, where Linux lets it be measured.
     if std::fs::write("/proc/self/clear_refs", "5").is_ok() {
-        let peak_mb: f64 = rows[0][9].parse().unwrap();
+        let peak_mb: f64 = rows[0][10].parse().unwrap();
         assert!(peak_mb > 1.0 && peak_mb < 1e4, "{csv}");
     }
     assert_eq!(
-        rows[1][9], "",
+        rows[1][10], "",
         "no peak memory for the reference codes: {csv}"
     );
     assert!(stdout.contains("| cpu | 300 |"), "{stdout}");
