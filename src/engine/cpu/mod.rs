@@ -226,9 +226,9 @@ impl CpuEngine {
             removed_discharged_kg: 0.0,
             n_lost: 0,
         };
-        // Cell order from the start: until the first rebuild (hundreds of
-        // steps into a pour that starts at rest) a force pass in id order
-        // took 1.3 times as long at 64 000 spheres (measured).
+        // Cell order from the start, not from the first rebuild (hundreds
+        // of steps into a pour that starts at rest): in id order a force
+        // pass took about three times as long (measured at 64 000 spheres).
         engine.sort_by_cell();
         engine.setup_loads()?;
         Ok(engine)
@@ -864,6 +864,7 @@ impl Engine for CpuEngine {
         Ok((0..s.active.len())
             .filter(|&i| s.active[i])
             .map(|i| s.velocity_m_s[i].norm())
+            // f64::max skips a NaN: a non-finite state shows in the sums.
             .fold(0.0, f64::max))
     }
 
