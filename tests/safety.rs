@@ -131,20 +131,27 @@ fn a_non_finite_state_stops_the_gpu_run_too() {
     assert!(s.series_rows <= 3, "{} samples", s.series_rows);
 }
 
-#[test]
-fn a_speed_above_the_bound_stops_the_run() {
+/// packing-small held to 0.5 m/s: its spheres pass that speed while they
+/// fall, so `engine`'s run must stop on the speed bound.
+fn stopped_above_half_a_metre_per_second(engine: &str) -> Stopped {
     let dir = tempfile::tempdir().unwrap();
     let scenario = common::variant(
         "packing-small",
         dir.path(),
         &[("dt_s = 2.0e-5", "dt_s = 2.0e-5\nmax_speed_m_s = 0.5")],
     );
-    let s = stopped_run(&scenario, &dir.path().join("out"), &[]);
+    let s = stopped_run_on(engine, &scenario, &dir.path().join("out"), &[]);
     assert!(
         s.message.contains("above the bound 5.0000e-1 m/s"),
         "{}",
         s.message
     );
+    s
+}
+
+#[test]
+fn a_speed_above_the_bound_stops_the_run() {
+    let s = stopped_above_half_a_metre_per_second("cpu");
     assert!(s.run_toml.contains("status = \"stopped\""));
 }
 
@@ -155,16 +162,5 @@ fn a_speed_above_the_bound_stops_the_gpu_run_too() {
     if common::gpu().is_none() {
         return;
     }
-    let dir = tempfile::tempdir().unwrap();
-    let scenario = common::variant(
-        "packing-small",
-        dir.path(),
-        &[("dt_s = 2.0e-5", "dt_s = 2.0e-5\nmax_speed_m_s = 0.5")],
-    );
-    let s = stopped_run_on("gpu", &scenario, &dir.path().join("out"), &[]);
-    assert!(
-        s.message.contains("above the bound 5.0000e-1 m/s"),
-        "{}",
-        s.message
-    );
+    stopped_above_half_a_metre_per_second("gpu");
 }

@@ -122,11 +122,17 @@ mod tests {
         // A jittered lattice of touching spheres, moving, with ids shuffled
         // so that id order is far from cell order.
         let mut rng = SeededRng::new(11);
-        let mut ids: Vec<usize> = (0..scenario.spheres.len()).collect();
-        for k in (1..ids.len()).rev() {
-            ids.swap(k, (rng.uniform() * (k + 1) as f64) as usize % (k + 1));
-        }
+        let mut shuffled = |n: usize| {
+            let mut p: Vec<u32> = (0..n as u32).collect();
+            for k in (1..n).rev() {
+                p.swap(k, (rng.uniform() * (k + 1) as f64) as usize % (k + 1));
+            }
+            p
+        };
+        let ids = shuffled(scenario.spheres.len());
+        let scattered = shuffled(ids.len());
         for (k, &id) in ids.iter().enumerate() {
+            let id = id as usize;
             let cell = Vec3::new((k % 10) as f64, (k / 10 % 10) as f64, (k / 100) as f64);
             let mut jitter = || 2e-4 * (rng.uniform() - 0.5);
             let sphere = &mut scenario.spheres[id];
@@ -139,10 +145,6 @@ mod tests {
         let mut engine = CpuEngine::new(&scenario).unwrap();
         engine.step().unwrap();
         // The engine starts in cell order: scatter its slots first.
-        let mut scattered: Vec<u32> = (0..1000).collect();
-        for k in (1..scattered.len()).rev() {
-            scattered.swap(k, (rng.uniform() * (k + 1) as f64) as usize % (k + 1));
-        }
         engine.reorder(&scattered);
         engine.setup_loads().unwrap();
         let (spheres, pairs) = (engine.spheres().unwrap(), engine.contact_pairs());
