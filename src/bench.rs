@@ -135,6 +135,8 @@ pub struct BenchRow {
     pub psd: Psd,
     pub grid: String,
     pub steps: u64,
+    /// The fastest of `runs` timed runs (the least disturbed by whatever
+    /// else the machine did), and the slowest.
     pub wall_time_s: f64,
     pub sphere_steps_per_s: f64,
     /// What talus allocates per sphere (state, history, grid); None for
@@ -148,6 +150,8 @@ pub struct BenchRow {
     /// Peak resident memory of the talus process during the run (Linux:
     /// VmHWM after resetting it); None for the reference codes.
     pub peak_rss_mb: Option<f64>,
+    pub runs: u32,
+    pub wall_time_slowest_s: f64,
 }
 
 /// Resets the process's peak resident set (Linux `clear_refs` 5); false
@@ -219,6 +223,111 @@ pub struct BenchPlan {
     /// The CPU engine's Verlet skin as a fraction of the largest radius
     /// (None: the scenario default).
     pub skin_per_max_radius: Option<f64>,
+    /// Timed runs of each engine, taken in turn (every engine once, then
+    /// again), so that a slow spell of the machine does not fall on one
+    /// engine alone; rows give the fastest and the slowest.
+    pub repeat: u32,
+}
+
+/// One timed run: engine name, wall time, bytes per sphere and peak memory
+/// (talus's engines only).
+struct TimedRun {
+    engine: String,
+    wall_time_s: f64,
+    bytes_per_sphere: Option<u64>,
+    peak_rss_mb: Option<f64>,
+}
+
+/// Times `engine` once on the scenario (LIGGGHTS twice: serial and
+/// `-np 2`). The reference codes do not have talus's grids: they run with
+/// the first grid's scenario only.
+fn time_once(
+    engine: BenchEngine,
+    scenario: &Scenario,
+    first_grid: bool,
+    log: &(dyn Fn(&str) + Sync),
+) -> Result<Vec<TimedRun>> {
+    let reference_run = |name: &str, code: Code, np: usize| -> Result<TimedRun> {
+        let (_, meta) = reference::run_code(scenario, code, np, &|_| {})?;
+        Ok(TimedRun {
+            engine: name.to_string(),
+            wall_time_s: meta.loop_time_s.unwrap_or(meta.wall_time_s),
+            bytes_per_sphere: None,
+            peak_rss_mb: None,
+        })
+    };
+    Ok(match engine {
+        BenchEngine::Cpu | BenchEngine::Gpu => {
+            let (wall, bytes, peak, device) = time_talus(scenario, engine)?;
+            let name = if engine == BenchEngine::Cpu {
+                "cpu"
+            } else {
+                "gpu"
+            };
+            log(&format!("{name} [{device}]"));
+            vec![TimedRun {
+                engine: name.to_string(),
+                wall_time_s: wall,
+                bytes_per_sphere: Some(bytes),
+                peak_rss_mb: peak,
+            }]
+        }
+        BenchEngine::Liggghts if first_grid => vec![
+            reference_run("liggghts", Code::Liggghts, 1)?,
+            reference_run("liggghts-np2", Code::Liggghts, 2)?,
+        ],
+        BenchEngine::Yade if first_grid => vec![reference_run("yade", Code::Yade, 1)?],
+        _ => Vec::new(),
+    })
+}
+
+/// Adds a run to its row of the group (engine and grid), keeping the
+/// fastest run's time and the slowest's.
+fn record(
+    group: &mut Vec<BenchRow>,
+    run: TimedRun,
+    n: usize,
+    psd: Psd,
+    grid: GridKind,
+    steps: u64,
+) {
+    let grid = if run.bytes_per_sphere.is_some() {
+        grid.name()
+    } else {
+        "-"
+    };
+    let rate = n as f64 * steps as f64 / run.wall_time_s;
+    let Some(row) = group
+        .iter_mut()
+        .find(|r| r.engine == run.engine && r.grid == grid)
+    else {
+        group.push(BenchRow {
+            engine: run.engine,
+            n,
+            psd,
+            grid: grid.to_string(),
+            steps,
+            wall_time_s: run.wall_time_s,
+            sphere_steps_per_s: rate,
+            bytes_per_sphere: run.bytes_per_sphere,
+            ratio_to_liggghts: None,
+            ratio_to_liggghts_np2: None,
+            peak_rss_mb: run.peak_rss_mb,
+            runs: 1,
+            wall_time_slowest_s: run.wall_time_s,
+        });
+        return;
+    };
+    row.runs += 1;
+    row.wall_time_slowest_s = row.wall_time_slowest_s.max(run.wall_time_s);
+    if run.wall_time_s < row.wall_time_s {
+        row.wall_time_s = run.wall_time_s;
+        row.sphere_steps_per_s = rate;
+    }
+    row.peak_rss_mb = match (row.peak_rss_mb, run.peak_rss_mb) {
+        (Some(a), Some(b)) => Some(a.max(b)),
+        (a, b) => a.or(b),
+    };
 }
 
 /// Runs the plan and returns the rows.
@@ -230,79 +339,31 @@ pub fn run(plan: &BenchPlan, work: &Path, log: &(dyn Fn(&str) + Sync)) -> Result
         grids,
         steps,
         skin_per_max_radius,
+        repeat,
     } = plan;
     let (steps, skin) = (*steps, *skin_per_max_radius);
     let mut rows = Vec::new();
     for &psd in psds {
         for &n in sizes {
-            let mut group: Vec<BenchRow> = Vec::new();
+            let mut scenarios = Vec::new();
             for &grid in grids {
                 let path = scaled_packing(n, psd, grid, steps, skin, work)?;
-                let scenario = Scenario::load(&path, LoadOptions::default())?;
-                for &engine in engines {
-                    // (engine, wall time, bytes per sphere, peak memory)
-                    type Run = (String, f64, Option<u64>, Option<f64>);
-                    let runs: Vec<Run> = match engine {
-                        BenchEngine::Cpu | BenchEngine::Gpu => {
-                            let (wall, bytes, peak, device) = time_talus(&scenario, engine)?;
-                            let name = if engine == BenchEngine::Cpu {
-                                "cpu"
-                            } else {
-                                "gpu"
-                            };
-                            log(&format!("{name} [{device}]"));
-                            vec![(name.to_string(), wall, Some(bytes), peak)]
+                scenarios.push((grid, Scenario::load(&path, LoadOptions::default())?));
+            }
+            let mut group: Vec<BenchRow> = Vec::new();
+            for _ in 0..(*repeat).max(1) {
+                for (grid, scenario) in &scenarios {
+                    for &engine in engines {
+                        for run in time_once(engine, scenario, *grid == grids[0], log)? {
+                            log(&format!(
+                                "N = {n} {psd:?} {}: {} {:.2} s, {:.3e} sphere-steps/s",
+                                grid.name(),
+                                run.engine,
+                                run.wall_time_s,
+                                n as f64 * steps as f64 / run.wall_time_s
+                            ));
+                            record(&mut group, run, n, psd, *grid, steps);
                         }
-                        // The reference codes do not have talus's grids.
-                        BenchEngine::Liggghts if grid == grids[0] => {
-                            let mut v = Vec::new();
-                            for np in [1, 2] {
-                                let (_, meta) =
-                                    reference::run_code(&scenario, Code::Liggghts, np, &|_| {})?;
-                                let name = if np == 1 {
-                                    "liggghts".to_string()
-                                } else {
-                                    "liggghts-np2".to_string()
-                                };
-                                let wall = meta.loop_time_s.unwrap_or(meta.wall_time_s);
-                                v.push((name, wall, None, None));
-                            }
-                            v
-                        }
-                        BenchEngine::Yade if grid == grids[0] => {
-                            let (_, meta) = reference::run_code(&scenario, Code::Yade, 1, &|_| {})?;
-                            vec![(
-                                "yade".to_string(),
-                                meta.loop_time_s.unwrap_or(meta.wall_time_s),
-                                None,
-                                None,
-                            )]
-                        }
-                        _ => Vec::new(),
-                    };
-                    for (name, wall, bytes, peak_rss_mb) in runs {
-                        let rate = n as f64 * steps as f64 / wall;
-                        log(&format!(
-                            "N = {n} {psd:?} {}: {name} {wall:.2} s, {rate:.3e} sphere-steps/s",
-                            grid.name()
-                        ));
-                        group.push(BenchRow {
-                            engine: name,
-                            n,
-                            psd,
-                            grid: if bytes.is_some() {
-                                grid.name().to_string()
-                            } else {
-                                "-".to_string()
-                            },
-                            steps,
-                            wall_time_s: wall,
-                            sphere_steps_per_s: rate,
-                            bytes_per_sphere: bytes,
-                            ratio_to_liggghts: None,
-                            ratio_to_liggghts_np2: None,
-                            peak_rss_mb,
-                        });
                     }
                 }
             }
@@ -325,7 +386,7 @@ pub fn run(plan: &BenchPlan, work: &Path, log: &(dyn Fn(&str) + Sync)) -> Result
 }
 
 /// A row's cells, numbers in full (`precise`) or rounded for reading.
-fn cells(r: &BenchRow, precise: bool) -> [String; 11] {
+fn cells(r: &BenchRow, precise: bool) -> [String; 13] {
     let ratio = |x: Option<f64>| {
         if precise {
             x.map(|x| x.to_string())
@@ -333,12 +394,13 @@ fn cells(r: &BenchRow, precise: bool) -> [String; 11] {
             x.map(|x| format!("{x:.2}"))
         }
     };
-    let (missing, wall, rate, peak) = if precise {
+    let (missing, wall, rate, peak, slowest) = if precise {
         (
             String::new(),
             r.wall_time_s.to_string(),
             r.sphere_steps_per_s.to_string(),
             r.peak_rss_mb.map(|x| x.to_string()),
+            r.wall_time_slowest_s.to_string(),
         )
     } else {
         (
@@ -346,6 +408,7 @@ fn cells(r: &BenchRow, precise: bool) -> [String; 11] {
             format!("{:.2}", r.wall_time_s),
             format!("{:.3e}", r.sphere_steps_per_s),
             r.peak_rss_mb.map(|x| format!("{x:.0}")),
+            format!("{:.2}", r.wall_time_slowest_s),
         )
     };
     let psd = format!("{:?}", r.psd);
@@ -362,12 +425,14 @@ fn cells(r: &BenchRow, precise: bool) -> [String; 11] {
         ratio(r.ratio_to_liggghts).unwrap_or(missing.clone()),
         ratio(r.ratio_to_liggghts_np2).unwrap_or(missing.clone()),
         peak.unwrap_or(missing),
+        r.runs.to_string(),
+        slowest,
     ]
 }
 
 pub fn csv(rows: &[BenchRow]) -> String {
     let mut out = String::from(
-        "engine,n_spheres,psd,grid,steps,wall_time_s,sphere_steps_per_s,bytes_per_sphere,ratio_to_liggghts_serial,ratio_to_liggghts_np2,peak_rss_MB\n",
+        "engine,n_spheres,psd,grid,steps,wall_time_s,sphere_steps_per_s,bytes_per_sphere,ratio_to_liggghts_serial,ratio_to_liggghts_np2,peak_rss_MB,runs,wall_time_slowest_s\n",
     );
     for r in rows {
         let _ = writeln!(out, "{}", cells(r, true).join(","));
@@ -377,7 +442,7 @@ pub fn csv(rows: &[BenchRow]) -> String {
 
 pub fn markdown(rows: &[BenchRow]) -> String {
     let mut out = String::from(
-        "| engine | N | PSD | grid | steps | wall time (s) | sphere-steps/s | bytes/sphere | × LIGGGHTS serial | × LIGGGHTS -np 2 | peak RSS (MB) |\n|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|\n",
+        "| engine | N | PSD | grid | steps | wall time (s) | sphere-steps/s | bytes/sphere | × LIGGGHTS serial | × LIGGGHTS -np 2 | peak RSS (MB) | runs | slowest (s) |\n|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     for r in rows {
         let _ = writeln!(out, "| {} |", cells(r, false).join(" | "));

@@ -112,6 +112,10 @@ enum Command {
         /// every step).
         #[arg(long)]
         skin: Option<f64>,
+        /// Timed runs of each engine, in turn; the table gives the fastest
+        /// (and the slowest) of them.
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+        repeat: u32,
     },
     /// Re-render a report folder written by `validate --report`, without
     /// running anything.
@@ -196,6 +200,7 @@ impl Command {
                 out,
                 threads,
                 skin,
+                repeat,
             } => bench(
                 &benchmark::BenchPlan {
                     engines,
@@ -204,6 +209,7 @@ impl Command {
                     grids: grid,
                     steps,
                     skin_per_max_radius: skin,
+                    repeat,
                 },
                 out.as_deref(),
                 threads,

@@ -1,6 +1,7 @@
 //! `talus bench` end to end on a tiny pour: every engine asked for gives a
 //! row with a throughput, LIGGGHTS runs serial and under mpirun, the ratios
-//! are to serial LIGGGHTS, and the CSV, Markdown and plot are written.
+//! are to serial LIGGGHTS, repeated runs give the fastest and the slowest,
+//! and the CSV, Markdown and plot are written.
 
 use std::process::Command;
 
@@ -16,6 +17,8 @@ fn a_tiny_bench_writes_rows_for_talus_and_liggghts() {
             "300",
             "--steps",
             "50",
+            "--repeat",
+            "2",
             "--out",
         ])
         .arg(dir.path())
@@ -59,6 +62,20 @@ fn a_tiny_bench_writes_rows_for_talus_and_liggghts() {
         rows[1][10], "",
         "no peak memory for the reference codes: {csv}"
     );
+    // Each engine ran twice, in turn: the row's time is the faster run.
+    for r in &rows {
+        assert_eq!(r[11], "2", "{csv}");
+        let (fastest, slowest): (f64, f64) = (r[5].parse().unwrap(), r[12].parse().unwrap());
+        assert!(fastest <= slowest, "{csv}");
+        let rate = 300.0 * 50.0 / fastest;
+        assert!(
+            (r[6].parse::<f64>().unwrap() - rate).abs() <= 1e-9 * rate,
+            "{csv}"
+        );
+    }
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(stderr.matches("linked-list: cpu ").count(), 2, "{stderr}");
+    assert_eq!(stdout.matches("| cpu |").count(), 1, "{stdout}");
     assert!(stdout.contains("| cpu | 300 |"), "{stdout}");
     assert!(dir.path().join("throughput.png").exists());
     assert!(dir.path().join("bench.md").exists());
