@@ -321,7 +321,7 @@ fn run(start: Start, threads: Option<usize>, checkpoint_every: u64) -> Result<Ex
             }
             if !dir.join(checkpoint::FILE_NAME).exists() && dir.join("run.toml").exists() {
                 anyhow::bail!(
-                    "{}: the run is complete (run.toml is written), there is nothing to resume (fix: start a new run with `talus run SCENARIO --out DIR`)",
+                    "{}: the run has ended (run.toml is written: complete, or stopped as numerically unsafe), there is nothing to resume (fix: start a new run with `talus run SCENARIO --out DIR`)",
                     dir.display()
                 );
             }
@@ -429,6 +429,10 @@ fn run(start: Start, threads: Option<usize>, checkpoint_every: u64) -> Result<Ex
         }
         Err(talus::error::Error::Unstable { violation, record }) => {
             output::write_run(&out, &scenario, &record, Some(&violation.to_string()))?;
+            // Resuming would replay the same steps into the same stop (the
+            // scenario cannot change under a resume), so the checkpoint,
+            // as large as the state, goes as after a complete run.
+            output::remove_checkpoint(&out)?;
             eprintln!(
                 "error: numerically unsafe, run stopped: {violation}. The series up to the stop is in {} (run.toml: status = \"stopped\")",
                 out.join("series.csv").display()

@@ -51,7 +51,8 @@ fn a_forced_large_time_step_stops_with_exit_3_naming_sphere_time_and_cause() {
         dir.path(),
         &[("dt_s = 2.0e-5", "dt_s = 1.0e-3")],
     );
-    let s = stopped_run(&scenario, &dir.path().join("out"), &["--force"]);
+    let out = dir.path().join("out");
+    let s = stopped_run(&scenario, &out, &["--force", "--checkpoint-every", "1"]);
     assert!(s.message.contains("sphere "), "{}", s.message);
     assert!(s.message.contains("t = "), "{}", s.message);
     assert!(s.message.contains("time step too large"), "{}", s.message);
@@ -62,6 +63,17 @@ fn a_forced_large_time_step_stops_with_exit_3_naming_sphere_time_and_cause() {
         s.run_toml
     );
     assert!(s.run_toml.contains("stop_reason"), "{}", s.run_toml);
+    // A resume would replay the same stop: the checkpoint is gone, and a
+    // resume says the run has ended.
+    assert!(!out.join("checkpoint.bin").exists());
+    let o = Command::new(env!("CARGO_BIN_EXE_talus"))
+        .args(["run", "--resume"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("stopped as numerically unsafe"), "{stderr}");
 }
 
 /// collision-pair with spheres 0 and 1 moved to `x0` and `x1` (m).
