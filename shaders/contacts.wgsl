@@ -29,6 +29,15 @@
 @group(0) @binding(17) var<storage, read> neighbour_count: array<u32>;
 // Walls within reach since the list's build (neighbours.wgsl), with a list.
 @group(0) @binding(18) var<storage, read> near_walls: array<vec2<u32>>;
+// The row chunk this dispatch covers (buffers.rs RowChunk): [first sphere,
+// count]. The history tables and the Verlet list above hold that chunk's
+// rows only, row 0 being sphere `first`.
+@group(0) @binding(19) var<storage, read> rows: vec4<u32>;
+
+// Sphere i's row in this chunk's tables (i is always the thread's own).
+fn row_of(i: u32) -> u32 {
+    return i - rows.x;
+}
 
 override GRID_SORTED: bool = false;
 // The contact law (params.switches.x), fixed when the pipeline is made: a
@@ -46,12 +55,12 @@ struct Accumulator {
 fn old_shear(i: u32, partner: u32) -> vec3<f32> {
     let slots = params.sizes.y;
     for (var k = 0u; k < slots; k++) {
-        let p = partners_old[i * slots + k];
+        let p = partners_old[row_of(i) * slots + k];
         if (p == NO_PARTNER) {
             break;
         }
         if (p == partner) {
-            return shear_old[i * (slots + params.sizes.z) + k].xyz;
+            return shear_old[row_of(i) * (slots + params.sizes.z) + k].xyz;
         }
     }
     return vec3<f32>(0.0);
@@ -101,7 +110,7 @@ fn sphere_contact(i: u32, j: u32, k: u32) -> Pending {
     let mj = 1.0 / vel_im[j].w;
     let c = kinematics(delta / distance, overlap, vel_im[i].xyz - vel_im[j].xyz, rolling, lever_i,
                        a.w * b.w / radius_sum, mi * mj / (mi + mj));
-    return Pending(c, params.sphere_pair, old_shear(i, j), i * (params.sizes.y + params.sizes.z) + k, 0.5);
+    return Pending(c, params.sphere_pair, old_shear(i, j), row_of(i) * (params.sizes.y + params.sizes.z) + k, 0.5);
 }
 
 fn wall_contact(i: u32, x: vec3<f32>, w: u32) -> Pending {
@@ -109,7 +118,7 @@ fn wall_contact(i: u32, x: vec3<f32>, w: u32) -> Pending {
     let wall = walls[w];
     let prox = wall_proximity(wall, x, r_i);
     let c = sphere_wall(x, vel_im[i].xyz, omega_ii[i].xyz, r_i, 1.0 / vel_im[i].w, prox.xyz, prox.w);
-    let slot = i * (params.sizes.y + params.sizes.z) + params.sizes.y + w;
+    let slot = row_of(i) * (params.sizes.y + params.sizes.z) + params.sizes.y + w;
     return Pending(c, wall.pair, shear_old[slot].xyz, slot, 1.0);
 }
 
@@ -117,7 +126,7 @@ fn wall_contact(i: u32, x: vec3<f32>, w: u32) -> Pending {
 fn record_contact(i: u32, j: u32, n: ptr<function, u32>) {
     if (touches(i, j)) {
         if (*n < params.sizes.y) {
-            partners_new[i * params.sizes.y + *n] = j;
+            partners_new[row_of(i) * params.sizes.y + *n] = j;
         }
         *n += 1u;
     }
@@ -139,16 +148,17 @@ fn visit_cell(i: u32, cell: u32, n: ptr<function, u32>) {
 
 @compute @workgroup_size(64)
 fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let i = thread_index(gid, groups);
-    if (i >= params.sizes.x) {
+    let local = thread_index(gid, groups);
+    if (local >= rows.y) {
         return;
     }
+    let i = rows.x + local;
     let slots = params.sizes.y;
     let n_walls = params.sizes.z;
     let stride = slots + n_walls;
     // Slots past the last contact are never read: readers stop at the
     // first NO_PARTNER, written after the contacts below.
-    partners_new[i * slots] = NO_PARTNER;
+    partners_new[local * slots] = NO_PARTNER;
     force_e[i] = vec4<f32>(0.0);
     torque_o[i] = vec4<f32>(0.0);
     counts[i] = vec2<u32>(0u);
@@ -165,7 +175,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     let hi = min(c + vec3<i32>(1), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));
     if (params.sizes.w != 0u) {
         // Listed partners, in build order; some may have left since.
-        let base = i * params.sizes.w;
+        let base = local * params.sizes.w;
         for (var k = 0u; k < neighbour_count[i]; k++) {
             let j = neighbour_list[base + k];
             if (cell_status[j].w == ACTIVE) {
@@ -186,7 +196,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         atomicStore(&overflow[1], i);
     }
     if (n_contacts < slots) {
-        partners_new[i * slots + n_contacts] = NO_PARTNER;
+        partners_new[local * slots + n_contacts] = NO_PARTNER;
     }
     // Walls touched, as bits (at most 64 walls: scenario::MAX_WALL_SURFACES);
     // the springs of the others are cleared.
@@ -198,7 +208,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     }
     for (var w = 0u; w < n_walls; w++) {
         if ((near[w / 32u] & (1u << (w % 32u))) == 0u) {
-            shear_new[i * stride + slots + w] = vec4<f32>(0.0);
+            shear_new[local * stride + slots + w] = vec4<f32>(0.0);
             continue;
         }
         let wall = walls[w];
@@ -206,7 +216,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
             wall_bits[w / 32u] |= 1u << (w % 32u);
             n_wall_contacts += 1u;
         } else {
-            shear_new[i * stride + slots + w] = vec4<f32>(0.0);
+            shear_new[local * stride + slots + w] = vec4<f32>(0.0);
         }
     }
     // Sphere contacts first, then walls in order: the CPU's order of sums.
@@ -214,7 +224,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     for (var k = 0u; k < n_sphere + n_wall_contacts; k++) {
         var p: Pending;
         if (k < n_sphere) {
-            p = sphere_contact(i, partners_new[i * slots + k], k);
+            p = sphere_contact(i, partners_new[local * slots + k], k);
         } else {
             let word = select(1u, 0u, wall_bits.x != 0u);
             let w = 32u * word + countTrailingZeros(wall_bits[word]);

@@ -203,9 +203,10 @@ fn time_engine(scenario: &Scenario, engine: BenchEngine) -> Result<(f64, u64, St
             let mut e = GpuEngine::new(ctx, scenario)?;
             let wall = steps(&mut e, scenario.run.steps)?;
             let about = format!(
-                "{}; {} neighbour-list builds",
+                "{}; {} neighbour-list builds; row tables in {} buffer(s) each",
                 e.device(),
-                e.neighbour_builds()?
+                e.neighbour_builds()?,
+                e.row_chunks()
             );
             (wall, GpuEngine::bytes_per_sphere(scenario), about)
         }

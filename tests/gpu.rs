@@ -385,44 +385,97 @@ fn gpu_engine_without_an_adapter_says_how_to_get_one() {
     assert!(!out.exists());
 }
 
+/// A GPU engine for `s` on a context whose binding limit is lowered so
+/// that the per-sphere row tables (history, Verlet list) need `chunks`
+/// buffers each; the limit it set.
+fn gpu_engine_in_chunks(
+    s: &Scenario,
+    chunks: u64,
+) -> Option<(talus::Result<talus::engine::gpu::GpuEngine>, u64)> {
+    let mut ctx = common::gpu()?;
+    // The shear row is the widest: 16 bytes per contact slot and per wall.
+    let row_bytes = 16 * (s.run.max_contacts_per_particle + s.walls.len()) as u64;
+    let rows = (s.spheres.len() as u64)
+        .div_ceil(chunks)
+        .next_multiple_of(64);
+    ctx.limits.max_storage_buffer_binding_size = row_bytes * rows;
+    Some((talus::engine::gpu::GpuEngine::new(ctx, s), rows))
+}
+
+/// Past one binding (4 GiB on common drivers, 128 MiB on lavapipe) the
+/// history and the Verlet list are split across buffers, each kernel that
+/// touches them running once per chunk: on the overlapping cloud the split
+/// engine's forces match the CPU's within f32 round-off and one step its
+/// contacts and positions (as the unsplit engine's do, in the tests above),
+/// and a checkpoint holds each table whole, so it restores into an engine
+/// split otherwise. (GPU runs are not bit-reproducible, the linked-list
+/// grid's order comes from atomics, so runs are compared with the CPU.)
+#[test]
+fn row_tables_split_across_buffers_give_the_same_physics() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = common::overlapping_cloud(dir.path());
+    assert!(s.run.neighbour_skin_m > 0.0 && s.run.grid == GridKind::LinkedList);
+    let Some((split, _)) = gpu_engine_in_chunks(&s, 3) else {
+        return;
+    };
+    let mut split = split.unwrap();
+    assert_eq!(split.row_chunks(), 3);
+    let mut cpu = CpuEngine::new(&s).unwrap();
+    let gpu_forces = split.forces_n().unwrap();
+    let cpu_forces = cpu.forces_n();
+    for (i, bound) in force_bounds(&s).into_iter().enumerate() {
+        let error = (gpu_forces[i] - cpu_forces[i]).norm();
+        assert!(
+            error <= bound,
+            "sphere {i}: error {error:e} > bound {bound:e}"
+        );
+    }
+    split.step().unwrap();
+    cpu.step().unwrap();
+    assert!(split.neighbour_builds().unwrap() >= 1);
+    let pairs = split.contact_pairs().unwrap();
+    assert!(pairs.len() > 2000, "{} contacts", pairs.len());
+    assert_eq!(pairs, cpu.contact_pairs());
+    let (g, c) = (split.spheres().unwrap(), cpu.spheres().unwrap());
+    let d = g
+        .iter()
+        .zip(&c)
+        .map(|((_, a), (_, b))| (a.position_m - b.position_m).norm())
+        .fold(0.0, f64::max);
+    assert!(d <= 1e-6 * mean_radius(&s), "{d:e} m");
+    // Split into 3 saved, restored into 1 and into 2: the same state.
+    let state = split.save_state().unwrap();
+    let expected = (split.history_by_id().unwrap(), g);
+    let mut whole = common::gpu_engine(&s).unwrap();
+    let mut halves = gpu_engine_in_chunks(&s, 2).unwrap().0.unwrap();
+    for restored in [&mut whole, &mut halves] {
+        restored.restore_state(&state).unwrap();
+        let got = (
+            restored.history_by_id().unwrap(),
+            restored.spheres().unwrap(),
+        );
+        assert!(got == expected, "{} chunks", restored.row_chunks());
+    }
+    assert_eq!((whole.row_chunks(), halves.row_chunks()), (1, 2));
+}
+
+/// The sorted grid moves history rows between any two slots at every
+/// build, so it keeps them in one buffer and refuses more spheres than
+/// that holds, saying how many fit.
 #[test]
 fn a_scenario_too_large_for_the_device_says_how_many_spheres_fit() {
-    let Some(ctx) = common::gpu() else { return };
-    // The tangential history is the largest buffer: 16 bytes per slot, one
-    // slot per contact and per wall, for every sphere.
-    let slots = talus::scenario::MAX_CONTACT_SLOTS;
     let dir = tempfile::tempdir().unwrap();
-    let path = common::variant(
-        "packing-poly",
-        dir.path(),
-        &[
-            (
-                "[run]\n",
-                &format!("[run]\nmax_contacts_per_particle = {slots}\n"),
-            ),
-            ("count = 2000", "count = 6000"),
-            (
-                "min_m = 0.0016, max_m = 0.0024",
-                "min_m = 0.0008, max_m = 0.0012",
-            ),
-        ],
-    );
-    let s = common::load(&path);
-    let limit = ctx
-        .limits
-        .max_storage_buffer_binding_size
-        .min(ctx.limits.max_buffer_size);
-    let per_sphere = 16 * (slots + s.walls.len()) as u64;
-    if per_sphere * s.spheres.len() as u64 <= limit {
-        eprintln!("skipped: this device holds {} bytes in one buffer", limit);
+    let s = with_grid(&common::bed_forming(dir.path()), GridKind::Sorted);
+    let Some((engine, rows)) = gpu_engine_in_chunks(&s, 3) else {
         return;
-    }
-    let Err(err) = talus::engine::gpu::GpuEngine::new(ctx, &s) else {
-        panic!("a scenario larger than the device was accepted");
+    };
+    let Err(err) = engine else {
+        panic!("a history larger than one binding was accepted on the sorted grid");
     };
     let message = err.to_string();
+    assert!(message.contains("sorted grid"), "{message}");
     assert!(
-        message.contains(&format!("at most {} spheres fit", limit / per_sphere)),
+        message.contains(&format!("at most {rows} spheres fit")),
         "{message}"
     );
 }

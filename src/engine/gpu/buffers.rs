@@ -72,10 +72,30 @@ pub struct GpuLoads {
     pub overflow: wgpu::Buffer,
 }
 
-/// Two tangential-history tables, swapped every step.
+/// Two tangential-history tables, swapped every step; each is one buffer
+/// per row chunk (see `RowChunk`).
 pub struct GpuHistory {
-    pub partners: [wgpu::Buffer; 2],
-    pub shear: [wgpu::Buffer; 2],
+    pub partners: [Vec<wgpu::Buffer>; 2],
+    pub shear: [Vec<wgpu::Buffer>; 2],
+}
+
+/// A range of sphere slots whose rows of the per-sphere tables (history,
+/// Verlet list: hundreds of bytes per sphere) live in buffers of their own.
+/// A device caps one binding (4 GiB on common Vulkan drivers, 128 MiB on
+/// lavapipe), which capped a single history table at about 9e6 spheres
+/// there (289 000 on lavapipe); a kernel that touches only its own
+/// sphere's rows runs once per chunk instead. `range` holds [first, count]
+/// for the kernels.
+pub struct RowChunk {
+    pub first: u32,
+    pub count: u32,
+    pub range: wgpu::Buffer,
+}
+
+/// Sphere slots per row chunk: as many rows of the widest per-sphere row
+/// table as one binding holds, in whole workgroups of 64.
+pub fn rows_per_chunk(row_bytes: u64, binding_limit: u64) -> u64 {
+    (binding_limit / row_bytes.max(1)) / 64 * 64
 }
 
 /// Grid buffers: linked list (heads, next) or sorted (cell_start over the
@@ -90,11 +110,12 @@ pub struct GpuGrid {
 }
 
 /// The Verlet list (shaders/neighbours.wgsl): `slots` partners per sphere
-/// (params.sizes.w; 0 = no list, then these are placeholders), their count,
+/// (params.sizes.w; 0 = no list, then these are placeholders), one buffer
+/// per row chunk, their count,
 /// each sphere's position at the last build, the walls within its reach
 /// from there (two words of bits), and the rebuild flag.
 pub struct GpuNeighbours {
-    pub list: wgpu::Buffer,
+    pub list: Vec<wgpu::Buffer>,
     pub count: wgpu::Buffer,
     pub built_at: wgpu::Buffer,
     pub near_walls: wgpu::Buffer,
@@ -113,6 +134,7 @@ pub struct GpuData {
     pub history: GpuHistory,
     pub grid: GpuGrid,
     pub neighbours: GpuNeighbours,
+    pub chunks: Vec<RowChunk>,
 }
 
 /// Verlet-list slots per sphere on the GPU: twice the contact slots, at
@@ -201,26 +223,45 @@ impl GpuData {
         let slots = scenario.run.max_contacts_per_particle;
         // The largest per-sphere buffer: a shear table, or the Verlet list.
         let (shear, _) = bytes_per_sphere(slots, walls.len());
-        let largest = shear.max(4 * params.sizes[3] as u64);
+        let row_bytes = shear.max(4 * params.sizes[3] as u64);
         let limit = ctx
             .limits
             .max_storage_buffer_binding_size
             .min(ctx.limits.max_buffer_size);
-        if largest * n as u64 > limit {
+        // Past the row tables, the widest per-sphere buffers hold a vec4.
+        if 16 * n as u64 > limit {
             return Err(GpuError::TooLarge {
-                what: if largest == shear {
+                what: format!("the sphere state of {n} spheres (16 B each per buffer)"),
+                needed: 16 * n as u64,
+                limit,
+                largest_spheres: limit / 16,
+            });
+        }
+        let per_chunk = rows_per_chunk(row_bytes, limit);
+        let one_chunk = row_bytes * n as u64 <= limit;
+        // The sorted grid moves rows between any two slots at every build.
+        if !one_chunk && (per_chunk == 0 || scenario.run.grid == GridKind::Sorted) {
+            return Err(GpuError::TooLarge {
+                what: if per_chunk == 0 {
                     format!(
-                        "the tangential history of {n} spheres ({slots} slots + {} walls)",
+                        "one sphere's history row ({slots} slots + {} walls)",
                         walls.len()
                     )
                 } else {
-                    format!("the Verlet list of {n} spheres ({} slots)", params.sizes[3])
+                    format!(
+                        "the tangential history of {n} spheres on the sorted grid (which moves rows between any slots; the linked-list grid splits them across buffers)"
+                    )
                 },
-                needed: largest * n as u64,
+                needed: row_bytes * n as u64,
                 limit,
-                largest_spheres: limit / largest,
+                largest_spheres: per_chunk,
             });
         }
+        let per_chunk = if one_chunk {
+            n.max(1) as u64
+        } else {
+            per_chunk
+        };
         let density = scenario.particle_material.density_kg_m3;
         let f = |v: f64| v as f32;
         let mut pos_r = Vec::with_capacity(n);
@@ -244,10 +285,31 @@ impl GpuData {
         let n64 = n as u64;
         let stride = (slots + walls.len()) as u64;
         let cells = params.grid_dims[3] as u64;
+        let chunks: Vec<RowChunk> = (0..n64.div_ceil(per_chunk).max(1))
+            .map(|c| {
+                let first = c * per_chunk;
+                let count = per_chunk.min(n64 - first.min(n64));
+                RowChunk {
+                    first: first as u32,
+                    count: count as u32,
+                    range: storage(ctx, "row chunk", &[first as u32, count as u32, 0, 0]),
+                }
+            })
+            .collect();
+        let per_chunk_buffers = |label: &str, make: &dyn Fn(&str, u64) -> wgpu::Buffer| {
+            chunks
+                .iter()
+                .map(|c| make(&format!("{label} rows {}..", c.first), c.count as u64))
+                .collect::<Vec<_>>()
+        };
         let history = |k: usize| {
             (
-                storage(ctx, &format!("partners {k}"), &vec![u32::MAX; n * slots]),
-                zeroed(ctx, &format!("shear {k}"), 16 * n64 * stride),
+                per_chunk_buffers(&format!("partners {k}"), &|label, rows| {
+                    storage(ctx, label, &vec![u32::MAX; rows as usize * slots])
+                }),
+                per_chunk_buffers(&format!("shear {k}"), &|label, rows| {
+                    zeroed(ctx, label, 16 * rows * stride)
+                }),
             )
         };
         let (p0, s0) = history(0);
@@ -314,7 +376,9 @@ impl GpuData {
             neighbours: {
                 let listed = params.sizes[3] as u64;
                 GpuNeighbours {
-                    list: zeroed(ctx, "neighbour list", 4 * n64 * listed),
+                    list: per_chunk_buffers("neighbour list", &|label, rows| {
+                        zeroed(ctx, label, 4 * rows * listed)
+                    }),
                     count: zeroed(ctx, "neighbour count", 4 * n64),
                     built_at: zeroed(ctx, "neighbours built at", 16 * n64),
                     near_walls: zeroed(ctx, "neighbours near walls", 8 * n64),
@@ -333,6 +397,7 @@ impl GpuData {
                     },
                 }
             },
+            chunks,
         })
     }
 }

@@ -1,5 +1,6 @@
 //! Host side of shaders/contacts.wgsl: the force pass of the DEM laws, with
-//! one bind group per direction of the history double buffer.
+//! one bind group per direction of the history double buffer and row chunk
+//! (buffers.rs `RowChunk`), dispatched once per chunk.
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
@@ -8,8 +9,10 @@ use crate::scenario::GridKind;
 
 pub struct WgContacts {
     compute_loads: wgpu::ComputePipeline,
-    /// [k]: reads history table k, writes table 1 − k.
-    bind_groups: [wgpu::BindGroup; 2],
+    /// [k][c]: reads history table k, writes table 1 − k, rows of chunk c.
+    bind_groups: [Vec<wgpu::BindGroup>; 2],
+    /// Spheres per chunk.
+    chunk_counts: Vec<u32>,
 }
 
 impl WgContacts {
@@ -22,31 +25,36 @@ impl WgContacts {
             include_str!("../../../shaders/contacts.wgsl"),
             &[
                 Read, Read, Read, Read, Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite,
-                ReadWrite, ReadWrite, ReadWrite, ReadWrite, Read, Read, Read,
+                ReadWrite, ReadWrite, ReadWrite, ReadWrite, Read, Read, Read, Read,
             ],
         )?;
         let sorted = (data.grid.kind == GridKind::Sorted) as u32 as f64;
         let (l, h, g) = (&data.loads, &data.history, &data.grid);
         let bind = |k: usize| {
-            family.bind(
-                &ctx.device,
-                &data.bindings(&[
-                    &g.a,
-                    &g.b,
-                    &data.walls,
-                    &h.partners[k],
-                    &h.shear[k],
-                    &h.partners[1 - k],
-                    &h.shear[1 - k],
-                    &l.force_e,
-                    &l.torque_o,
-                    &l.counts,
-                    &l.overflow,
-                    &data.neighbours.list,
-                    &data.neighbours.count,
-                    &data.neighbours.near_walls,
-                ]),
-            )
+            (0..data.chunks.len())
+                .map(|c| {
+                    family.bind(
+                        &ctx.device,
+                        &data.bindings(&[
+                            &g.a,
+                            &g.b,
+                            &data.walls,
+                            &h.partners[k][c],
+                            &h.shear[k][c],
+                            &h.partners[1 - k][c],
+                            &h.shear[1 - k][c],
+                            &l.force_e,
+                            &l.torque_o,
+                            &l.counts,
+                            &l.overflow,
+                            &data.neighbours.list[c],
+                            &data.neighbours.count,
+                            &data.neighbours.near_walls,
+                            &data.chunks[c].range,
+                        ]),
+                    )
+                })
+                .collect()
         };
         Ok(WgContacts {
             compute_loads: family.pipeline(
@@ -55,11 +63,14 @@ impl WgContacts {
                 &[("GRID_SORTED", sorted), ("CONTACT_LAW", law as f64)],
             )?,
             bind_groups: [bind(0), bind(1)],
+            chunk_counts: data.chunks.iter().map(|c| c.count).collect(),
         })
     }
 
     /// Forces from history table `read` into table 1 − `read`.
-    pub fn compute_loads(&self, pass: &mut wgpu::ComputePass, n: u32, read: usize) {
-        dispatch(pass, &self.compute_loads, &self.bind_groups[read], n, 64);
+    pub fn compute_loads(&self, pass: &mut wgpu::ComputePass, read: usize) {
+        for (group, &count) in self.bind_groups[read].iter().zip(&self.chunk_counts) {
+            dispatch(pass, &self.compute_loads, group, count, 64);
+        }
     }
 }

@@ -4,7 +4,7 @@
 use std::sync::{Arc, Mutex};
 
 /// Storage buffers one kernel binds at most (contacts.wgsl binds 19).
-pub const STORAGE_BUFFERS_PER_STAGE: u32 = 19;
+pub const STORAGE_BUFFERS_PER_STAGE: u32 = 20;
 
 #[derive(Debug, thiserror::Error)]
 pub enum GpuError {

@@ -149,7 +149,7 @@ impl GpuEngine {
         engine.record(|e, pass| {
             e.build_grid(pass, e.history_read);
             match e.model {
-                Model::Dem(_) => e.contacts.compute_loads(pass, e.n, e.history_read),
+                Model::Dem(_) => e.contacts.compute_loads(pass, e.history_read),
                 Model::Relaxation { .. } => e.relaxation.corrections(pass, e.n),
             }
         });
@@ -210,7 +210,7 @@ impl GpuEngine {
             Model::Dem(_) => {
                 self.integrate.first_half(pass, self.n);
                 self.build_grid(pass, history_read);
-                self.contacts.compute_loads(pass, self.n, history_read);
+                self.contacts.compute_loads(pass, history_read);
                 self.integrate.second_half(pass, self.n);
             }
             Model::Relaxation { iterations, .. } => {
@@ -243,6 +243,13 @@ impl GpuEngine {
         }
     }
 
+    /// Buffers each per-sphere row table is split into (buffers.rs
+    /// `RowChunk`; 1 unless the device's binding limit is smaller than a
+    /// table).
+    pub fn row_chunks(&self) -> usize {
+        self.data.chunks.len()
+    }
+
     /// Verlet-list builds so far (0 without a list), for benchmarks.
     pub fn neighbour_builds(&mut self) -> Result<u64> {
         if self.neighbours.is_none() {
@@ -259,6 +266,24 @@ impl GpuEngine {
         let size = (count * std::mem::size_of::<T>()) as u64;
         let mut parts = self.ctx.read(&[(buffer, size)])?;
         Ok(cast(&parts.remove(0)))
+    }
+
+    /// A row table (one buffer per row chunk, `per_row` elements a row)
+    /// read whole, in slot order.
+    fn read_rows<T: Pod>(&mut self, parts: &[wgpu::Buffer], per_row: usize) -> Result<Vec<T>> {
+        self.submit();
+        let sized: Vec<(&wgpu::Buffer, u64)> = parts
+            .iter()
+            .zip(&self.data.chunks)
+            .map(|(b, c)| {
+                (
+                    b,
+                    (c.count as usize * per_row * std::mem::size_of::<T>()) as u64,
+                )
+            })
+            .collect();
+        let bytes: Vec<u8> = self.ctx.read(&sized)?.concat();
+        Ok(cast(&bytes))
     }
 
     fn time_s(&self) -> f64 {
@@ -288,7 +313,7 @@ impl GpuEngine {
         let ids = self.ids()?;
         let slots = self.params.sizes[1] as usize;
         let table = self.data.history.partners[self.history_read].clone();
-        let partners: Vec<u32> = self.read(&table, self.n as usize * slots)?;
+        let partners: Vec<u32> = self.read_rows(&table, slots)?;
         let mut pairs = Vec::new();
         for (slot, row) in partners.chunks(slots).enumerate() {
             for &other in row.iter().take_while(|&&p| p != u32::MAX) {
@@ -313,8 +338,8 @@ impl GpuEngine {
             self.data.history.partners[self.history_read].clone(),
             self.data.history.shear[self.history_read].clone(),
         );
-        let partners: Vec<u32> = self.read(&partners, n * slots)?;
-        let shear: Vec<[f32; 4]> = self.read(&shear, n * stride)?;
+        let partners: Vec<u32> = self.read_rows(&partners, slots)?;
+        let shear: Vec<[f32; 4]> = self.read_rows(&shear, stride)?;
         let mut rows = vec![Vec::new(); n];
         for slot in 0..n {
             let mut row: Vec<(u32, Vec3)> = (0..slots)
@@ -377,11 +402,13 @@ impl GpuEngine {
 
 impl GpuEngine {
     /// The buffers that hold the state between steps (the grid and the
-    /// reorder copies are rebuilt every step).
-    fn state_buffers(&self) -> Vec<(&'static str, &wgpu::Buffer)> {
+    /// reorder copies are rebuilt every step), by name: a row table is the
+    /// concatenation of its chunks' buffers, so a checkpoint does not
+    /// depend on how a device split them.
+    fn state_buffers(&self) -> Vec<(&'static str, Vec<&wgpu::Buffer>)> {
         let d = &self.data;
         let s = &d.spheres;
-        vec![
+        let whole: Vec<(&'static str, &wgpu::Buffer)> = vec![
             ("params", &d.params),
             ("walls", &d.walls),
             ("pos_r", &s.pos_r),
@@ -395,15 +422,25 @@ impl GpuEngine {
             ("torque_o", &d.loads.torque_o),
             ("counts", &d.loads.counts),
             ("overflow", &d.loads.overflow),
+            ("neighbour_count", &d.neighbours.count),
+            ("neighbour_built_at", &d.neighbours.built_at),
+            ("neighbour_flag", &d.neighbours.flag),
+        ];
+        let rows: [(&'static str, &Vec<wgpu::Buffer>); 5] = [
             ("partners_0", &d.history.partners[0]),
             ("partners_1", &d.history.partners[1]),
             ("shear_0", &d.history.shear[0]),
             ("shear_1", &d.history.shear[1]),
             ("neighbour_list", &d.neighbours.list),
-            ("neighbour_count", &d.neighbours.count),
-            ("neighbour_built_at", &d.neighbours.built_at),
-            ("neighbour_flag", &d.neighbours.flag),
-        ]
+        ];
+        whole
+            .into_iter()
+            .map(|(name, b)| (name, vec![b]))
+            .chain(
+                rows.into_iter()
+                    .map(|(name, parts)| (name, parts.iter().collect())),
+            )
+            .collect()
     }
 
     fn n_walls(&self) -> usize {
@@ -439,9 +476,15 @@ impl Engine for GpuEngine {
     fn save_state(&mut self) -> Result<crate::engine::checkpoint::EngineState> {
         self.submit();
         let buffers = self.state_buffers();
-        let sized: Vec<(&wgpu::Buffer, u64)> =
-            buffers.iter().map(|(_, b)| (*b, b.size())).collect();
-        let parts = self.ctx.read(&sized)?;
+        let sized: Vec<(&wgpu::Buffer, u64)> = buffers
+            .iter()
+            .flat_map(|(_, parts)| parts.iter().map(|b| (*b, b.size())))
+            .collect();
+        let mut read = self.ctx.read(&sized)?.into_iter();
+        let parts: Vec<Vec<u8>> = buffers
+            .iter()
+            .map(|(_, p)| read.by_ref().take(p.len()).collect::<Vec<_>>().concat())
+            .collect();
         let mut state = crate::engine::checkpoint::EngineState {
             meta: serde_json::json!({
                 "history_read": self.history_read,
@@ -468,12 +511,16 @@ impl Engine for GpuEngine {
         let step_index = state.meta["step_index"]
             .as_u64()
             .ok_or_else(|| bad("step_index"))?;
-        for (name, buffer) in self.state_buffers() {
-            let bytes = state.blob(name)?;
-            if bytes.len() as u64 != buffer.size() {
+        for (name, parts) in self.state_buffers() {
+            let mut bytes = state.blob(name)?;
+            if bytes.len() as u64 != parts.iter().map(|b| b.size()).sum::<u64>() {
                 return Err(bad(name));
             }
-            self.ctx.queue.write_buffer(buffer, 0, bytes);
+            for part in parts {
+                let (here, rest) = bytes.split_at(part.size() as usize);
+                self.ctx.queue.write_buffer(part, 0, here);
+                bytes = rest;
+            }
         }
         let params = state.blob("params")?;
         self.params = bytemuck::try_pod_read_unaligned(

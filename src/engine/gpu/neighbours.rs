@@ -12,9 +12,10 @@ pub struct WgNeighbours {
     plan_rebuild: wgpu::ComputePipeline,
     note_near_walls: wgpu::ComputePipeline,
     bind_group: wgpu::BindGroup,
-    /// As `bind_group` with a stand-in for the dispatch arguments: a
-    /// dispatch may not read its own arguments buffer as storage.
-    build_bind_group: wgpu::BindGroup,
+    /// As `bind_group` with a stand-in for the dispatch arguments (a
+    /// dispatch may not read its own arguments buffer as storage), one per
+    /// row chunk (buffers.rs `RowChunk`).
+    build_bind_groups: Vec<wgpu::BindGroup>,
     rebuild_dispatch: wgpu::Buffer,
 }
 
@@ -27,32 +28,34 @@ impl WgNeighbours {
             include_str!("../../../shaders/neighbours.wgsl"),
             &[
                 Read, Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite,
-                ReadWrite, ReadWrite, Read, ReadWrite,
+                ReadWrite, ReadWrite, Read, ReadWrite, Read,
             ],
         )?;
         let l = &data.neighbours;
-        let bind = |dispatch_args: &wgpu::Buffer| {
+        let bind = |dispatch_args: &wgpu::Buffer, c: usize| {
             family.bind(
                 &ctx.device,
                 &data.bindings(&[
                     &data.grid.a,
                     &data.grid.b,
-                    &l.list,
+                    &l.list[c],
                     &l.count,
                     &l.built_at,
                     &l.flag,
                     dispatch_args,
                     &data.walls,
                     &l.near_walls,
+                    &data.chunks[c].range,
                 ]),
             )
         };
+        let stand_in = zeroed(ctx, "rebuild dispatch stand-in", 48);
         Ok(WgNeighbours {
             build_list: family.pipeline(&ctx.device, "build_list", &[])?,
             plan_rebuild: family.pipeline(&ctx.device, "plan_rebuild", &[])?,
             note_near_walls: family.pipeline(&ctx.device, "note_near_walls", &[])?,
-            bind_group: bind(&l.rebuild_dispatch),
-            build_bind_group: bind(&zeroed(ctx, "rebuild dispatch stand-in", 48)),
+            bind_group: bind(&l.rebuild_dispatch, 0),
+            build_bind_groups: (0..data.chunks.len()).map(|c| bind(&stand_in, c)).collect(),
             rebuild_dispatch: l.rebuild_dispatch.clone(),
         })
     }
@@ -76,14 +79,12 @@ impl WgNeighbours {
         dispatch(pass, &self.note_near_walls, &self.bind_group, n, 64);
     }
 
-    /// Lists every sphere's neighbours from the grid, on a rebuilding step.
+    /// Lists every sphere's neighbours from the grid, on a rebuilding step:
+    /// once per row chunk, each with the arguments for every sphere (the
+    /// threads past the chunk return; one chunk is the common case).
     pub fn build(&self, pass: &mut wgpu::ComputePass) {
-        dispatch_indirect(
-            pass,
-            &self.build_list,
-            &self.build_bind_group,
-            &self.rebuild_dispatch,
-            0,
-        );
+        for group in &self.build_bind_groups {
+            dispatch_indirect(pass, &self.build_list, group, &self.rebuild_dispatch, 0);
+        }
     }
 }

@@ -35,8 +35,10 @@ impl WgReorderHistory {
                     &data.params,
                     &data.grid.b,
                     &c.rank,
-                    &h.partners[k],
-                    &h.shear[k],
+                    // One row chunk: buffers.rs refuses the sorted grid
+                    // with more.
+                    &h.partners[k][0],
+                    &h.shear[k][0],
                     &c.partners,
                     &c.shear,
                 ],
