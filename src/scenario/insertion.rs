@@ -36,11 +36,20 @@ pub fn random_sequential_addition(
         c
     };
     let index_of = |c: [usize; 3]| (c[2] * dims.y + c[1]) * dims.x + c[0];
-    let mut cells: Vec<Vec<u32>> = vec![Vec::new(); dims.x * dims.y * dims.z];
+    // Each cell keeps its spheres' centres and radii (not their indices):
+    // a test reads one place, not three (profiled: the insertion of a
+    // million spheres was half of setting up the GPU engine's run).
+    let mut cells: Vec<Vec<(Vec3, f64)>> = vec![Vec::new(); dims.x * dims.y * dims.z];
     let mut centres: Vec<Vec3> = vec![Vec3::zeros(); radii_m.len()];
     let mut order: Vec<usize> = (0..radii_m.len()).collect();
     // Stable, so equal radii keep their drawn order: deterministic.
     order.sort_by(|&a, &b| radii_m[b].total_cmp(&radii_m[a]));
+    let keeps_the_gap = |p: &Vec3, r: f64, cell: &[(Vec3, f64)]| {
+        cell.iter().all(|(q, r_q)| {
+            let reach = r + r_q + min_gap_m;
+            (p - q).norm_squared() >= reach * reach
+        })
+    };
 
     for index in order {
         let r = radii_m[index];
@@ -52,23 +61,23 @@ pub fn random_sequential_addition(
                 rng.uniform_in(lo.z + r, hi.z - r),
             );
             let c = cell_of(&p);
-            let mut free = true;
+            // The home cell first (where an overlap is likeliest), then the
+            // rest: the answer does not depend on the order.
+            let mut free = keeps_the_gap(&p, r, &cells[index_of(c)]);
             'search: for z in c[2].saturating_sub(1)..=(c[2] + 1).min(dims.z - 1) {
                 for y in c[1].saturating_sub(1)..=(c[1] + 1).min(dims.y - 1) {
                     for x in c[0].saturating_sub(1)..=(c[0] + 1).min(dims.x - 1) {
-                        for &j in &cells[index_of([x, y, z])] {
-                            let j = j as usize;
-                            let reach = r + radii_m[j] + min_gap_m;
-                            if (p - centres[j]).norm_squared() < reach * reach {
-                                free = false;
-                                break 'search;
-                            }
+                        if !free {
+                            break 'search;
+                        }
+                        if [x, y, z] != c {
+                            free = keeps_the_gap(&p, r, &cells[index_of([x, y, z])]);
                         }
                     }
                 }
             }
             if free {
-                cells[index_of(c)].push(index as u32);
+                cells[index_of(c)].push((p, r));
                 centres[index] = p;
                 placed = true;
                 break;
