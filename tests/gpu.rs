@@ -385,9 +385,9 @@ fn gpu_engine_without_an_adapter_says_how_to_get_one() {
     assert!(!out.exists());
 }
 
-/// A GPU engine for `s` on a context whose binding limit is lowered so
-/// that the per-sphere row tables (history, Verlet list) need `chunks`
-/// buffers each; the limit it set.
+/// A GPU engine for `s` on a context whose binding and buffer limits are
+/// lowered so that the per-sphere row tables (history, Verlet list) need
+/// `chunks` buffers each, and read-backs go in rounds; the rows per chunk.
 fn gpu_engine_in_chunks(
     s: &Scenario,
     chunks: u64,
@@ -399,6 +399,7 @@ fn gpu_engine_in_chunks(
         .div_ceil(chunks)
         .next_multiple_of(64);
     ctx.limits.max_storage_buffer_binding_size = row_bytes * rows;
+    ctx.limits.max_buffer_size = row_bytes * rows;
     Some((talus::engine::gpu::GpuEngine::new(ctx, s), rows))
 }
 

@@ -6,6 +6,9 @@ use std::sync::{Arc, Mutex};
 /// Storage buffers one kernel binds at most (contacts.wgsl binds 19).
 pub const STORAGE_BUFFERS_PER_STAGE: u32 = 20;
 
+/// The largest staging buffer a read-back uses (see `GpuContext::read`).
+pub const STAGING_LIMIT_BYTES: u64 = 256 << 20;
+
 #[derive(Debug, thiserror::Error)]
 pub enum GpuError {
     #[error("no GPU adapter found{detail}; install Mesa's lavapipe (`apt-get install -y mesa-vulkan-drivers libvulkan1`) for a CPU Vulkan device, or use `--engine cpu`")]
@@ -172,17 +175,40 @@ impl GpuContext {
         }
     }
 
-    /// Copies the first `size` bytes of each buffer (COPY_SRC) to the host,
-    /// with one submission and one wait for all of them.
+    /// Copies the first `size` bytes of each buffer (COPY_SRC, sizes in
+    /// multiples of 4) to the host: one submission and one wait for all of
+    /// them, or, past `STAGING_LIMIT_BYTES` (or the device's largest buffer),
+    /// in rounds of pieces that fit one staging buffer, so that reading back
+    /// the state of a run that fills the device needs no second copy of it
+    /// on the device.
     pub fn read(&self, buffers: &[(&wgpu::Buffer, u64)]) -> Result<Vec<Vec<u8>>, GpuError> {
+        let limit = self.limits.max_buffer_size.min(STAGING_LIMIT_BYTES);
+        let sizes: Vec<u64> = buffers.iter().map(|&(_, size)| size).collect();
+        let mut parts: Vec<Vec<u8>> = sizes
+            .iter()
+            .map(|&s| Vec::with_capacity(s as usize))
+            .collect();
+        for round in read_rounds(&sizes, limit) {
+            let bytes = self.read_round(buffers, &round)?;
+            for (&(k, _, _), data) in round.iter().zip(bytes) {
+                parts[k].extend_from_slice(&data);
+            }
+        }
+        Ok(parts)
+    }
+
+    /// One staging buffer for `pieces` (buffer, offset, length) of
+    /// `buffers`.
+    fn read_round(
+        &self,
+        buffers: &[(&wgpu::Buffer, u64)],
+        pieces: &[(usize, u64, u64)],
+    ) -> Result<Vec<Vec<u8>>, GpuError> {
+        let total: u64 = pieces.iter().map(|p| p.2.next_multiple_of(8)).sum();
         let failed = |e: &dyn std::fmt::Display| GpuError::Failed {
             what: "readback".into(),
             message: e.to_string(),
         };
-        let total: u64 = buffers
-            .iter()
-            .map(|(_, size)| size.next_multiple_of(8))
-            .sum();
         let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("readback"),
             size: total.max(8),
@@ -192,10 +218,10 @@ impl GpuContext {
         let mut encoder = self.device.create_command_encoder(&Default::default());
         let mut offsets = Vec::new();
         let mut offset = 0;
-        for (buffer, size) in buffers {
-            encoder.copy_buffer_to_buffer(buffer, 0, &staging, offset, *size);
-            offsets.push((offset, *size));
-            offset += size.next_multiple_of(8);
+        for &(k, source_offset, length) in pieces {
+            encoder.copy_buffer_to_buffer(buffers[k].0, source_offset, &staging, offset, length);
+            offsets.push((offset, length));
+            offset += length.next_multiple_of(8);
         }
         self.queue.submit([encoder.finish()]);
         let slice = staging.slice(..);
@@ -216,5 +242,62 @@ impl GpuContext {
         drop(view);
         staging.unmap();
         Ok(parts)
+    }
+}
+
+/// The rounds of a read-back of buffers of `sizes` bytes: pieces (buffer,
+/// offset, length) in buffer order, each round's pieces (8-byte aligned in
+/// its staging buffer) within `limit` bytes.
+fn read_rounds(sizes: &[u64], limit: u64) -> Vec<Vec<(usize, u64, u64)>> {
+    let limit = (limit / 8 * 8).max(8);
+    let mut rounds: Vec<Vec<(usize, u64, u64)>> = Vec::new();
+    let mut used = limit;
+    for (k, &size) in sizes.iter().enumerate() {
+        let mut offset = 0;
+        while offset < size {
+            let length = (size - offset).min(limit);
+            if used + length.next_multiple_of(8) > limit {
+                rounds.push(Vec::new());
+                used = 0;
+            }
+            rounds
+                .last_mut()
+                .expect("a round was started")
+                .push((k, offset, length));
+            used += length.next_multiple_of(8);
+            offset += length;
+        }
+    }
+    rounds
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn read_rounds_cover_every_byte_once_in_order_within_the_limit() {
+        let sizes = [0, 4, 100, 1000, 12, 64, 0, 4096];
+        for limit in [8, 64, 100, 1024, 1 << 20] {
+            let rounds = read_rounds(&sizes, limit);
+            for round in &rounds {
+                let total: u64 = round.iter().map(|p| p.2.next_multiple_of(8)).sum();
+                assert!(total <= limit.max(8), "limit {limit}: {round:?}");
+            }
+            let pieces: Vec<_> = rounds.concat();
+            for (k, &size) in sizes.iter().enumerate() {
+                let mine: Vec<_> = pieces.iter().filter(|p| p.0 == k).collect();
+                let mut next = 0;
+                for &&(_, offset, length) in &mine {
+                    assert_eq!(offset, next, "limit {limit}, buffer {k}");
+                    assert!(length > 0 && offset % 4 == 0);
+                    next += length;
+                }
+                assert_eq!(next, size, "limit {limit}, buffer {k}");
+            }
+            // Buffers in order.
+            assert!(pieces.windows(2).all(|w| w[0].0 <= w[1].0));
+        }
+        assert_eq!(read_rounds(&sizes, 1 << 20).len(), 1, "all in one round");
     }
 }
