@@ -29,14 +29,17 @@
 @group(0) @binding(17) var<storage, read> neighbour_count: array<u32>;
 // Walls within reach since the list's build (neighbours.wgsl), with a list.
 @group(0) @binding(18) var<storage, read> near_walls: array<vec2<u32>>;
-// The row chunk this dispatch covers (buffers.rs RowChunk): [first sphere,
-// count]. The history tables and the Verlet list above hold that chunk's
-// rows only, row 0 being sphere `first`.
-@group(0) @binding(19) var<storage, read> rows: vec4<u32>;
+// The row chunk this pipeline covers (buffers.rs RowChunk): its first
+// sphere and how many. The history tables and the Verlet list above hold
+// that chunk's rows only, row 0 being sphere CHUNK_FIRST. Pipeline
+// constants, not a buffer: reading them from a buffer cost lavapipe 7 % of
+// a step (measured at N = 64000), and one chunk is the common case.
+override CHUNK_FIRST: u32 = 0u;
+override CHUNK_COUNT: u32;
 
 // Sphere i's row in this chunk's tables (i is always the thread's own).
 fn row_of(i: u32) -> u32 {
-    return i - rows.x;
+    return i - CHUNK_FIRST;
 }
 
 override GRID_SORTED: bool = false;
@@ -149,10 +152,10 @@ fn visit_cell(i: u32, cell: u32, n: ptr<function, u32>) {
 @compute @workgroup_size(64)
 fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let local = thread_index(gid, groups);
-    if (local >= rows.y) {
+    if (local >= CHUNK_COUNT) {
         return;
     }
-    let i = rows.x + local;
+    let i = CHUNK_FIRST + local;
     let slots = params.sizes.y;
     let n_walls = params.sizes.z;
     let stride = slots + n_walls;

@@ -33,10 +33,11 @@
 @group(0) @binding(11) var<storage, read_write> rebuild_dispatch: array<u32, 12>;
 @group(0) @binding(12) var<storage, read> walls: array<Wall>;
 @group(0) @binding(13) var<storage, read_write> near_walls: array<vec2<u32>>;
-// The row chunk build_list covers (buffers.rs RowChunk): [first sphere,
-// count]; `list` holds that chunk's rows only. The other kernels here do
-// not touch the list.
-@group(0) @binding(14) var<storage, read> rows: vec4<u32>;
+// The row chunk a build_list pipeline covers (buffers.rs RowChunk, as in
+// contacts.wgsl); `list` holds that chunk's rows only. The other kernels
+// here do not touch the list.
+override CHUNK_FIRST: u32 = 0u;
+override CHUNK_COUNT: u32 = 0u;
 
 // Bit w: wall w (enabled or not: events switch walls) within reach of the
 // build position. Distance to a wall changes no faster than the sphere
@@ -71,7 +72,7 @@ fn consider(i: u32, j: u32, n: ptr<function, u32>) {
     let reach = a.w + b.w + params.domain_max.w;
     if (dot(delta, delta) < reach * reach) {
         if (*n < params.sizes.w) {
-            list[(i - rows.x) * params.sizes.w + *n] = j;
+            list[(i - CHUNK_FIRST) * params.sizes.w + *n] = j;
         }
         *n += 1u;
     }
@@ -82,10 +83,10 @@ fn build_list(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     // Dispatched once per chunk with the arguments for every sphere: the
     // threads past the chunk's count return.
     let local = thread_index(gid, groups);
-    if (local >= rows.y) {
+    if (local >= CHUNK_COUNT) {
         return;
     }
-    let i = rows.x + local;
+    let i = CHUNK_FIRST + local;
     var n = 0u;
     let home = cell_status[i];
     if (home.w == ACTIVE) {

@@ -84,12 +84,11 @@ pub struct GpuHistory {
 /// A device caps one binding (4 GiB on common Vulkan drivers, 128 MiB on
 /// lavapipe), which capped a single history table at about 9e6 spheres
 /// there (289 000 on lavapipe); a kernel that touches only its own
-/// sphere's rows runs once per chunk instead. `range` holds [first, count]
-/// for the kernels.
+/// sphere's rows runs once per chunk instead, a pipeline per chunk with
+/// `first` and `count` as its constants.
 pub struct RowChunk {
     pub first: u32,
     pub count: u32,
-    pub range: wgpu::Buffer,
 }
 
 /// Sphere slots per row chunk: as many rows of the widest per-sphere row
@@ -292,7 +291,6 @@ impl GpuData {
                 RowChunk {
                     first: first as u32,
                     count: count as u32,
-                    range: storage(ctx, "row chunk", &[first as u32, count as u32, 0, 0]),
                 }
             })
             .collect();

@@ -1,6 +1,6 @@
 //! Host side of shaders/contacts.wgsl: the force pass of the DEM laws, with
 //! one bind group per direction of the history double buffer and row chunk
-//! (buffers.rs `RowChunk`), dispatched once per chunk.
+//! (buffers.rs `RowChunk`), and a pipeline per chunk, dispatched in turn.
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
@@ -8,7 +8,8 @@ use super::kernel::{dispatch, Binding, KernelFamily};
 use crate::scenario::GridKind;
 
 pub struct WgContacts {
-    compute_loads: wgpu::ComputePipeline,
+    /// [c]: the pass over chunk c's spheres.
+    compute_loads: Vec<wgpu::ComputePipeline>,
     /// [k][c]: reads history table k, writes table 1 − k, rows of chunk c.
     bind_groups: [Vec<wgpu::BindGroup>; 2],
     /// Spheres per chunk.
@@ -25,7 +26,7 @@ impl WgContacts {
             include_str!("../../../shaders/contacts.wgsl"),
             &[
                 Read, Read, Read, Read, Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite,
-                ReadWrite, ReadWrite, ReadWrite, ReadWrite, Read, Read, Read, Read,
+                ReadWrite, ReadWrite, ReadWrite, ReadWrite, Read, Read, Read,
             ],
         )?;
         let sorted = (data.grid.kind == GridKind::Sorted) as u32 as f64;
@@ -50,18 +51,28 @@ impl WgContacts {
                             &data.neighbours.list[c],
                             &data.neighbours.count,
                             &data.neighbours.near_walls,
-                            &data.chunks[c].range,
                         ]),
                     )
                 })
                 .collect()
         };
         Ok(WgContacts {
-            compute_loads: family.pipeline(
-                &ctx.device,
-                "compute_loads",
-                &[("GRID_SORTED", sorted), ("CONTACT_LAW", law as f64)],
-            )?,
+            compute_loads: data
+                .chunks
+                .iter()
+                .map(|c| {
+                    family.pipeline(
+                        &ctx.device,
+                        "compute_loads",
+                        &[
+                            ("GRID_SORTED", sorted),
+                            ("CONTACT_LAW", law as f64),
+                            ("CHUNK_FIRST", c.first as f64),
+                            ("CHUNK_COUNT", c.count as f64),
+                        ],
+                    )
+                })
+                .collect::<Result<_, _>>()?,
             bind_groups: [bind(0), bind(1)],
             chunk_counts: data.chunks.iter().map(|c| c.count).collect(),
         })
@@ -69,8 +80,9 @@ impl WgContacts {
 
     /// Forces from history table `read` into table 1 − `read`.
     pub fn compute_loads(&self, pass: &mut wgpu::ComputePass, read: usize) {
-        for (group, &count) in self.bind_groups[read].iter().zip(&self.chunk_counts) {
-            dispatch(pass, &self.compute_loads, group, count, 64);
+        let chunks = self.compute_loads.iter().zip(&self.chunk_counts);
+        for ((pipeline, &count), group) in chunks.zip(&self.bind_groups[read]) {
+            dispatch(pass, pipeline, group, count, 64);
         }
     }
 }

@@ -8,7 +8,8 @@ use super::context::{GpuContext, GpuError};
 use super::kernel::{dispatch, dispatch_indirect, Binding, KernelFamily};
 
 pub struct WgNeighbours {
-    build_list: wgpu::ComputePipeline,
+    /// [c]: the build over row chunk c (buffers.rs `RowChunk`).
+    build_list: Vec<wgpu::ComputePipeline>,
     plan_rebuild: wgpu::ComputePipeline,
     note_near_walls: wgpu::ComputePipeline,
     bind_group: wgpu::BindGroup,
@@ -28,7 +29,7 @@ impl WgNeighbours {
             include_str!("../../../shaders/neighbours.wgsl"),
             &[
                 Read, Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite,
-                ReadWrite, ReadWrite, Read, ReadWrite, Read,
+                ReadWrite, ReadWrite, Read, ReadWrite,
             ],
         )?;
         let l = &data.neighbours;
@@ -45,13 +46,22 @@ impl WgNeighbours {
                     dispatch_args,
                     &data.walls,
                     &l.near_walls,
-                    &data.chunks[c].range,
                 ]),
             )
         };
         let stand_in = zeroed(ctx, "rebuild dispatch stand-in", 48);
         Ok(WgNeighbours {
-            build_list: family.pipeline(&ctx.device, "build_list", &[])?,
+            build_list: data
+                .chunks
+                .iter()
+                .map(|c| {
+                    let range = [
+                        ("CHUNK_FIRST", c.first as f64),
+                        ("CHUNK_COUNT", c.count as f64),
+                    ];
+                    family.pipeline(&ctx.device, "build_list", &range)
+                })
+                .collect::<Result<_, _>>()?,
             plan_rebuild: family.pipeline(&ctx.device, "plan_rebuild", &[])?,
             note_near_walls: family.pipeline(&ctx.device, "note_near_walls", &[])?,
             bind_group: bind(&l.rebuild_dispatch, 0),
@@ -83,8 +93,8 @@ impl WgNeighbours {
     /// once per row chunk, each with the arguments for every sphere (the
     /// threads past the chunk return; one chunk is the common case).
     pub fn build(&self, pass: &mut wgpu::ComputePass) {
-        for group in &self.build_bind_groups {
-            dispatch_indirect(pass, &self.build_list, group, &self.rebuild_dispatch, 0);
+        for (pipeline, group) in self.build_list.iter().zip(&self.build_bind_groups) {
+            dispatch_indirect(pass, pipeline, group, &self.rebuild_dispatch, 0);
         }
     }
 }
