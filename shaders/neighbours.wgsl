@@ -28,9 +28,10 @@
 @group(0) @binding(8) var<storage, read_write> list_count: array<u32>;
 @group(0) @binding(9) var<storage, read_write> built_at: array<vec4<f32>>;
 @group(0) @binding(10) var<storage, read_write> flag: array<atomic<u32>, 4>;
-// [0..3] per-sphere and [3..6] per-cell dispatch arguments of this step,
-// [6..12] those of a rebuilding step (GpuNeighbours::rebuild_dispatch).
-@group(0) @binding(11) var<storage, read_write> rebuild_dispatch: array<u32, 12>;
+// [0..3] per-sphere, [3..6] per-cell and then per-row-chunk dispatch
+// arguments of this step; the second half, those of a rebuilding step
+// (GpuNeighbours::rebuild_dispatch).
+@group(0) @binding(11) var<storage, read_write> rebuild_dispatch: array<u32>;
 @group(0) @binding(12) var<storage, read> walls: array<Wall>;
 @group(0) @binding(13) var<storage, read_write> near_walls: array<vec2<u32>>;
 // The row chunk a build_list pipeline covers (buffers.rs RowChunk, as in
@@ -80,8 +81,6 @@ fn consider(i: u32, j: u32, n: ptr<function, u32>) {
 
 @compute @workgroup_size(64)
 fn build_list(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    // Dispatched once per chunk with the arguments for every sphere: the
-    // threads past the chunk's count return.
     let local = thread_index(gid, groups);
     if (local >= CHUNK_COUNT) {
         return;
@@ -117,10 +116,11 @@ fn build_list(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
 @compute @workgroup_size(1)
 fn plan_rebuild() {
     let rebuild = atomicLoad(&flag[0]) != 0u;
-    for (var k = 0u; k < 6u; k++) {
+    let half = arrayLength(&rebuild_dispatch) / 2u;
+    for (var k = 0u; k < half; k++) {
         // An x count of 0 dispatches nothing.
         let skip = !rebuild && k % 3u == 0u;
-        rebuild_dispatch[k] = select(rebuild_dispatch[6u + k], 0u, skip);
+        rebuild_dispatch[k] = select(rebuild_dispatch[half + k], 0u, skip);
     }
     if (rebuild) {
         atomicStore(&flag[0], 0u);

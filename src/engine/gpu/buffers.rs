@@ -93,7 +93,7 @@ pub struct RowChunk {
 
 /// Sphere slots per row chunk: as many rows of the widest per-sphere row
 /// table as one binding holds, in whole workgroups of 64.
-pub fn rows_per_chunk(row_bytes: u64, binding_limit: u64) -> u64 {
+fn rows_per_chunk(row_bytes: u64, binding_limit: u64) -> u64 {
     (binding_limit / row_bytes.max(1)) / 64 * 64
 }
 
@@ -121,7 +121,8 @@ pub struct GpuNeighbours {
     pub flag: wgpu::Buffer,
     /// Indirect dispatch arguments of the rebuild kernels, written on the
     /// device each step (neighbours.wgsl `plan_rebuild`): [0..3] per
-    /// sphere, [3..6] per cell, [6..12] the same for a step that rebuilds.
+    /// sphere, [3..6] per cell, then three per row chunk (its spheres); the
+    /// second half holds the same for a step that rebuilds.
     pub rebuild_dispatch: wgpu::Buffer,
 }
 
@@ -383,9 +384,23 @@ impl GpuData {
                     // Up: the first step builds the list.
                     flag: storage(ctx, "neighbour flag", &[1u32, 0, 0, 0]),
                     rebuild_dispatch: {
-                        let (sx, sy) = groups(params.sizes[0], 64);
-                        let (cx, cy) = groups(params.grid_dims[3], 64);
-                        let args = [0, sy, 1, 0, cy, 1, sx, sy, 1, cx, cy, 1];
+                        let sizes = [params.sizes[0], params.grid_dims[3]]
+                            .into_iter()
+                            .chain(chunks.iter().map(|c| c.count));
+                        let rebuilding: Vec<u32> = sizes
+                            .flat_map(|threads| {
+                                let (x, y) = groups(threads, 64);
+                                [x, y, 1]
+                            })
+                            .collect();
+                        // This step's arguments start as a step that does
+                        // not rebuild (x = 0); the flag makes the first one.
+                        let idle =
+                            rebuilding
+                                .iter()
+                                .enumerate()
+                                .map(|(k, &a)| if k % 3 == 0 { 0 } else { a });
+                        let args: Vec<u32> = idle.chain(rebuilding.iter().copied()).collect();
                         ctx.device
                             .create_buffer_init(&wgpu::util::BufferInitDescriptor {
                                 label: Some("rebuild dispatch"),

@@ -8,12 +8,10 @@ use super::kernel::{dispatch, Binding, KernelFamily};
 use crate::scenario::GridKind;
 
 pub struct WgContacts {
-    /// [c]: the pass over chunk c's spheres.
-    compute_loads: Vec<wgpu::ComputePipeline>,
+    /// [c]: the pass over chunk c's spheres, and how many there are.
+    compute_loads: Vec<(wgpu::ComputePipeline, u32)>,
     /// [k][c]: reads history table k, writes table 1 − k, rows of chunk c.
     bind_groups: [Vec<wgpu::BindGroup>; 2],
-    /// Spheres per chunk.
-    chunk_counts: Vec<u32>,
 }
 
 impl WgContacts {
@@ -61,28 +59,24 @@ impl WgContacts {
                 .chunks
                 .iter()
                 .map(|c| {
-                    family.pipeline(
-                        &ctx.device,
-                        "compute_loads",
-                        &[
-                            ("GRID_SORTED", sorted),
-                            ("CONTACT_LAW", law as f64),
-                            ("CHUNK_FIRST", c.first as f64),
-                            ("CHUNK_COUNT", c.count as f64),
-                        ],
-                    )
+                    let constants = [
+                        ("GRID_SORTED", sorted),
+                        ("CONTACT_LAW", law as f64),
+                        ("CHUNK_FIRST", c.first as f64),
+                        ("CHUNK_COUNT", c.count as f64),
+                    ];
+                    let pipeline = family.pipeline(&ctx.device, "compute_loads", &constants)?;
+                    Ok((pipeline, c.count))
                 })
-                .collect::<Result<_, _>>()?,
+                .collect::<Result<_, GpuError>>()?,
             bind_groups: [bind(0), bind(1)],
-            chunk_counts: data.chunks.iter().map(|c| c.count).collect(),
         })
     }
 
     /// Forces from history table `read` into table 1 − `read`.
     pub fn compute_loads(&self, pass: &mut wgpu::ComputePass, read: usize) {
-        let chunks = self.compute_loads.iter().zip(&self.chunk_counts);
-        for ((pipeline, &count), group) in chunks.zip(&self.bind_groups[read]) {
-            dispatch(pass, pipeline, group, count, 64);
+        for ((pipeline, count), group) in self.compute_loads.iter().zip(&self.bind_groups[read]) {
+            dispatch(pass, pipeline, group, *count, 64);
         }
     }
 }

@@ -90,11 +90,13 @@ impl WgNeighbours {
     }
 
     /// Lists every sphere's neighbours from the grid, on a rebuilding step:
-    /// once per row chunk, each with the arguments for every sphere (the
-    /// threads past the chunk return; one chunk is the common case).
+    /// once per row chunk, each with its own arguments (after the per-sphere
+    /// and per-cell ones, 12 bytes each).
     pub fn build(&self, pass: &mut wgpu::ComputePass) {
-        for (pipeline, group) in self.build_list.iter().zip(&self.build_bind_groups) {
-            dispatch_indirect(pass, pipeline, group, &self.rebuild_dispatch, 0);
+        let chunks = self.build_list.iter().zip(&self.build_bind_groups);
+        for (c, (pipeline, group)) in chunks.enumerate() {
+            let offset = 24 + 12 * c as u64;
+            dispatch_indirect(pass, pipeline, group, &self.rebuild_dispatch, offset);
         }
     }
 }
