@@ -3,7 +3,11 @@
 // contacts (each pair is evaluated from both sides), so no two threads
 // write the same memory. Tangential history lives in fixed slots per sphere:
 // `slots` sphere-sphere slots (partner id + shear) then one shear slot per
-// wall; read from the old table, written to the new one.
+// wall, one table advanced in place: each thread rewrites only its own row,
+// the contacts that last moved to the front in their order (no write passes
+// a read), then the new ones appended in list order. The CPU's sphere_load
+// keeps list order through a scratch row, which a GPU thread does not have
+// for `slots` slots: the same contacts and springs, summed in another order.
 
 @group(0) @binding(0) var<storage, read> params: Params;
 @group(0) @binding(1) var<storage, read> pos_r: array<vec4<f32>>;
@@ -15,20 +19,18 @@
 @group(0) @binding(5) var<storage, read> grid_a: array<u32>;
 @group(0) @binding(6) var<storage, read> grid_b: array<u32>;
 @group(0) @binding(7) var<storage, read> walls: array<Wall>;
-@group(0) @binding(8) var<storage, read> partners_old: array<u32>;
-@group(0) @binding(9) var<storage, read> shear_old: array<vec4<f32>>;
-@group(0) @binding(10) var<storage, read_write> partners_new: array<u32>;
-@group(0) @binding(11) var<storage, read_write> shear_new: array<vec4<f32>>;
-@group(0) @binding(12) var<storage, read_write> force_e: array<vec4<f32>>;
-@group(0) @binding(13) var<storage, read_write> torque_o: array<vec4<f32>>;
-@group(0) @binding(14) var<storage, read_write> counts: array<vec2<u32>>;
+@group(0) @binding(8) var<storage, read_write> partners: array<u32>;
+@group(0) @binding(9) var<storage, read_write> shear: array<vec4<f32>>;
+@group(0) @binding(10) var<storage, read_write> force_e: array<vec4<f32>>;
+@group(0) @binding(11) var<storage, read_write> torque_o: array<vec4<f32>>;
+@group(0) @binding(12) var<storage, read_write> counts: array<vec2<u32>>;
 // [0]: most contacts any sphere needed beyond its slots, [1]: that sphere.
-@group(0) @binding(15) var<storage, read_write> overflow: array<atomic<u32>, 2>;
+@group(0) @binding(13) var<storage, read_write> overflow: array<atomic<u32>, 2>;
 // The Verlet list (neighbours.wgsl), when params.sizes.w > 0.
-@group(0) @binding(16) var<storage, read> neighbour_list: array<u32>;
-@group(0) @binding(17) var<storage, read> neighbour_count: array<u32>;
+@group(0) @binding(14) var<storage, read> neighbour_list: array<u32>;
+@group(0) @binding(15) var<storage, read> neighbour_count: array<u32>;
 // Walls within reach since the list's build (neighbours.wgsl), with a list.
-@group(0) @binding(18) var<storage, read> near_walls: array<vec2<u32>>;
+@group(0) @binding(16) var<storage, read> near_walls: array<vec2<u32>>;
 // The row chunk this pipeline covers (buffers.rs RowChunk): its first
 // sphere and how many. The history tables and the Verlet list above hold
 // that chunk's rows only, row 0 being sphere CHUNK_FIRST. Pipeline
@@ -53,20 +55,6 @@ struct Accumulator {
     torque: vec3<f32>,
     energy: f32,
     overlap_max: f32,
-}
-
-fn old_shear(i: u32, partner: u32) -> vec3<f32> {
-    let slots = params.sizes.y;
-    for (var k = 0u; k < slots; k++) {
-        let p = partners_old[row_of(i) * slots + k];
-        if (p == NO_PARTNER) {
-            break;
-        }
-        if (p == partner) {
-            return shear_old[row_of(i) * (slots + params.sizes.z) + k].xyz;
-        }
-    }
-    return vec3<f32>(0.0);
 }
 
 // Pass 1 of a sphere: are i and j in contact? Only the cheap distance test
@@ -113,7 +101,8 @@ fn sphere_contact(i: u32, j: u32, k: u32) -> Pending {
     let mj = 1.0 / vel_im[j].w;
     let c = kinematics(delta / distance, overlap, vel_im[i].xyz - vel_im[j].xyz, rolling, lever_i,
                        a.w * b.w / radius_sum, mi * mj / (mi + mj));
-    return Pending(c, params.sphere_pair, old_shear(i, j), row_of(i) * (params.sizes.y + params.sizes.z) + k, 0.5);
+    let slot = row_of(i) * (params.sizes.y + params.sizes.z) + k;
+    return Pending(c, params.sphere_pair, shear[slot].xyz, slot, 0.5);
 }
 
 fn wall_contact(i: u32, x: vec3<f32>, w: u32) -> Pending {
@@ -122,28 +111,37 @@ fn wall_contact(i: u32, x: vec3<f32>, w: u32) -> Pending {
     let prox = wall_proximity(wall, x, r_i);
     let c = sphere_wall(x, vel_im[i].xyz, omega_ii[i].xyz, r_i, 1.0 / vel_im[i].w, prox.xyz, prox.w);
     let slot = row_of(i) * (params.sizes.y + params.sizes.z) + params.sizes.y + w;
-    return Pending(c, wall.pair, shear_old[slot].xyz, slot, 1.0);
+    return Pending(c, wall.pair, shear[slot].xyz, slot, 1.0);
 }
 
-// Records contact partner j of sphere i in the next free slot.
-fn record_contact(i: u32, j: u32, n: ptr<function, u32>) {
-    if (touches(i, j)) {
-        if (*n < params.sizes.y) {
-            partners_new[row_of(i) * params.sizes.y + *n] = j;
-        }
-        *n += 1u;
+// Appends partner j of sphere i with a fresh spring, unless it is one of
+// the `lasting` contacts at the front of the row.
+fn record_contact(i: u32, j: u32, lasting: u32, n: ptr<function, u32>) {
+    if (!touches(i, j)) {
+        return;
     }
+    let row = row_of(i) * params.sizes.y;
+    for (var k = 0u; k < lasting; k++) {
+        if (partners[row + k] == j) {
+            return;
+        }
+    }
+    if (*n < params.sizes.y) {
+        partners[row + *n] = j;
+        shear[row_of(i) * (params.sizes.y + params.sizes.z) + *n] = vec4<f32>(0.0);
+    }
+    *n += 1u;
 }
 
-fn visit_cell(i: u32, cell: u32, n: ptr<function, u32>) {
+fn visit_cell(i: u32, cell: u32, lasting: u32, n: ptr<function, u32>) {
     if (GRID_SORTED) {
         for (var k = grid_a[cell]; k < grid_a[cell + 1u]; k++) {
-            record_contact(i, k, n);
+            record_contact(i, k, lasting, n);
         }
     } else {
         var j = grid_a[cell];
         while (j != NO_PARTNER) {
-            record_contact(i, j, n);
+            record_contact(i, j, lasting, n);
             j = grid_b[j];
         }
     }
@@ -159,20 +157,37 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     let slots = params.sizes.y;
     let n_walls = params.sizes.z;
     let stride = slots + n_walls;
-    // Slots past the last contact are never read: readers stop at the
-    // first NO_PARTNER, written after the contacts below.
-    partners_new[local * slots] = NO_PARTNER;
     force_e[i] = vec4<f32>(0.0);
     torque_o[i] = vec4<f32>(0.0);
     counts[i] = vec2<u32>(0u);
     let home = cell_status[i];
     if (home.w != ACTIVE) {
+        // Slots past the last contact are never read: readers stop at the
+        // first NO_PARTNER.
+        partners[local * slots] = NO_PARTNER;
         return;
     }
     let x = absolute_position(params, home.xyz, pos_r[i].xyz);
     let r_i = pos_r[i].w;
     var acc = Accumulator(params.gravity_dt.xyz / vel_im[i].w, vec3<f32>(0.0), 0.0, 0.0);
-    var n_contacts = 0u;
+    // The last step's contacts that still overlap, moved to the front in
+    // their order (slot `lasting` <= slot k: a write never passes a read).
+    var lasting = 0u;
+    for (var k = 0u; k < slots; k++) {
+        let j = partners[local * slots + k];
+        if (j == NO_PARTNER) {
+            break;
+        }
+        if (cell_status[j].w == ACTIVE && touches(i, j)) {
+            if (lasting != k) {
+                partners[local * slots + lasting] = j;
+                shear[local * stride + lasting] = shear[local * stride + k];
+            }
+            lasting += 1u;
+        }
+    }
+    // Then the listed partners that touch and are not among them.
+    var n_contacts = lasting;
     let c = clamp(home.xyz, vec3<i32>(0), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));
     let lo = max(c - vec3<i32>(1), vec3<i32>(0));
     let hi = min(c + vec3<i32>(1), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));
@@ -182,14 +197,14 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         for (var k = 0u; k < neighbour_count[i]; k++) {
             let j = neighbour_list[base + k];
             if (cell_status[j].w == ACTIVE) {
-                record_contact(i, j, &n_contacts);
+                record_contact(i, j, lasting, &n_contacts);
             }
         }
     } else {
         for (var z = lo.z; z <= hi.z; z++) {
             for (var y = lo.y; y <= hi.y; y++) {
                 for (var xc = lo.x; xc <= hi.x; xc++) {
-                    visit_cell(i, cell_index(params, vec3<u32>(vec3<i32>(xc, y, z))), &n_contacts);
+                    visit_cell(i, cell_index(params, vec3<u32>(vec3<i32>(xc, y, z))), lasting, &n_contacts);
                 }
             }
         }
@@ -199,7 +214,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         atomicStore(&overflow[1], i);
     }
     if (n_contacts < slots) {
-        partners_new[local * slots + n_contacts] = NO_PARTNER;
+        partners[local * slots + n_contacts] = NO_PARTNER;
     }
     // Walls touched, as bits (at most 64 walls: scenario::MAX_WALL_SURFACES);
     // the springs of the others are cleared.
@@ -211,7 +226,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     }
     for (var w = 0u; w < n_walls; w++) {
         if ((near[w / 32u] & (1u << (w % 32u))) == 0u) {
-            shear_new[local * stride + slots + w] = vec4<f32>(0.0);
+            shear[local * stride + slots + w] = vec4<f32>(0.0);
             continue;
         }
         let wall = walls[w];
@@ -219,7 +234,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
             wall_bits[w / 32u] |= 1u << (w % 32u);
             n_wall_contacts += 1u;
         } else {
-            shear_new[local * stride + slots + w] = vec4<f32>(0.0);
+            shear[local * stride + slots + w] = vec4<f32>(0.0);
         }
     }
     // Sphere contacts first, then walls in order: the CPU's order of sums.
@@ -227,7 +242,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     for (var k = 0u; k < n_sphere + n_wall_contacts; k++) {
         var p: Pending;
         if (k < n_sphere) {
-            p = sphere_contact(i, partners_new[local * slots + k], k);
+            p = sphere_contact(i, partners[local * slots + k], k);
         } else {
             let word = select(1u, 0u, wall_bits.x != 0u);
             let w = 32u * word + countTrailingZeros(wall_bits[word]);
@@ -240,7 +255,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         acc.torque += r.torque;
         acc.energy += p.energy_share * r.elastic_energy;
         acc.overlap_max = max(acc.overlap_max, p.c.overlap / p.c.effective_radius);
-        shear_new[p.slot] = vec4<f32>(r.shear, 0.0);
+        shear[p.slot] = vec4<f32>(r.shear, 0.0);
     }
     force_e[i] = vec4<f32>(acc.force, acc.energy);
     torque_o[i] = vec4<f32>(acc.torque, acc.overlap_max);

@@ -1,9 +1,12 @@
-//! Tangential history in fixed contact slots per sphere: the partner's id and
-//! the tangential spring displacement, and how many slots are in use. Each
-//! step writes a fresh table from the old one (double buffering), so spheres
-//! can be processed in parallel; the GPU keeps the same layout. Only the used
-//! slots are written: clearing all of them every step was most of what a
-//! step of a loose pour cost at 64 000 spheres (memory traffic, measured).
+//! Tangential history in fixed contact slots per sphere: the partner's slot
+//! and the tangential spring displacement, and how many slots are in use.
+//! One table, updated in place: each sphere rewrites only its own row (so
+//! spheres are processed in parallel). The force pass assembles a sphere's
+//! new row in a scratch row while it reads the old one, then writes it back
+//! (see `sphere_load`); two whole tables, swapped every step, held twice
+//! the memory for the same state. The GPU keeps the same table, compacting
+//! each row in place instead (a GPU thread has no scratch row of
+//! `capacity` slots), so its rows list the same contacts in another order.
 
 use crate::physics::Vec3;
 
@@ -30,33 +33,16 @@ impl ContactHistory {
         }
     }
 
-    /// Bytes per sphere of one table.
+    /// Bytes per sphere of the table.
     pub fn bytes_per_sphere(capacity: usize) -> usize {
         4 + capacity * (std::mem::size_of::<u32>() + std::mem::size_of::<Vec3>())
     }
 
     /// Sphere `i`'s partners and their spring displacements, in the order
-    /// they were met.
+    /// they were met (the neighbour list's).
     #[inline]
     pub fn row(&self, i: usize) -> (&[u32], &[Vec3]) {
         let used = i * self.capacity..i * self.capacity + self.count[i] as usize;
         (&self.partners[used.clone()], &self.shear_m[used])
-    }
-
-    /// The spring displacement sphere `i` kept for `partner`, zero if none.
-    /// `hint`: the slot to look at first. A sphere meets its partners in
-    /// the same order step after step (the list's order), so a contact is
-    /// usually where it was, and the search of the row (quadratic in the
-    /// contacts of a sphere) is skipped.
-    #[inline]
-    pub fn shear(&self, i: usize, partner: u32, hint: usize) -> Vec3 {
-        let (partners, shear) = self.row(i);
-        if partners.get(hint) == Some(&partner) {
-            return shear[hint];
-        }
-        partners
-            .iter()
-            .position(|&p| p == partner)
-            .map_or(Vec3::zeros(), |k| shear[k])
     }
 }

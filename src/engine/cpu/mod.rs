@@ -61,16 +61,19 @@ impl Spheres {
         i: usize,
         neighbours: &'a NeighbourList,
     ) -> impl Iterator<Item = usize> + 'a {
-        let x = self.position_m[i];
-        let r = self.radius_m[i];
         neighbours
             .partners_of(i)
             .iter()
             .map(|&j| j as usize)
-            .filter(move |&j| {
-                let reach = r + self.radius_m[j];
-                (x - self.position_m[j]).norm_squared() < reach * reach && self.active[j]
-            })
+            .filter(move |&j| self.touches(i, j))
+    }
+
+    /// Whether sphere j is active and overlaps sphere i (the test
+    /// `contact::sphere_sphere` makes).
+    #[inline]
+    fn touches(&self, i: usize, j: usize) -> bool {
+        let reach = self.radius_m[i] + self.radius_m[j];
+        (self.position_m[i] - self.position_m[j]).norm_squared() < reach * reach && self.active[j]
     }
 
     #[inline]
@@ -112,7 +115,6 @@ struct ForceContext<'a> {
     walls: &'a [WallGeometry],
     wall_pairs: &'a [PairMaterial],
     wall_enabled: &'a [bool],
-    history: &'a ContactHistory,
     gravity_m_s2: Vec3,
     dt_s: f64,
     update_history: bool,
@@ -133,8 +135,8 @@ pub struct CpuEngine {
     slot_of_id: Vec<u32>,
     loads: Vec<Load>,
     neighbours: NeighbourList,
+    /// Updated in place by the force pass (see `history`).
     history: ContactHistory,
-    next_history: ContactHistory,
     /// `walls.len()` slots per sphere (at least one, to keep chunking
     /// simple), each read and written only by its sphere, so kept in place;
     /// slot w holds a spring only while bit w of `wall_touching` is set.
@@ -219,7 +221,6 @@ impl CpuEngine {
                     .collect::<Vec<_>>(),
             ),
             history: ContactHistory::new(n, capacity),
-            next_history: ContactHistory::new(n, capacity),
             wall_shear_m: vec![Vec3::zeros(); n * wall_slots],
             wall_touching: vec![0; n],
             step_index: 0,
@@ -289,7 +290,7 @@ impl CpuEngine {
         // State (with id and slot), and one table at a time re-sorted.
         let state = std::mem::size_of::<Vec3>() * 4 + std::mem::size_of::<f64>() * 4 + 1 + 8;
         let load = std::mem::size_of::<Load>();
-        let history = 2 * ContactHistory::bytes_per_sphere(scenario.run.max_contacts_per_particle);
+        let history = ContactHistory::bytes_per_sphere(scenario.run.max_contacts_per_particle);
         let walls = scenario.walls.len().max(1) * std::mem::size_of::<Vec3>() + 8;
         let grid = NeighbourGrid::bytes(scenario.run.grid, 1, 0);
         // The Verlet list's length depends on the state: 16 partners is a
@@ -323,20 +324,18 @@ impl CpuEngine {
             walls: &self.walls,
             wall_pairs: &self.wall_pairs,
             wall_enabled: &self.wall_enabled,
-            history: &self.history,
             gravity_m_s2: self.gravity_m_s2,
             dt_s: self.dt_s,
             update_history,
         }
     }
 
-    /// Forces on every sphere; writes the next contact history and swaps it
-    /// in.
+    /// Forces on every sphere; advances the contact history in place.
     fn compute_loads(&mut self, law: ContactLaw, update_history: bool) -> Result<()> {
         let capacity = self.history.capacity;
         let wall_slots = self.walls.len().max(1);
         let mut loads = std::mem::take(&mut self.loads);
-        let mut next = std::mem::replace(&mut self.next_history, ContactHistory::new(0, 0));
+        let mut history = std::mem::replace(&mut self.history, ContactHistory::new(0, 0));
         let mut wall_shear = std::mem::take(&mut self.wall_shear_m);
         let mut wall_touching = std::mem::take(&mut self.wall_touching);
         let overflow = {
@@ -344,19 +343,20 @@ impl CpuEngine {
             // Blocks of spheres per rayon item: per-item costs of the zipped
             // producers were a fifth of the pass with one sphere per item.
             let b = BLOCK;
-            let history = (
-                next.count.par_chunks_mut(b),
-                next.partners.par_chunks_mut(b * capacity),
-                next.shear_m.par_chunks_mut(b * capacity),
+            let rows = (
+                history.count.par_chunks_mut(b),
+                history.partners.par_chunks_mut(b * capacity),
+                history.shear_m.par_chunks_mut(b * capacity),
                 wall_shear.par_chunks_mut(b * wall_slots),
                 wall_touching.par_chunks_mut(b),
             );
-            (loads.par_chunks_mut(b), history.into_par_iter())
+            (loads.par_chunks_mut(b), rows.into_par_iter())
                 .into_par_iter()
                 .enumerate()
                 .map(|(block, (loads, history))| {
                     let (counts, partners, shear, wall_shear, touching) = history;
                     let mut worst = None;
+                    let mut next = Vec::new();
                     for (k, load) in loads.iter_mut().enumerate() {
                         let i = block * b + k;
                         let rows = HistoryRows {
@@ -366,7 +366,7 @@ impl CpuEngine {
                             wall_shear_m: &mut wall_shear[k * wall_slots..(k + 1) * wall_slots],
                             wall_touching: &mut touching[k],
                         };
-                        let needed = sphere_load(&ctx, i, load, rows);
+                        let needed = sphere_load(&ctx, i, load, rows, &mut next);
                         worst = most_contacts(worst, (needed > capacity).then_some((i, needed)));
                     }
                     worst
@@ -374,7 +374,7 @@ impl CpuEngine {
                 .reduce(|| None, most_contacts)
         };
         self.loads = loads;
-        self.next_history = next;
+        self.history = history;
         self.wall_shear_m = wall_shear;
         self.wall_touching = wall_touching;
         if let Some((i, needed)) = overflow {
@@ -387,7 +387,6 @@ impl CpuEngine {
                 fix: format!("raise run.max_contacts_per_particle to at least {needed}"),
             });
         }
-        std::mem::swap(&mut self.history, &mut self.next_history);
         Ok(())
     }
 
@@ -706,8 +705,8 @@ fn available_memory_bytes() -> Option<u64> {
     Some(kib * 1024)
 }
 
-/// Sphere i's rows of the contact history: its row of the next sphere
-/// table, and its wall springs (updated in place).
+/// Sphere i's rows of the contact history (its row of the sphere table and
+/// its wall springs), updated in place.
 struct HistoryRows<'a> {
     count: &'a mut u32,
     partners: &'a mut [u32],
@@ -718,40 +717,71 @@ struct HistoryRows<'a> {
 
 /// Force, torque and contact history of sphere `i`. Returns the number of
 /// sphere–sphere contacts it has (which may exceed the slots it could fill).
-fn sphere_load(ctx: &ForceContext, i: usize, load: &mut Load, rows: HistoryRows) -> usize {
+///
+/// Contacts are met in the neighbour list's order, step after step, so the
+/// k-th contact found is usually the k-th of the old row (`hint`), and the
+/// search of the row is skipped. The new row goes to `next` (scratch, one
+/// per block of spheres) while the old one is read, and is copied back at
+/// the end: the same arithmetic in the same order as with two tables
+/// swapped every step (results bit-identical), in one table. Compacting
+/// the row in place instead, the contacts that last moved to the front as
+/// the GPU does, changed the order of the sums and made the dense bed of
+/// packing-small 25–40 % slower to step (measured on one thread; the
+/// cause not isolated).
+fn sphere_load(
+    ctx: &ForceContext,
+    i: usize,
+    load: &mut Load,
+    rows: HistoryRows,
+    next: &mut Vec<(u32, Vec3)>,
+) -> usize {
     let s = ctx.spheres;
-    *rows.count = 0;
     let previously_touching = std::mem::take(rows.wall_touching);
     if !s.active[i] {
+        *rows.count = 0;
         *load = Load::default();
         return 0;
     }
+    let (x, r) = (s.position_m[i], s.radius_m[i]);
     // The full state of sphere i is gathered at its first contact: most
     // spheres of a pour touch nothing, and their velocities need not be read.
-    let (x, r) = (s.position_m[i], s.radius_m[i]);
     let mut me = None;
     let mut force = s.mass_kg[i] * ctx.gravity_m_s2;
     let mut torque = Vec3::zeros();
     let mut tally = Tally::default();
+    // Each contact's spring advanced from the one the old row kept for
+    // that partner (zero for a new contact).
+    next.clear();
+    let old = *rows.count as usize;
     let mut n_contacts = 0;
     for j in s.touching(i, ctx.neighbours) {
         let me = me.get_or_insert_with(|| s.body(i));
         let Some(c) = contact::sphere_sphere(me, &s.body(j)) else {
             continue;
         };
-        let old = ctx.history.shear(i, j as u32, n_contacts);
+        let j = j as u32;
+        let hint = n_contacts;
+        let k = if hint < old && rows.partners[hint] == j {
+            Some(hint)
+        } else {
+            rows.partners[..old].iter().position(|&p| p == j)
+        };
+        let spring = k.map_or(Vec3::zeros(), |k| rows.shear_m[k]);
         let r = ctx
             .law
-            .respond(ctx.sphere_pair, &c, old, ctx.dt_s, ctx.update_history);
+            .respond(ctx.sphere_pair, &c, spring, ctx.dt_s, ctx.update_history);
         force += r.force_n;
         torque += r.torque_n_m;
         tally.elastic_energy_j += 0.5 * r.elastic_energy_j;
         tally.overlap_max_rel = tally.overlap_max_rel.max(c.overlap_ratio());
         if n_contacts < rows.partners.len() {
-            rows.partners[n_contacts] = j as u32;
-            rows.shear_m[n_contacts] = r.shear_m;
+            next.push((j, r.shear_m));
         }
         n_contacts += 1;
+    }
+    for (k, &(j, spring)) in next.iter().enumerate() {
+        rows.partners[k] = j;
+        rows.shear_m[k] = spring;
     }
     *rows.count = n_contacts.min(rows.partners.len()) as u32;
     tally.n_contacts = n_contacts as u32;

@@ -75,26 +75,43 @@ impl CpuEngine {
         gather(&mut self.wall_touching, order);
         gather_rows(&mut self.wall_shear_m, self.walls.len().max(1), order);
         // History partners are slots too: renamed to their new slots. The
-        // used slots of each row are copied into the spare table, swapped in.
+        // used slots (a few per sphere) are copied out, then each row is
+        // written back at its sphere's new slot; the slots past a row's
+        // count are never read, so they are left as they are.
         let new_slot = inverse(order);
-        let (history, next) = (&self.history, &mut self.next_history);
-        let cap = history.capacity;
+        let h = &mut self.history;
+        let cap = h.capacity;
+        let mut total = 0;
+        let start: Vec<usize> = std::iter::once(0)
+            .chain(h.count.iter().map(|&count| {
+                total += count as usize;
+                total
+            }))
+            .collect();
+        let rows = 0..h.count.len();
+        let used = |row: usize| row * cap..row * cap + h.count[row] as usize;
+        let partners: Vec<u32> = rows
+            .clone()
+            .into_par_iter()
+            .flat_map_iter(|row| h.partners[used(row)].iter().map(|&p| new_slot[p as usize]))
+            .collect();
+        let shear: Vec<_> = rows
+            .into_par_iter()
+            .flat_map_iter(|row| h.shear_m[used(row)].iter().copied())
+            .collect();
+        gather(&mut h.count, order);
         (
-            next.count.par_iter_mut(),
-            next.partners.par_chunks_mut(cap),
-            next.shear_m.par_chunks_mut(cap),
+            h.partners.par_chunks_mut(cap),
+            h.shear_m.par_chunks_mut(cap),
             order.par_iter(),
         )
             .into_par_iter()
-            .for_each(|(count, partners, shear, &old)| {
-                let (old_partners, old_shear) = history.row(old as usize);
-                *count = old_partners.len() as u32;
-                for (k, (&p, &spring)) in old_partners.iter().zip(old_shear).enumerate() {
-                    partners[k] = new_slot[p as usize];
-                    shear[k] = spring;
-                }
+            .for_each(|(row_partners, row_shear, &from)| {
+                let copied = start[from as usize]..start[from as usize + 1];
+                let n = copied.len();
+                row_partners[..n].copy_from_slice(&partners[copied.clone()]);
+                row_shear[..n].copy_from_slice(&shear[copied]);
             });
-        std::mem::swap(&mut self.history, &mut self.next_history);
         // The list's build positions are per slot: it is rebuilt next.
         self.neighbours.invalidate();
     }

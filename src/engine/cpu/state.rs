@@ -1,6 +1,6 @@
 //! The CPU engine's complete state as checkpoint blobs (exact bits), and
 //! back: a restored engine steps on exactly as the saved one would have.
-//! Scratch (the next history table, the grid) is not saved; it is rebuilt.
+//! Scratch (the grid) is not saved; it is rebuilt.
 
 use serde_json::json;
 

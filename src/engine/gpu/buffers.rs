@@ -72,11 +72,12 @@ pub struct GpuLoads {
     pub overflow: wgpu::Buffer,
 }
 
-/// Two tangential-history tables, swapped every step; each is one buffer
-/// per row chunk (see `RowChunk`).
+/// The tangential-history table, advanced in place by the force pass (as
+/// the CPU engine's, cpu/history.rs); one buffer per row chunk (see
+/// `RowChunk`).
 pub struct GpuHistory {
-    pub partners: [Vec<wgpu::Buffer>; 2],
-    pub shear: [Vec<wgpu::Buffer>; 2],
+    pub partners: Vec<wgpu::Buffer>,
+    pub shear: Vec<wgpu::Buffer>,
 }
 
 /// A range of sphere slots whose rows of the per-sphere tables (history,
@@ -185,7 +186,7 @@ pub fn bytes_per_sphere(slots: usize, walls: usize) -> (u64, u64) {
     let partners = 4 * slots as u64;
     let total = 7 * 16 + 4 // spheres
         + 2 * 16 + 8 // loads
-        + 2 * (shear + partners)
+        + shear + partners
         + 2 * 4 // grid per sphere
         + 4 * neighbour_slots(slots) as u64 + 4 + 16 + 8; // Verlet list
     (shear, total)
@@ -301,18 +302,14 @@ impl GpuData {
                 .map(|c| make(&format!("{label} rows {}..", c.first), c.count as u64))
                 .collect::<Vec<_>>()
         };
-        let history = |k: usize| {
-            (
-                per_chunk_buffers(&format!("partners {k}"), &|label, rows| {
-                    storage(ctx, label, &vec![u32::MAX; rows as usize * slots])
-                }),
-                per_chunk_buffers(&format!("shear {k}"), &|label, rows| {
-                    zeroed(ctx, label, 16 * rows * stride)
-                }),
-            )
+        let history = GpuHistory {
+            partners: per_chunk_buffers("partners", &|label, rows| {
+                storage(ctx, label, &vec![u32::MAX; rows as usize * slots])
+            }),
+            shear: per_chunk_buffers("shear", &|label, rows| {
+                zeroed(ctx, label, 16 * rows * stride)
+            }),
         };
-        let (p0, s0) = history(0);
-        let (p1, s1) = history(1);
         let grid = match scenario.run.grid {
             GridKind::LinkedList => GpuGrid {
                 kind: GridKind::LinkedList,
@@ -367,10 +364,7 @@ impl GpuData {
                 counts: zeroed(ctx, "counts", 8 * n64),
                 overflow: zeroed(ctx, "overflow", 8),
             },
-            history: GpuHistory {
-                partners: [p0, p1],
-                shear: [s0, s1],
-            },
+            history,
             grid,
             neighbours: {
                 let listed = params.sizes[3] as u64;

@@ -1,6 +1,6 @@
 //! Host side of shaders/contacts.wgsl: the force pass of the DEM laws, with
-//! one bind group per direction of the history double buffer and row chunk
-//! (buffers.rs `RowChunk`), and a pipeline per chunk, dispatched in turn.
+//! a bind group and a pipeline per row chunk (buffers.rs `RowChunk`),
+//! dispatched in turn.
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
@@ -10,8 +10,8 @@ use crate::scenario::GridKind;
 pub struct WgContacts {
     /// [c]: the pass over chunk c's spheres, and how many there are.
     compute_loads: Vec<(wgpu::ComputePipeline, u32)>,
-    /// [k][c]: reads history table k, writes table 1 − k, rows of chunk c.
-    bind_groups: [Vec<wgpu::BindGroup>; 2],
+    /// [c]: the history and Verlet-list rows of chunk c.
+    bind_groups: Vec<wgpu::BindGroup>,
 }
 
 impl WgContacts {
@@ -23,37 +23,33 @@ impl WgContacts {
             "contacts",
             include_str!("../../../shaders/contacts.wgsl"),
             &[
-                Read, Read, Read, Read, Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite,
-                ReadWrite, ReadWrite, ReadWrite, ReadWrite, Read, Read, Read,
+                Read, Read, Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite,
+                ReadWrite, ReadWrite, ReadWrite, Read, Read, Read,
             ],
         )?;
         let sorted = (data.grid.kind == GridKind::Sorted) as u32 as f64;
         let (l, h, g) = (&data.loads, &data.history, &data.grid);
-        let bind = |k: usize| {
-            (0..data.chunks.len())
-                .map(|c| {
-                    family.bind(
-                        &ctx.device,
-                        &data.bindings(&[
-                            &g.a,
-                            &g.b,
-                            &data.walls,
-                            &h.partners[k][c],
-                            &h.shear[k][c],
-                            &h.partners[1 - k][c],
-                            &h.shear[1 - k][c],
-                            &l.force_e,
-                            &l.torque_o,
-                            &l.counts,
-                            &l.overflow,
-                            &data.neighbours.list[c],
-                            &data.neighbours.count,
-                            &data.neighbours.near_walls,
-                        ]),
-                    )
-                })
-                .collect()
-        };
+        let bind_groups = (0..data.chunks.len())
+            .map(|c| {
+                family.bind(
+                    &ctx.device,
+                    &data.bindings(&[
+                        &g.a,
+                        &g.b,
+                        &data.walls,
+                        &h.partners[c],
+                        &h.shear[c],
+                        &l.force_e,
+                        &l.torque_o,
+                        &l.counts,
+                        &l.overflow,
+                        &data.neighbours.list[c],
+                        &data.neighbours.count,
+                        &data.neighbours.near_walls,
+                    ]),
+                )
+            })
+            .collect();
         Ok(WgContacts {
             compute_loads: data
                 .chunks
@@ -69,13 +65,13 @@ impl WgContacts {
                     Ok((pipeline, c.count))
                 })
                 .collect::<Result<_, GpuError>>()?,
-            bind_groups: [bind(0), bind(1)],
+            bind_groups,
         })
     }
 
-    /// Forces from history table `read` into table 1 − `read`.
-    pub fn compute_loads(&self, pass: &mut wgpu::ComputePass, read: usize) {
-        for ((pipeline, count), group) in self.compute_loads.iter().zip(&self.bind_groups[read]) {
+    /// Forces, the history advanced in place.
+    pub fn compute_loads(&self, pass: &mut wgpu::ComputePass) {
+        for ((pipeline, count), group) in self.compute_loads.iter().zip(&self.bind_groups) {
             dispatch(pass, pipeline, group, *count, 64);
         }
     }

@@ -53,22 +53,15 @@ impl WgSorted {
         })
     }
 
-    /// Sorts, then reorders the spheres and history table `history` (the
-    /// one the next force pass reads).
-    pub fn build(
-        &self,
-        pass: &mut wgpu::ComputePass,
-        n_spheres: u32,
-        n_cells: u32,
-        history: usize,
-    ) {
+    /// Sorts, then reorders the spheres and the history table.
+    pub fn build(&self, pass: &mut wgpu::ComputePass, n_spheres: u32, n_cells: u32) {
         dispatch(pass, &self.clear_counts, &self.bind_group, n_cells + 2, 64);
         dispatch(pass, &self.histogram, &self.bind_group, n_spheres, 64);
         self.scan.dispatch(pass);
         dispatch(pass, &self.init_cursor, &self.bind_group, n_cells + 1, 64);
         dispatch(pass, &self.scatter, &self.bind_group, n_spheres, 64);
         self.reorder.permute(pass, n_spheres);
-        self.reorder_history.reorder(pass, n_spheres, history);
+        self.reorder_history.reorder(pass, n_spheres);
         self.reorder.copy_back(pass, n_spheres);
     }
 }

@@ -60,8 +60,6 @@ pub struct GpuEngine {
     model: Model,
     n: u32,
     n_cells: u32,
-    /// The history table that holds the current contacts.
-    history_read: usize,
     pending: Vec<wgpu::CommandBuffer>,
     /// Steps taken but not yet recorded (see `submit`).
     unrecorded_steps: u32,
@@ -139,7 +137,6 @@ impl GpuEngine {
             model: scenario.run.model,
             n,
             n_cells,
-            history_read: 0,
             pending: Vec::new(),
             unrecorded_steps: 0,
             step_index: 0,
@@ -147,15 +144,12 @@ impl GpuEngine {
             dt_s: scenario.run.dt_s,
         };
         engine.record(|e, pass| {
-            e.build_grid(pass, e.history_read);
+            e.build_grid(pass);
             match e.model {
-                Model::Dem(_) => e.contacts.compute_loads(pass, e.history_read),
+                Model::Dem(_) => e.contacts.compute_loads(pass),
                 Model::Relaxation { .. } => e.relaxation.corrections(pass, e.n),
             }
         });
-        if matches!(engine.model, Model::Dem(_)) {
-            engine.history_read = 1;
-        }
         engine.submit();
         engine.params.switches[1] = 1;
         engine
@@ -190,13 +184,10 @@ impl GpuEngine {
         if self.unrecorded_steps > 0 {
             let steps = std::mem::take(&mut self.unrecorded_steps);
             self.record(|e, pass| {
-                for k in 0..steps {
-                    e.record_step(pass, (e.history_read + k as usize) % 2);
+                for _ in 0..steps {
+                    e.record_step(pass);
                 }
             });
-            if matches!(self.model, Model::Dem(_)) {
-                self.history_read = (self.history_read + steps as usize) % 2;
-            }
             self.step_index += steps as u64;
         }
         if !self.pending.is_empty() {
@@ -204,34 +195,34 @@ impl GpuEngine {
         }
     }
 
-    /// One time step; `history_read` is the history table it reads.
-    fn record_step(&self, pass: &mut wgpu::ComputePass, history_read: usize) {
+    /// One time step.
+    fn record_step(&self, pass: &mut wgpu::ComputePass) {
         match self.model {
             Model::Dem(_) => {
                 self.integrate.first_half(pass, self.n);
-                self.build_grid(pass, history_read);
-                self.contacts.compute_loads(pass, history_read);
+                self.build_grid(pass);
+                self.contacts.compute_loads(pass);
                 self.integrate.second_half(pass, self.n);
             }
             Model::Relaxation { iterations, .. } => {
                 self.relaxation.predict(pass, self.n);
                 for _ in 0..iterations {
-                    self.build_grid(pass, history_read);
+                    self.build_grid(pass);
                     self.relaxation.corrections(pass, self.n);
                     self.relaxation.apply(pass, self.n);
                 }
                 self.relaxation.finish(pass, self.n);
-                self.build_grid(pass, history_read);
+                self.build_grid(pass);
                 self.relaxation.corrections(pass, self.n);
             }
         }
     }
 
-    /// Bins the spheres; the sorted grid also reorders them and history
-    /// table `history`.
+    /// Bins the spheres; the sorted grid also reorders them and the history
+    /// table.
     /// With a Verlet list, the grid and the list are rebuilt only when a
     /// sphere has moved half the skin (decided on the device).
-    fn build_grid(&self, pass: &mut wgpu::ComputePass, history: usize) {
+    fn build_grid(&self, pass: &mut wgpu::ComputePass) {
         match (&self.grid, &self.neighbours) {
             (GridKernels::LinkedList(g), Some(list)) => {
                 list.plan(pass);
@@ -239,7 +230,7 @@ impl GpuEngine {
                 list.build(pass);
             }
             (GridKernels::LinkedList(g), None) => g.build(pass, self.n, self.n_cells),
-            (GridKernels::Sorted(g), _) => g.build(pass, self.n, self.n_cells, history),
+            (GridKernels::Sorted(g), _) => g.build(pass, self.n, self.n_cells),
         }
     }
 
@@ -312,7 +303,7 @@ impl GpuEngine {
     pub fn contact_pairs(&mut self) -> Result<Vec<(usize, usize)>> {
         let ids = self.ids()?;
         let slots = self.params.sizes[1] as usize;
-        let table = self.data.history.partners[self.history_read].clone();
+        let table = self.data.history.partners.clone();
         let partners: Vec<u32> = self.read_rows(&table, slots)?;
         let mut pairs = Vec::new();
         for (slot, row) in partners.chunks(slots).enumerate() {
@@ -335,8 +326,8 @@ impl GpuEngine {
         let slots = self.params.sizes[1] as usize;
         let stride = slots + self.params.sizes[2] as usize;
         let (partners, shear) = (
-            self.data.history.partners[self.history_read].clone(),
-            self.data.history.shear[self.history_read].clone(),
+            self.data.history.partners.clone(),
+            self.data.history.shear.clone(),
         );
         let partners: Vec<u32> = self.read_rows(&partners, slots)?;
         let shear: Vec<[f32; 4]> = self.read_rows(&shear, stride)?;
@@ -426,11 +417,9 @@ impl GpuEngine {
             ("neighbour_built_at", &d.neighbours.built_at),
             ("neighbour_flag", &d.neighbours.flag),
         ];
-        let rows: [(&'static str, &Vec<wgpu::Buffer>); 5] = [
-            ("partners_0", &d.history.partners[0]),
-            ("partners_1", &d.history.partners[1]),
-            ("shear_0", &d.history.shear[0]),
-            ("shear_1", &d.history.shear[1]),
+        let rows: [(&'static str, &Vec<wgpu::Buffer>); 3] = [
+            ("partners", &d.history.partners),
+            ("shear", &d.history.shear),
             ("neighbour_list", &d.neighbours.list),
         ];
         whole
@@ -487,7 +476,6 @@ impl Engine for GpuEngine {
             .collect();
         let mut state = crate::engine::checkpoint::EngineState {
             meta: serde_json::json!({
-                "history_read": self.history_read,
                 "step_index": self.step_index,
             }),
             blobs: Vec::new(),
@@ -505,9 +493,6 @@ impl Engine for GpuEngine {
             message: format!("the checkpoint's GPU state has no valid `{what}`"),
             fix: "start the run again".into(),
         };
-        let history_read = state.meta["history_read"]
-            .as_u64()
-            .ok_or_else(|| bad("history_read"))?;
         let step_index = state.meta["step_index"]
             .as_u64()
             .ok_or_else(|| bad("step_index"))?;
@@ -529,7 +514,6 @@ impl Engine for GpuEngine {
         .map_err(|_| bad("params"))?;
         self.walls = cast(state.blob("walls")?);
         self.walls.truncate(self.walls.len().min(self.n_walls()));
-        self.history_read = history_read as usize % 2;
         self.step_index = step_index;
         self.fastest_m_s = None;
         if self.neighbours.is_some() {

@@ -1,6 +1,5 @@
 //! Host side of shaders/reorder_history.wgsl: moves the tangential history
-//! into the order of the counting sort, renaming partners; one bind group
-//! per history table.
+//! into the order of the counting sort, renaming partners.
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
@@ -9,8 +8,7 @@ use super::kernel::{dispatch, Binding, KernelFamily};
 pub struct WgReorderHistory {
     permute_history: wgpu::ComputePipeline,
     copy_back_history: wgpu::ComputePipeline,
-    /// [k]: reorders history table k.
-    bind_groups: [wgpu::BindGroup; 2],
+    bind_group: wgpu::BindGroup,
 }
 
 impl WgReorderHistory {
@@ -28,38 +26,30 @@ impl WgReorderHistory {
             .as_ref()
             .expect("sorted grid has reorder copies");
         let h = &data.history;
-        let bind = |k: usize| {
-            family.bind(
-                &ctx.device,
-                &[
-                    &data.params,
-                    &data.grid.b,
-                    &c.rank,
-                    // One row chunk: buffers.rs refuses the sorted grid
-                    // with more.
-                    &h.partners[k][0],
-                    &h.shear[k][0],
-                    &c.partners,
-                    &c.shear,
-                ],
-            )
-        };
+        let bind_group = family.bind(
+            &ctx.device,
+            &[
+                &data.params,
+                &data.grid.b,
+                &c.rank,
+                // One row chunk: buffers.rs refuses the sorted grid with
+                // more.
+                &h.partners[0],
+                &h.shear[0],
+                &c.partners,
+                &c.shear,
+            ],
+        );
         Ok(WgReorderHistory {
             permute_history: family.pipeline(&ctx.device, "permute_history", &[])?,
             copy_back_history: family.pipeline(&ctx.device, "copy_back_history", &[])?,
-            bind_groups: [bind(0), bind(1)],
+            bind_group,
         })
     }
 
-    /// Reorders history table `table` (after the state's permute, for `rank`).
-    pub fn reorder(&self, pass: &mut wgpu::ComputePass, n: u32, table: usize) {
-        dispatch(pass, &self.permute_history, &self.bind_groups[table], n, 64);
-        dispatch(
-            pass,
-            &self.copy_back_history,
-            &self.bind_groups[table],
-            n,
-            64,
-        );
+    /// Reorders the history table (after the state's permute, for `rank`).
+    pub fn reorder(&self, pass: &mut wgpu::ComputePass, n: u32) {
+        dispatch(pass, &self.permute_history, &self.bind_group, n, 64);
+        dispatch(pass, &self.copy_back_history, &self.bind_group, n, 64);
     }
 }

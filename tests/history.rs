@@ -1,0 +1,124 @@
+//! The tangential history, one table rewritten in place (cpu/history.rs;
+//! shaders/contacts.wgsl compacts each row): whatever the slots do as
+//! contacts end and begin, each contact's spring must stay the one its pair
+//! built. Sphere i
+//! and sphere j keep the spring of their contact in separate rows, laid out
+//! by each one's own contacts, and the tangential law makes the two exact
+//! opposites (normal, relative velocity and tangential displacement all
+//! change sign from the other side). A spring left in the wrong slot, not
+//! carried when an earlier contact of the row ends, or stale in a new
+//! contact's slot breaks that symmetry.
+
+mod common;
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use talus::engine::cpu::CpuEngine;
+use talus::engine::Engine;
+use talus::physics::Vec3;
+use talus::scenario::{GridKind, Scenario};
+
+/// Springs by contact (i, j), both orders, from `history_by_id` rows.
+type Springs = BTreeMap<(u32, u32), Vec3>;
+
+fn springs(rows: &[Vec<(u32, Vec3)>]) -> Springs {
+    rows.iter()
+        .enumerate()
+        .flat_map(|(i, row)| row.iter().map(move |&(j, s)| ((i as u32, j), s)))
+        .collect()
+}
+
+/// Checks that every contact is listed from both sides with opposite
+/// springs (to `relative` of the larger, plus `absolute_m`); returns the
+/// number of contacts with a spring of more than `absolute_m`.
+fn check_opposite(springs: &Springs, relative: f64, absolute_m: f64, what: &str) -> usize {
+    let mut loaded = 0;
+    for (&(i, j), &s) in springs {
+        let Some(&other) = springs.get(&(j, i)) else {
+            panic!("{what}: sphere {i} lists {j}, which does not list it");
+        };
+        let bound = relative * s.norm().max(other.norm()) + absolute_m;
+        assert!(
+            (s + other).norm() <= bound,
+            "{what}: contact {i}-{j} has springs {s:?} and {other:?} (bound {bound:e} m)"
+        );
+        loaded += (s.norm() > absolute_m) as usize;
+    }
+    loaded / 2
+}
+
+/// Steps the engine, checking the springs after every step; returns how
+/// many times a sphere lost a contact while keeping another (the case
+/// where the kept springs move to other slots) and how many loaded springs
+/// were checked.
+fn step_and_check<E: Engine>(
+    engine: &mut E,
+    history: impl Fn(&mut E) -> Vec<Vec<(u32, Vec3)>>,
+    steps: usize,
+    relative: f64,
+    absolute_m: f64,
+) -> (usize, usize) {
+    let (mut compacted, mut loaded) = (0, 0);
+    let mut before = history(engine);
+    for step in 1..=steps {
+        engine.step().unwrap();
+        let after = history(engine);
+        let what = format!("{} engine, step {step}", engine.name());
+        loaded += check_opposite(&springs(&after), relative, absolute_m, &what);
+        for (old, new) in before.iter().zip(&after) {
+            let partners =
+                |row: &Vec<(u32, Vec3)>| row.iter().map(|p| p.0).collect::<BTreeSet<_>>();
+            let (old, new) = (partners(old), partners(new));
+            let ended = old.difference(&new).count();
+            compacted += (ended > 0 && old.intersection(&new).count() > 0) as usize;
+        }
+        before = after;
+    }
+    (compacted, loaded)
+}
+
+/// The cloud of deep overlaps flies apart: contacts end and begin at every
+/// step, most spheres with several at once.
+fn cloud(dir: &std::path::Path, grid: GridKind) -> Scenario {
+    let mut s = common::overlapping_cloud(dir);
+    s.run.grid = grid;
+    s
+}
+
+#[test]
+fn each_contact_keeps_its_spring_as_the_cpu_rows_change() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = cloud(dir.path(), GridKind::LinkedList);
+    let mut cpu = CpuEngine::new(&s).unwrap();
+    let history = |e: &mut CpuEngine| e.history_by_id();
+    let (compacted, loaded) = step_and_check(&mut cpu, history, 30, 1e-9, 1e-15);
+    assert!(
+        compacted > 500,
+        "{compacted} rows lost a contact and kept another"
+    );
+    assert!(loaded > 10_000, "{loaded} loaded springs checked");
+}
+
+#[test]
+fn each_contact_keeps_its_spring_as_the_gpu_rows_change() {
+    let dir = tempfile::tempdir().unwrap();
+    for grid in [GridKind::LinkedList, GridKind::Sorted] {
+        let s = cloud(dir.path(), grid);
+        let Some(mut gpu) = common::gpu_engine(&s) else {
+            return;
+        };
+        let history = |e: &mut talus::engine::gpu::GpuEngine| e.history_by_id().unwrap();
+        // f32 springs, each side rounded on its own.
+        let (compacted, loaded) = step_and_check(&mut gpu, history, 30, 1e-4, 1e-12);
+        assert!(
+            compacted > 500,
+            "{} grid: {compacted} rows lost a contact and kept another",
+            grid.name()
+        );
+        assert!(
+            loaded > 10_000,
+            "{} grid: {loaded} loaded springs checked",
+            grid.name()
+        );
+    }
+}
