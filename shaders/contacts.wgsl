@@ -19,18 +19,19 @@
 @group(0) @binding(5) var<storage, read> grid_a: array<u32>;
 @group(0) @binding(6) var<storage, read> grid_b: array<u32>;
 @group(0) @binding(7) var<storage, read> walls: array<Wall>;
-@group(0) @binding(8) var<storage, read_write> partners: array<u32>;
-@group(0) @binding(9) var<storage, read_write> shear: array<vec4<f32>>;
-@group(0) @binding(10) var<storage, read_write> force_e: array<vec4<f32>>;
-@group(0) @binding(11) var<storage, read_write> torque_o: array<vec4<f32>>;
-@group(0) @binding(12) var<storage, read_write> counts: array<vec2<u32>>;
+// Slot: the spring's f32 bits in xyz, the partner (NO_PARTNER past the last
+// contact) in w (buffers.rs GpuHistory).
+@group(0) @binding(8) var<storage, read_write> history: array<vec4<u32>>;
+@group(0) @binding(9) var<storage, read_write> force_e: array<vec4<f32>>;
+@group(0) @binding(10) var<storage, read_write> torque_o: array<vec4<f32>>;
+@group(0) @binding(11) var<storage, read_write> counts: array<vec2<u32>>;
 // [0]: most contacts any sphere needed beyond its slots, [1]: that sphere.
-@group(0) @binding(13) var<storage, read_write> overflow: array<atomic<u32>, 2>;
+@group(0) @binding(12) var<storage, read_write> overflow: array<atomic<u32>, 2>;
 // The Verlet list (neighbours.wgsl), when params.sizes.w > 0.
-@group(0) @binding(14) var<storage, read> neighbour_list: array<u32>;
-@group(0) @binding(15) var<storage, read> neighbour_count: array<u32>;
+@group(0) @binding(13) var<storage, read> neighbour_list: array<u32>;
+@group(0) @binding(14) var<storage, read> neighbour_count: array<u32>;
 // Walls within reach since the list's build (neighbours.wgsl), with a list.
-@group(0) @binding(16) var<storage, read> near_walls: array<vec2<u32>>;
+@group(0) @binding(15) var<storage, read> near_walls: array<vec2<u32>>;
 // The row chunk this pipeline covers (buffers.rs RowChunk): its first
 // sphere and how many. The history tables and the Verlet list above hold
 // that chunk's rows only, row 0 being sphere CHUNK_FIRST. Pipeline
@@ -42,6 +43,19 @@ override CHUNK_COUNT: u32;
 // Sphere i's row in this chunk's tables (i is always the thread's own).
 fn row_of(i: u32) -> u32 {
     return i - CHUNK_FIRST;
+}
+
+// Slot k of sphere i's history row.
+fn history_slot(i: u32, k: u32) -> u32 {
+    return row_of(i) * (params.sizes.y + params.sizes.z) + k;
+}
+
+fn spring(slot: u32) -> vec3<f32> {
+    return bitcast<vec3<f32>>(history[slot].xyz);
+}
+
+fn set_slot(slot: u32, spring: vec3<f32>, partner: u32) {
+    history[slot] = vec4<u32>(bitcast<vec3<u32>>(spring), partner);
 }
 
 override GRID_SORTED: bool = false;
@@ -81,8 +95,9 @@ struct Pending {
     c: Kinematics,
     pair: vec4<f32>,
     shear_old: vec3<f32>,
-    // Where the advanced spring goes in the new table.
+    // Where the advanced spring goes, and the slot's partner (0 for a wall).
     slot: u32,
+    partner: u32,
     // A sphere pair's energy is shared by both spheres, a wall's is not.
     energy_share: f32,
 }
@@ -101,8 +116,8 @@ fn sphere_contact(i: u32, j: u32, k: u32) -> Pending {
     let mj = 1.0 / vel_im[j].w;
     let c = kinematics(delta / distance, overlap, vel_im[i].xyz - vel_im[j].xyz, rolling, lever_i,
                        a.w * b.w / radius_sum, mi * mj / (mi + mj));
-    let slot = row_of(i) * (params.sizes.y + params.sizes.z) + k;
-    return Pending(c, params.sphere_pair, shear[slot].xyz, slot, 0.5);
+    let slot = history_slot(i, k);
+    return Pending(c, params.sphere_pair, spring(slot), slot, j, 0.5);
 }
 
 fn wall_contact(i: u32, x: vec3<f32>, w: u32) -> Pending {
@@ -110,8 +125,8 @@ fn wall_contact(i: u32, x: vec3<f32>, w: u32) -> Pending {
     let wall = walls[w];
     let prox = wall_proximity(wall, x, r_i);
     let c = sphere_wall(x, vel_im[i].xyz, omega_ii[i].xyz, r_i, 1.0 / vel_im[i].w, prox.xyz, prox.w);
-    let slot = row_of(i) * (params.sizes.y + params.sizes.z) + params.sizes.y + w;
-    return Pending(c, wall.pair, shear[slot].xyz, slot, 1.0);
+    let slot = history_slot(i, params.sizes.y + w);
+    return Pending(c, wall.pair, spring(slot), slot, 0u, 1.0);
 }
 
 // Appends partner j of sphere i with a fresh spring, unless it is one of
@@ -120,15 +135,13 @@ fn record_contact(i: u32, j: u32, lasting: u32, n: ptr<function, u32>) {
     if (!touches(i, j)) {
         return;
     }
-    let row = row_of(i) * params.sizes.y;
     for (var k = 0u; k < lasting; k++) {
-        if (partners[row + k] == j) {
+        if (history[history_slot(i, k)].w == j) {
             return;
         }
     }
     if (*n < params.sizes.y) {
-        partners[row + *n] = j;
-        shear[row_of(i) * (params.sizes.y + params.sizes.z) + *n] = vec4<f32>(0.0);
+        set_slot(history_slot(i, *n), vec3<f32>(0.0), j);
     }
     *n += 1u;
 }
@@ -156,7 +169,6 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     let i = CHUNK_FIRST + local;
     let slots = params.sizes.y;
     let n_walls = params.sizes.z;
-    let stride = slots + n_walls;
     force_e[i] = vec4<f32>(0.0);
     torque_o[i] = vec4<f32>(0.0);
     counts[i] = vec2<u32>(0u);
@@ -164,7 +176,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     if (home.w != ACTIVE) {
         // Slots past the last contact are never read: readers stop at the
         // first NO_PARTNER.
-        partners[local * slots] = NO_PARTNER;
+        history[history_slot(i, 0u)].w = NO_PARTNER;
         return;
     }
     let x = absolute_position(params, home.xyz, pos_r[i].xyz);
@@ -174,14 +186,14 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     // their order (slot `lasting` <= slot k: a write never passes a read).
     var lasting = 0u;
     for (var k = 0u; k < slots; k++) {
-        let j = partners[local * slots + k];
+        let entry = history[history_slot(i, k)];
+        let j = entry.w;
         if (j == NO_PARTNER) {
             break;
         }
         if (cell_status[j].w == ACTIVE && touches(i, j)) {
             if (lasting != k) {
-                partners[local * slots + lasting] = j;
-                shear[local * stride + lasting] = shear[local * stride + k];
+                history[history_slot(i, lasting)] = entry;
             }
             lasting += 1u;
         }
@@ -214,7 +226,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         atomicStore(&overflow[1], i);
     }
     if (n_contacts < slots) {
-        partners[local * slots + n_contacts] = NO_PARTNER;
+        history[history_slot(i, n_contacts)].w = NO_PARTNER;
     }
     // Walls touched, as bits (at most 64 walls: scenario::MAX_WALL_SURFACES);
     // the springs of the others are cleared.
@@ -226,7 +238,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     }
     for (var w = 0u; w < n_walls; w++) {
         if ((near[w / 32u] & (1u << (w % 32u))) == 0u) {
-            shear[local * stride + slots + w] = vec4<f32>(0.0);
+            set_slot(history_slot(i, slots + w), vec3<f32>(0.0), 0u);
             continue;
         }
         let wall = walls[w];
@@ -234,7 +246,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
             wall_bits[w / 32u] |= 1u << (w % 32u);
             n_wall_contacts += 1u;
         } else {
-            shear[local * stride + slots + w] = vec4<f32>(0.0);
+            set_slot(history_slot(i, slots + w), vec3<f32>(0.0), 0u);
         }
     }
     // Sphere contacts first, then walls in order: the CPU's order of sums.
@@ -242,7 +254,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     for (var k = 0u; k < n_sphere + n_wall_contacts; k++) {
         var p: Pending;
         if (k < n_sphere) {
-            p = sphere_contact(i, partners[local * slots + k], k);
+            p = sphere_contact(i, history[history_slot(i, k)].w, k);
         } else {
             let word = select(1u, 0u, wall_bits.x != 0u);
             let w = 32u * word + countTrailingZeros(wall_bits[word]);
@@ -255,7 +267,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         acc.torque += r.torque;
         acc.energy += p.energy_share * r.elastic_energy;
         acc.overlap_max = max(acc.overlap_max, p.c.overlap / p.c.effective_radius);
-        shear[p.slot] = vec4<f32>(r.shear, 0.0);
+        set_slot(p.slot, r.shear, p.partner);
     }
     force_e[i] = vec4<f32>(acc.force, acc.energy);
     torque_o[i] = vec4<f32>(acc.torque, acc.overlap_max);

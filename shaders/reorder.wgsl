@@ -26,6 +26,9 @@
 
 // a0..a5: offset + radius, velocity + inverse mass, angular velocity +
 // inverse inertia, home cell + status, previous offset, id; b*: their copies.
+// The previous offsets are the relaxation model's: for the DEM laws a4 and
+// b4 are placeholders of one element (buffers.rs GpuSpheres).
+override RELAXATION: bool;
 @compute @workgroup_size(64)
 fn permute_state(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let k = thread_index(gid, groups);
@@ -38,7 +41,9 @@ fn permute_state(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     b1[k] = a1[old];
     b2[k] = a2[old];
     b3[k] = a3[old];
-    b4[k] = a4[old];
+    if (RELAXATION) {
+        b4[k] = a4[old];
+    }
     b5[k] = a5[old];
 }
 
@@ -52,6 +57,8 @@ fn copy_back_state(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_w
     a1[k] = b1[k];
     a2[k] = b2[k];
     a3[k] = b3[k];
-    a4[k] = b4[k];
+    if (RELAXATION) {
+        a4[k] = b4[k];
+    }
     a5[k] = b5[k];
 }

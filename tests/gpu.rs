@@ -309,43 +309,48 @@ fn relaxation_absorbs_the_approach_on_the_gpu() {
             "kind = \"relaxation\"\niterations = 8\nrelaxation_factor = 1.0",
         )],
     );
-    let s = common::load(&path);
-    let Some(record) = common::run_gpu(&s) else {
-        return;
-    };
-    let resolution = f32::EPSILON as f64 * 2.0 * s.max_radius_m();
-    let (overlap_tol, velocity_tol) = (4.0 * resolution, 8.0 * resolution / s.run.dt_s);
-    let position_tol = overlap_tol + velocity_tol * s.duration_s();
-    let v = |id| common::final_velocity(&record, id);
-    assert!(
-        (v(0) + v(1)).norm() < velocity_tol,
-        "momentum {:?}",
-        v(0) + v(1)
-    );
-    for id in 0..3 {
+    // The sorted grid moves the previous positions with the spheres.
+    for grid in [GridKind::LinkedList, GridKind::Sorted] {
+        let s = with_grid(&common::load(&path), grid);
+        let Some(record) = common::run_gpu(&s) else {
+            return;
+        };
+        let resolution = f32::EPSILON as f64 * 2.0 * s.max_radius_m();
+        let (overlap_tol, velocity_tol) = (4.0 * resolution, 8.0 * resolution / s.run.dt_s);
+        let position_tol = overlap_tol + velocity_tol * s.duration_s();
+        let v = |id| common::final_velocity(&record, id);
         assert!(
-            v(id).norm() < velocity_tol,
-            "sphere {id} still moves: {:?}",
-            v(id)
+            (v(0) + v(1)).norm() < velocity_tol,
+            "{} grid: momentum {:?}",
+            grid.name(),
+            v(0) + v(1)
+        );
+        for id in 0..3 {
+            assert!(
+                v(id).norm() < velocity_tol,
+                "sphere {id} still moves: {:?}",
+                v(id)
+            );
+        }
+        let last = record.samples.last().unwrap();
+        // δ = (δ/R*) R*, with R* at most the radius (2 mm, a wall contact).
+        assert!(
+            last.overlap_max_rel * 0.002 < overlap_tol,
+            "overlap {}",
+            last.overlap_max_rel
+        );
+        let x = |id: usize| record.final_state.spheres[id].1.position_m;
+        assert!(
+            ((x(0) - x(1)).norm() - 0.004).abs() < position_tol,
+            "the pair is left touching: distance {:e}",
+            (x(0) - x(1)).norm()
+        );
+        assert!(
+            (x(2).z - 0.002).abs() < position_tol,
+            "{} grid: the sphere rests on the floor",
+            grid.name()
         );
     }
-    let last = record.samples.last().unwrap();
-    // δ = (δ/R*) R*, with R* at most the radius (2 mm, a wall contact).
-    assert!(
-        last.overlap_max_rel * 0.002 < overlap_tol,
-        "overlap {}",
-        last.overlap_max_rel
-    );
-    let x = |id: usize| record.final_state.spheres[id].1.position_m;
-    assert!(
-        ((x(0) - x(1)).norm() - 0.004).abs() < position_tol,
-        "the pair is left touching: distance {:e}",
-        (x(0) - x(1)).norm()
-    );
-    assert!(
-        (x(2).z - 0.002).abs() < position_tol,
-        "the sphere rests on the floor"
-    );
 }
 
 #[test]
@@ -395,7 +400,7 @@ fn gpu_engine_in_chunks(
     let mut ctx = common::gpu()?;
     // The widest row: a shear table's, or the Verlet list's.
     let slots = s.run.max_contacts_per_particle;
-    let (shear_row, _) = talus::engine::gpu::buffers::bytes_per_sphere(slots, s.walls.len());
+    let (shear_row, _) = talus::engine::gpu::buffers::bytes_per_sphere(slots, s.walls.len(), false);
     let list_row = 4 * talus::engine::gpu::buffers::neighbour_slots(slots) as u64;
     let row_bytes = shear_row.max(list_row);
     let rows = (s.spheres.len() as u64)

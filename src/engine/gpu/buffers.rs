@@ -8,7 +8,7 @@ use super::context::{GpuContext, GpuError};
 use super::kernel::groups;
 use super::params::{GpuParams, GpuWall};
 use crate::physics::Vec3;
-use crate::scenario::{sphere_mass_kg, GridKind, Scenario};
+use crate::scenario::{sphere_mass_kg, GridKind, Model, Scenario};
 
 pub const USAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE
     .union(wgpu::BufferUsages::COPY_SRC)
@@ -35,7 +35,8 @@ pub fn zeroed(ctx: &GpuContext, label: &str, bytes: u64) -> wgpu::Buffer {
 /// Sphere state: offset from the home cell's centre and radius, velocity
 /// and inverse mass, angular velocity and inverse moment of inertia, home
 /// cell and status (0 active, 1 discharged, 2 lost); `previous` (an offset
-/// from the home cell) and `correction` serve the relaxation model.
+/// from the home cell) and `correction` serve the relaxation model (for the
+/// DEM laws they are placeholders of one element).
 pub struct GpuSpheres {
     pub pos_r: wgpu::Buffer,
     pub vel_im: wgpu::Buffer,
@@ -57,8 +58,7 @@ pub struct SortedCopies {
     pub cell_status: wgpu::Buffer,
     pub previous: wgpu::Buffer,
     pub id_of: wgpu::Buffer,
-    pub partners: wgpu::Buffer,
-    pub shear: wgpu::Buffer,
+    pub history: wgpu::Buffer,
     pub rank: wgpu::Buffer,
 }
 
@@ -74,10 +74,12 @@ pub struct GpuLoads {
 
 /// The tangential-history table, advanced in place by the force pass (as
 /// the CPU engine's, cpu/history.rs); one buffer per row chunk (see
-/// `RowChunk`).
+/// `RowChunk`). A row is `slots` sphere-contact slots then one slot per
+/// wall, each a vec4<u32>: the spring's f32 bits in xyz, the partner (or
+/// NO_PARTNER after the last contact) in w, so one 16-byte load gives
+/// both. The partners in a table of their own took 4 B more per slot.
 pub struct GpuHistory {
-    pub partners: Vec<wgpu::Buffer>,
-    pub shear: Vec<wgpu::Buffer>,
+    pub slots: Vec<wgpu::Buffer>,
 }
 
 /// A range of sphere slots whose rows of the per-sphere tables (history,
@@ -179,17 +181,18 @@ impl CellFrame {
     }
 }
 
-/// Bytes per sphere of the largest per-sphere buffer (a shear table), and
-/// in all, for the memory check and estimates.
-pub fn bytes_per_sphere(slots: usize, walls: usize) -> (u64, u64) {
-    let shear = 16 * (slots + walls) as u64;
-    let partners = 4 * slots as u64;
-    let total = 7 * 16 + 4 // spheres
+/// Bytes per sphere of the history table (the widest per-sphere row but
+/// for a long Verlet list), and in all, for the memory check and
+/// estimates.
+pub fn bytes_per_sphere(slots: usize, walls: usize, relaxation: bool) -> (u64, u64) {
+    let history = 16 * (slots + walls) as u64;
+    let relaxation_state = if relaxation { 2 * 16 } else { 0 };
+    let total = 5 * 16 + 4 + relaxation_state // spheres
         + 2 * 16 + 8 // loads
-        + shear + partners
+        + history
         + 2 * 4 // grid per sphere
         + 4 * neighbour_slots(slots) as u64 + 4 + 16 + 8; // Verlet list
-    (shear, total)
+    (history, total)
 }
 
 impl GpuData {
@@ -222,9 +225,10 @@ impl GpuData {
     ) -> Result<Self, GpuError> {
         let n = scenario.spheres.len();
         let slots = scenario.run.max_contacts_per_particle;
-        // The largest per-sphere buffer: a shear table, or the Verlet list.
-        let (shear, _) = bytes_per_sphere(slots, walls.len());
-        let row_bytes = shear.max(4 * params.sizes[3] as u64);
+        // The largest per-sphere buffer: the history, or the Verlet list.
+        let relaxation = matches!(scenario.run.model, Model::Relaxation { .. });
+        let (history_row, _) = bytes_per_sphere(slots, walls.len(), relaxation);
+        let row_bytes = history_row.max(4 * params.sizes[3] as u64);
         let limit = ctx
             .limits
             .max_storage_buffer_binding_size
@@ -284,6 +288,9 @@ impl GpuData {
             previous.push(Vec4([f(p.x), f(p.y), f(p.z), 0.0]));
         }
         let n64 = n as u64;
+        // One placeholder element each for the DEM laws.
+        let relaxation_rows = if relaxation { n64 } else { 1 };
+        previous.resize(n.max(1), Vec4([0.0; 4]));
         let stride = (slots + walls.len()) as u64;
         let cells = params.grid_dims[3] as u64;
         let chunks: Vec<RowChunk> = (0..n64.div_ceil(per_chunk).max(1))
@@ -302,12 +309,14 @@ impl GpuData {
                 .map(|c| make(&format!("{label} rows {}..", c.first), c.count as u64))
                 .collect::<Vec<_>>()
         };
+        // No contacts: every slot's partner NO_PARTNER, every spring zero.
         let history = GpuHistory {
-            partners: per_chunk_buffers("partners", &|label, rows| {
-                storage(ctx, label, &vec![u32::MAX; rows as usize * slots])
-            }),
-            shear: per_chunk_buffers("shear", &|label, rows| {
-                zeroed(ctx, label, 16 * rows * stride)
+            slots: per_chunk_buffers("history", &|label, rows| {
+                storage(
+                    ctx,
+                    label,
+                    &vec![[0, 0, 0, u32::MAX]; (rows * stride) as usize],
+                )
             }),
         };
         let grid = match scenario.run.grid {
@@ -328,10 +337,9 @@ impl GpuData {
                     vel_im: zeroed(ctx, "vel_im sorted", 16 * n64),
                     omega_ii: zeroed(ctx, "omega_ii sorted", 16 * n64),
                     cell_status: zeroed(ctx, "cell_status sorted", 16 * n64),
-                    previous: zeroed(ctx, "previous sorted", 16 * n64),
+                    previous: zeroed(ctx, "previous sorted", relaxation_rows * 16),
                     id_of: zeroed(ctx, "id_of sorted", 4 * n64),
-                    partners: zeroed(ctx, "partners sorted", 4 * n64 * slots as u64),
-                    shear: zeroed(ctx, "shear sorted", 16 * n64 * stride),
+                    history: zeroed(ctx, "history sorted", 16 * n64 * stride),
                     rank: zeroed(ctx, "rank", 4 * n64),
                 }),
             },
@@ -354,8 +362,8 @@ impl GpuData {
                 vel_im: storage(ctx, "vel_im", &vel_im),
                 omega_ii: storage(ctx, "omega_ii", &omega_ii),
                 cell_status: storage(ctx, "cell_status", &cell_status),
-                previous: storage(ctx, "previous", &previous),
-                correction: zeroed(ctx, "correction", 16 * n64),
+                previous: storage(ctx, "previous", &previous[..relaxation_rows as usize]),
+                correction: zeroed(ctx, "correction", relaxation_rows * 16),
                 id_of: storage(ctx, "id_of", &(0..n as u32).collect::<Vec<u32>>()),
             },
             loads: GpuLoads {

@@ -24,7 +24,7 @@ impl WgContacts {
             include_str!("../../../shaders/contacts.wgsl"),
             &[
                 Read, Read, Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite,
-                ReadWrite, ReadWrite, ReadWrite, Read, Read, Read,
+                ReadWrite, ReadWrite, Read, Read, Read,
             ],
         )?;
         let sorted = (data.grid.kind == GridKind::Sorted) as u32 as f64;
@@ -37,8 +37,7 @@ impl WgContacts {
                         &g.a,
                         &g.b,
                         &data.walls,
-                        &h.partners[c],
-                        &h.shear[c],
+                        &h.slots[c],
                         &l.force_e,
                         &l.torque_o,
                         &l.counts,

@@ -21,7 +21,12 @@ pub struct WgSorted {
 }
 
 impl WgSorted {
-    pub fn new(ctx: &GpuContext, data: &GpuData, n_cells: u32) -> Result<Self, GpuError> {
+    pub fn new(
+        ctx: &GpuContext,
+        data: &GpuData,
+        n_cells: u32,
+        relaxation: bool,
+    ) -> Result<Self, GpuError> {
         use Binding::*;
         let family = KernelFamily::new(
             &ctx.device,
@@ -48,7 +53,7 @@ impl WgSorted {
             ),
             // The cells, the bin of removed spheres, and the total.
             scan: WgPrefixSum::new(ctx, &data.grid.a, n_cells + 2)?,
-            reorder: WgReorder::new(ctx, data)?,
+            reorder: WgReorder::new(ctx, data, relaxation)?,
             reorder_history: WgReorderHistory::new(ctx, data)?,
         })
     }

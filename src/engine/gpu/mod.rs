@@ -116,7 +116,10 @@ impl GpuEngine {
                 GridKernels::LinkedList(grid_linked_list::WgLinkedList::new(&ctx, &data)?)
             }
             GridKind::Sorted => {
-                GridKernels::Sorted(grid_sorted::WgSorted::new(&ctx, &data, n_cells)?)
+                let relaxation = matches!(scenario.run.model, Model::Relaxation { .. });
+                GridKernels::Sorted(grid_sorted::WgSorted::new(
+                    &ctx, &data, n_cells, relaxation,
+                )?)
             }
         };
         let mut engine = GpuEngine {
@@ -167,7 +170,9 @@ impl GpuEngine {
 
     /// Bytes on the device per sphere (all buffers that scale with N).
     pub fn bytes_per_sphere(scenario: &Scenario) -> u64 {
-        buffers::bytes_per_sphere(scenario.run.max_contacts_per_particle, scenario.walls.len()).1
+        let relaxation = matches!(scenario.run.model, Model::Relaxation { .. });
+        let slots = scenario.run.max_contacts_per_particle;
+        buffers::bytes_per_sphere(slots, scenario.walls.len(), relaxation).1
     }
 
     fn record(&mut self, work: impl FnOnce(&Self, &mut wgpu::ComputePass)) {
@@ -303,11 +308,13 @@ impl GpuEngine {
     pub fn contact_pairs(&mut self) -> Result<Vec<(usize, usize)>> {
         let ids = self.ids()?;
         let slots = self.params.sizes[1] as usize;
-        let table = self.data.history.partners.clone();
-        let partners: Vec<u32> = self.read_rows(&table, slots)?;
+        let stride = slots + self.params.sizes[2] as usize;
+        let table = self.data.history.slots.clone();
+        let history: Vec<[u32; 4]> = self.read_rows(&table, stride)?;
         let mut pairs = Vec::new();
-        for (slot, row) in partners.chunks(slots).enumerate() {
-            for &other in row.iter().take_while(|&&p| p != u32::MAX) {
+        for (slot, row) in history.chunks(stride).enumerate() {
+            let partners = row[..slots].iter().map(|s| s[3]);
+            for other in partners.take_while(|&p| p != u32::MAX) {
                 let (i, j) = (ids[slot] as usize, ids[other as usize] as usize);
                 if i < j {
                     pairs.push((i, j));
@@ -325,22 +332,17 @@ impl GpuEngine {
         let n = self.n as usize;
         let slots = self.params.sizes[1] as usize;
         let stride = slots + self.params.sizes[2] as usize;
-        let (partners, shear) = (
-            self.data.history.partners.clone(),
-            self.data.history.shear.clone(),
-        );
-        let partners: Vec<u32> = self.read_rows(&partners, slots)?;
-        let shear: Vec<[f32; 4]> = self.read_rows(&shear, stride)?;
+        let table = self.data.history.slots.clone();
+        let history: Vec<[u32; 4]> = self.read_rows(&table, stride)?;
         let mut rows = vec![Vec::new(); n];
         for slot in 0..n {
-            let mut row: Vec<(u32, Vec3)> = (0..slots)
-                .take_while(|&k| partners[slot * slots + k] != u32::MAX)
-                .map(|k| {
-                    let s = shear[slot * stride + k];
-                    (
-                        ids[partners[slot * slots + k] as usize],
-                        Vec3::new(s[0] as f64, s[1] as f64, s[2] as f64),
-                    )
+            let spring = |s: &[u32; 4]| s.map(|b| f32::from_bits(b) as f64);
+            let mut row: Vec<(u32, Vec3)> = history[slot * stride..][..slots]
+                .iter()
+                .take_while(|s| s[3] != u32::MAX)
+                .map(|s| {
+                    let [x, y, z, _] = spring(s);
+                    (ids[s[3] as usize], Vec3::new(x, y, z))
                 })
                 .collect();
             row.sort_unstable_by_key(|(p, _)| *p);
@@ -417,9 +419,8 @@ impl GpuEngine {
             ("neighbour_built_at", &d.neighbours.built_at),
             ("neighbour_flag", &d.neighbours.flag),
         ];
-        let rows: [(&'static str, &Vec<wgpu::Buffer>); 3] = [
-            ("partners", &d.history.partners),
-            ("shear", &d.history.shear),
+        let rows: [(&'static str, &Vec<wgpu::Buffer>); 2] = [
+            ("history", &d.history.slots),
             ("neighbour_list", &d.neighbours.list),
         ];
         whole

@@ -12,7 +12,9 @@ pub struct WgReorder {
 }
 
 impl WgReorder {
-    pub fn new(ctx: &GpuContext, data: &GpuData) -> Result<Self, GpuError> {
+    /// `relaxation`: whether the model keeps previous positions (the DEM
+    /// laws hold a placeholder there).
+    pub fn new(ctx: &GpuContext, data: &GpuData, relaxation: bool) -> Result<Self, GpuError> {
         use Binding::*;
         let mut bindings = vec![Read, Read];
         bindings.extend([ReadWrite; 13]);
@@ -28,9 +30,10 @@ impl WgReorder {
             .as_ref()
             .expect("sorted grid has reorder copies");
         let s = &data.spheres;
+        let constants = [("RELAXATION", relaxation as u32 as f64)];
         Ok(WgReorder {
-            permute_state: family.pipeline(&ctx.device, "permute_state", &[])?,
-            copy_back_state: family.pipeline(&ctx.device, "copy_back_state", &[])?,
+            permute_state: family.pipeline(&ctx.device, "permute_state", &constants)?,
+            copy_back_state: family.pipeline(&ctx.device, "copy_back_state", &constants)?,
             bind_group: family.bind(
                 &ctx.device,
                 &[

@@ -18,7 +18,7 @@ impl WgReorderHistory {
             &ctx.device,
             "reorder_history",
             include_str!("../../../shaders/reorder_history.wgsl"),
-            &[Read, Read, Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite],
+            &[Read, Read, Read, ReadWrite, ReadWrite],
         )?;
         let c = data
             .grid
@@ -34,10 +34,8 @@ impl WgReorderHistory {
                 &c.rank,
                 // One row chunk: buffers.rs refuses the sorted grid with
                 // more.
-                &h.partners[0],
-                &h.shear[0],
-                &c.partners,
-                &c.shear,
+                &h.slots[0],
+                &c.history,
             ],
         );
         Ok(WgReorderHistory {
