@@ -4,9 +4,11 @@
 //! memory and the result does not depend on the thread count. The GPU engine
 //! mirrors this structure kernel by kernel.
 //!
-//! A DEM step is three passes over the spheres: `kick_and_drift` (first
-//! half kick, drift, escape and skin tests), `compute_loads` (forces from
-//! the Verlet list) and `kick`; the list is rebuilt, and the
+//! A DEM step is two passes over the spheres: `kick_and_drift` (the last
+//! step's second half kick, this step's first, drift, escape and skin
+//! tests) and `compute_loads` (forces from the Verlet list); the second
+//! half kick waits for the next step's pass, or for whatever reads the
+//! velocities first (`settle`). The list is rebuilt, and the
 //! spheres re-sorted into cell order (`order`), only when a sphere has moved
 //! half the skin. Where speed needed more than the plain form (profiled on
 //! the pour at 8 000 and 64 000 spheres), the comment at that place says
@@ -145,6 +147,9 @@ pub struct CpuEngine {
     step_index: u64,
     removed_discharged_kg: f64,
     n_lost: u64,
+    /// The last step's second half kick is still to be applied (see
+    /// `settle`).
+    half_kick_pending: bool,
 }
 
 impl CpuEngine {
@@ -226,6 +231,7 @@ impl CpuEngine {
             step_index: 0,
             removed_discharged_kg: 0.0,
             n_lost: 0,
+            half_kick_pending: false,
         };
         // Cell order from the start, not from the first rebuild (hundreds
         // of steps into a pour that starts at rest): in id order a force
@@ -236,7 +242,9 @@ impl CpuEngine {
     }
 
     /// Setup: forces of the current state, no history advance (as LIGGGHTS).
+    /// A pending half kick is applied first: it belongs to the old forces.
     fn setup_loads(&mut self) -> Result<()> {
+        self.settle();
         self.update_neighbours();
         match self.model {
             Model::Dem(law) => self.compute_loads(law, false),
@@ -411,13 +419,17 @@ impl CpuEngine {
         }
     }
 
-    /// First half kick and drift of every sphere in one pass (each sphere
+    /// The last step's second half kick (when pending), this step's first
+    /// half kick, and the drift of every sphere in one pass (each sphere
     /// reads and writes only its own state: one sweep over memory instead of
-    /// four). Returns whether some active sphere left the domain or passed
-    /// the removal plane, and whether some other moved past the neighbour
-    /// list's half skin.
+    /// five). Both half kicks use the same forces, the last step's, and are
+    /// applied one after the other, so the arithmetic is that of a separate
+    /// kick pass. Returns whether some active sphere left the domain or
+    /// passed the removal plane, and whether some other moved past the
+    /// neighbour list's half skin.
     fn kick_and_drift(&mut self) -> (bool, bool) {
         let dt = self.dt_s;
+        let second_half = std::mem::take(&mut self.half_kick_pending);
         let (domain, discharge, list) = (&self.domain, self.discharge, &self.neighbours);
         let s = &mut self.spheres;
         let b = BLOCK;
@@ -435,6 +447,9 @@ impl CpuEngine {
                     let i = block * b + k;
                     let (x, v, w) = (&mut xs[k], &mut vs[k], &mut ws[k]);
                     let (inv_m, inv_i) = (s.inv_mass[i], s.inv_inertia[i]);
+                    if second_half {
+                        half_kick(v, w, &load.force_n, &load.torque_n_m, inv_m, inv_i, dt);
+                    }
                     half_kick(v, w, &load.force_n, &load.torque_n_m, inv_m, inv_i, dt);
                     drift(x, v, dt);
                     if !s.active[i] {
@@ -449,6 +464,16 @@ impl CpuEngine {
                 (escaped, outgrown)
             })
             .reduce(|| (false, false), |a, b| (a.0 || b.0, a.1 || b.1))
+    }
+
+    /// Applies the pending second half kick: the velocities are then those
+    /// of the step's end. Everything that reads them calls this first; the
+    /// next step would apply it in its own first pass (a separate kick pass
+    /// over every sphere cost the pour at N = 64000 an eighth of a step).
+    fn settle(&mut self) {
+        if std::mem::take(&mut self.half_kick_pending) {
+            self.kick();
+        }
     }
 
     /// Second half kick with the new forces.
@@ -491,7 +516,7 @@ impl CpuEngine {
             self.neighbours.build(&s.position_m, &s.radius_m, &s.active);
         }
         self.compute_loads(law, true)?;
-        self.kick();
+        self.half_kick_pending = true;
         Ok(())
     }
 
@@ -849,14 +874,18 @@ impl Engine for CpuEngine {
     }
 
     fn save_state(&mut self) -> Result<crate::engine::checkpoint::EngineState> {
+        self.settle();
         Ok(self.save())
     }
 
     fn restore_state(&mut self, state: &crate::engine::checkpoint::EngineState) -> Result<()> {
+        // A checkpoint holds a settled state.
+        self.half_kick_pending = false;
         self.restore(state)
     }
 
     fn sample(&mut self) -> Result<Sample> {
+        self.settle();
         let s = &self.spheres;
         let mut sample = Sample {
             t_s: self.time_s(),
@@ -890,6 +919,7 @@ impl Engine for CpuEngine {
     }
 
     fn fastest_speed_m_s(&mut self) -> Result<f64> {
+        self.settle();
         let s = &self.spheres;
         Ok((0..s.active.len())
             .filter(|&i| s.active[i])
@@ -899,6 +929,7 @@ impl Engine for CpuEngine {
     }
 
     fn spheres(&mut self) -> Result<Vec<(usize, Sphere)>> {
+        self.settle();
         let s = &self.spheres;
         Ok((0..s.active.len())
             .map(|id| (id, self.slot_of_id[id] as usize))
