@@ -176,6 +176,10 @@ fn time_talus(scenario: &Scenario, engine: BenchEngine) -> Result<(f64, u64, Opt
     Ok((wall, bytes, measured.then(peak_rss_mb).flatten(), about))
 }
 
+/// Steps the GPU engine takes after the timed ones, each stage timestamped
+/// (`GpuEngine::profile`).
+const PROFILED_STEPS: u32 = 100;
+
 fn time_engine(scenario: &Scenario, engine: BenchEngine) -> Result<(f64, u64, String)> {
     fn steps(e: &mut dyn Engine, n: u64) -> Result<f64> {
         let started = Instant::now();
@@ -202,10 +206,26 @@ fn time_engine(scenario: &Scenario, engine: BenchEngine) -> Result<(f64, u64, St
             let ctx = GpuContext::new().map_err(|e| Error::Gpu(e.to_string()))?;
             let mut e = GpuEngine::new(ctx, scenario)?;
             let wall = steps(&mut e, scenario.run.steps)?;
+            let builds = e.neighbour_builds()?;
+            // After the timed steps: where a step's device time goes.
+            let profile = match e.profile(PROFILED_STEPS)? {
+                Some(p) => {
+                    let stages: Vec<String> = p
+                        .stages
+                        .iter()
+                        .map(|(name, s)| format!("{name} {:.3} ms", s * 1e3))
+                        .collect();
+                    format!(
+                        "; device time per step over {} more steps, each stage its own pass: {}",
+                        p.steps,
+                        stages.join(", ")
+                    )
+                }
+                None => "; no device timestamps".to_string(),
+            };
             let about = format!(
-                "{}; {} neighbour-list builds; row tables in {} buffer(s) each",
+                "{}; {builds} neighbour-list builds; row tables in {} buffer(s) each{profile}",
                 e.device(),
-                e.neighbour_builds()?,
                 e.row_chunks()
             );
             (wall, GpuEngine::bytes_per_sphere(scenario), about)

@@ -241,17 +241,25 @@ fn max_position_difference(s: &Scenario, steps: u64) -> Option<f64> {
         gpu.step().unwrap();
         cpu.step().unwrap();
     }
-    let (g, c) = (gpu.spheres().unwrap(), cpu.spheres().unwrap());
-    assert_eq!(g.len(), c.len());
-    Some(
-        g.iter()
-            .zip(&c)
-            .map(|((gi, gs), (ci, cs))| {
-                assert_eq!(gi, ci);
-                (gs.position_m - cs.position_m).norm()
-            })
-            .fold(0.0, f64::max),
-    )
+    Some(largest_position_difference(
+        &gpu.spheres().unwrap(),
+        &cpu.spheres().unwrap(),
+    ))
+}
+
+/// The largest distance between a sphere's positions in two engines.
+fn largest_position_difference(
+    a: &[(usize, talus::spheres::Sphere)],
+    b: &[(usize, talus::spheres::Sphere)],
+) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|((i, x), (j, y))| {
+            assert_eq!(i, j);
+            (x.position_m - y.position_m).norm()
+        })
+        .fold(0.0, f64::max)
 }
 
 #[test]
@@ -445,12 +453,8 @@ fn row_tables_split_across_buffers_give_the_same_physics() {
     let pairs = split.contact_pairs().unwrap();
     assert!(pairs.len() > 2000, "{} contacts", pairs.len());
     assert_eq!(pairs, cpu.contact_pairs());
-    let (g, c) = (split.spheres().unwrap(), cpu.spheres().unwrap());
-    let d = g
-        .iter()
-        .zip(&c)
-        .map(|((_, a), (_, b))| (a.position_m - b.position_m).norm())
-        .fold(0.0, f64::max);
+    let g = split.spheres().unwrap();
+    let d = largest_position_difference(&g, &cpu.spheres().unwrap());
     assert!(d <= 1e-6 * mean_radius(&s), "{d:e} m");
     // Split into 3 saved, restored into 1 and into 2: the same state.
     let state = split.save_state().unwrap();
@@ -664,4 +668,47 @@ fn samples_hold_the_state_of_their_own_time() {
         aligned < 0.5 * lagged,
         "rows are {aligned:e} from their own time, {lagged:e} from the sample before"
     );
+}
+
+/// `GpuEngine::profile` (what `talus bench` reports) takes real steps: 50
+/// ordinary and 150 profiled steps of the pour match the CPU after 200 as
+/// the 200-step test does, and the clock says 200 steps. Every stage takes
+/// device time, and all of them no more than the call's wall time.
+#[test]
+fn profiled_steps_are_steps_and_every_stage_takes_device_time() {
+    let s = common::load(&common::reference_scenario("packing-poly"));
+    let Some(mut gpu) = common::gpu_engine(&s) else {
+        return;
+    };
+    let mut cpu = CpuEngine::new(&s).unwrap();
+    for _ in 0..200 {
+        cpu.step().unwrap();
+    }
+    for _ in 0..50 {
+        gpu.step().unwrap();
+    }
+    let started = std::time::Instant::now();
+    let profile = gpu.profile(150).unwrap();
+    let wall_s = started.elapsed().as_secs_f64();
+    let profile = profile.expect("lavapipe and the GPUs talus targets write timestamps");
+    assert_eq!(profile.steps, 150);
+    let names: Vec<&str> = profile.stages.iter().map(|(n, _)| *n).collect();
+    assert_eq!(
+        names,
+        ["kick and drift", "grid and list", "forces", "second kick"]
+    );
+    for (name, seconds) in &profile.stages {
+        assert!(
+            seconds.is_finite() && *seconds > 0.0,
+            "{name}: {seconds} s per step"
+        );
+    }
+    let device_s: f64 = profile.stages.iter().map(|(_, s)| s * 150.0).sum();
+    assert!(
+        device_s <= wall_s,
+        "{device_s} s of device time in {wall_s} s"
+    );
+    assert_eq!(gpu.sample().unwrap().t_s, cpu.sample().unwrap().t_s);
+    let d = largest_position_difference(&gpu.spheres().unwrap(), &cpu.spheres().unwrap());
+    assert!(d <= 1e-4 * mean_radius(&s), "{d:e} m after 200 steps");
 }

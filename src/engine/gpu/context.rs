@@ -52,6 +52,9 @@ pub struct GpuContext {
     pub queue: wgpu::Queue,
     pub adapter: wgpu::AdapterInfo,
     pub limits: wgpu::Limits,
+    /// Whether the device writes timestamps at compute-pass boundaries
+    /// (`GpuEngine::profile`); requested when the adapter offers them.
+    pub timestamps: bool,
     lost: Arc<Mutex<Option<String>>>,
 }
 
@@ -119,9 +122,15 @@ impl GpuContext {
             max_buffer_size: available.max_buffer_size,
             ..wgpu::Limits::default()
         };
+        let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
         let (device, queue) = adapter
             .request_device(&wgpu::DeviceDescriptor {
                 label: Some("talus"),
+                required_features: if timestamps {
+                    wgpu::Features::TIMESTAMP_QUERY
+                } else {
+                    wgpu::Features::empty()
+                },
                 required_limits: limits.clone(),
                 ..Default::default()
             })
@@ -141,6 +150,7 @@ impl GpuContext {
             queue,
             adapter: info,
             limits,
+            timestamps,
             lost,
         })
     }
