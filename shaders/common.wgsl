@@ -37,6 +37,21 @@ const LAW_HOOKE: u32 = 1u;
 const SQRT_FIVE_SIXTHS: f32 = 0.9128709;
 const WORKGROUP: u32 = 64u;
 
+// The row chunk a pipeline covers (buffers.rs RowChunk): its first sphere
+// and how many. A kernel over per-sphere row tables (contacts.wgsl,
+// neighbours.wgsl build_list) binds that chunk's rows only, row 0 being
+// sphere CHUNK_FIRST, and runs once per chunk. Pipeline constants, not a
+// buffer: reading them from a buffer cost lavapipe 7 % of a step (measured
+// at N = 64000), and one chunk is the common case. Other kernels ignore
+// them.
+override CHUNK_FIRST: u32 = 0u;
+override CHUNK_COUNT: u32 = 0u;
+
+// Sphere i's row in this chunk's tables (i is always the thread's own).
+fn row_of(i: u32) -> u32 {
+    return i - CHUNK_FIRST;
+}
+
 // Linear thread index of a 2D dispatch (rows of at most 65535 workgroups).
 fn thread_index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
     return gid.x + gid.y * groups.x * WORKGROUP;

@@ -32,18 +32,8 @@
 @group(0) @binding(14) var<storage, read> neighbour_count: array<u32>;
 // Walls within reach since the list's build (neighbours.wgsl), with a list.
 @group(0) @binding(15) var<storage, read> near_walls: array<vec2<u32>>;
-// The row chunk this pipeline covers (buffers.rs RowChunk): its first
-// sphere and how many. The history tables and the Verlet list above hold
-// that chunk's rows only, row 0 being sphere CHUNK_FIRST. Pipeline
-// constants, not a buffer: reading them from a buffer cost lavapipe 7 % of
-// a step (measured at N = 64000), and one chunk is the common case.
-override CHUNK_FIRST: u32 = 0u;
-override CHUNK_COUNT: u32;
-
-// Sphere i's row in this chunk's tables (i is always the thread's own).
-fn row_of(i: u32) -> u32 {
-    return i - CHUNK_FIRST;
-}
+// The history and the Verlet list above hold the rows of this pipeline's
+// row chunk only (CHUNK_FIRST, CHUNK_COUNT: common.wgsl).
 
 // Slot k of sphere i's history row.
 fn history_slot(i: u32, k: u32) -> u32 {

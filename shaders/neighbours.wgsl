@@ -34,11 +34,9 @@
 @group(0) @binding(11) var<storage, read_write> rebuild_dispatch: array<u32>;
 @group(0) @binding(12) var<storage, read> walls: array<Wall>;
 @group(0) @binding(13) var<storage, read_write> near_walls: array<vec2<u32>>;
-// The row chunk a build_list pipeline covers (buffers.rs RowChunk, as in
-// contacts.wgsl); `list` holds that chunk's rows only. The other kernels
-// here do not touch the list.
-override CHUNK_FIRST: u32 = 0u;
-override CHUNK_COUNT: u32 = 0u;
+// `list` holds the rows of a build_list pipeline's row chunk only
+// (CHUNK_FIRST, CHUNK_COUNT: common.wgsl); the other kernels here do not
+// touch it.
 
 // Bit w: wall w (enabled or not: events switch walls) within reach of the
 // build position. Distance to a wall changes no faster than the sphere
@@ -73,7 +71,7 @@ fn consider(i: u32, j: u32, n: ptr<function, u32>) {
     let reach = a.w + b.w + params.domain_max.w;
     if (dot(delta, delta) < reach * reach) {
         if (*n < params.sizes.w) {
-            list[(i - CHUNK_FIRST) * params.sizes.w + *n] = j;
+            list[row_of(i) * params.sizes.w + *n] = j;
         }
         *n += 1u;
     }

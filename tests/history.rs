@@ -92,6 +92,8 @@ fn each_contact_keeps_its_spring_as_the_cpu_rows_change() {
     let mut cpu = CpuEngine::new(&s).unwrap();
     let history = |e: &mut CpuEngine| e.history_by_id();
     let (compacted, loaded) = step_and_check(&mut cpu, history, 30, 1e-9, 1e-15);
+    // Floors that only make sure the test sees its case (the cloud gives
+    // about 4100 and 54 000 here), not expected values.
     assert!(
         compacted > 500,
         "{compacted} rows lost a contact and kept another"

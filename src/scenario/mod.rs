@@ -119,6 +119,12 @@ pub enum Model {
 }
 
 impl Model {
+    /// The position-based relaxation, which keeps previous positions and
+    /// no contact forces.
+    pub fn is_relaxation(&self) -> bool {
+        matches!(self, Model::Relaxation { .. })
+    }
+
     pub fn name(&self) -> &'static str {
         match self {
             Model::Dem(ContactLaw::HertzMindlin) => "hertz-mindlin",
@@ -951,7 +957,7 @@ impl Validator<'_> {
         let limit = MAX_RAYLEIGH_FRACTION * rayleigh_s;
         let model = self.model(&r.model)?;
         // The relaxation model has no contact stiffness: no Rayleigh limit.
-        if dt_s > limit && !options.force_dt && !matches!(model, Model::Relaxation { .. }) {
+        if dt_s > limit && !options.force_dt && !model.is_relaxation() {
             return Err(self.err("run.dt_s", format!("dt = {dt_s:e} s is above the stability limit {limit:e} s ({MAX_RAYLEIGH_FRACTION} × Rayleigh time {rayleigh_s:e} s)"), format!("use dt_s <= {limit:e}, dt_s = \"auto\", or pass --force")));
         }
         if r.max_contacts_per_particle > MAX_CONTACT_SLOTS {

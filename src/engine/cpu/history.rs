@@ -46,3 +46,19 @@ impl ContactHistory {
         (&self.partners[used.clone()], &self.shear_m[used])
     }
 }
+
+/// The spring displacement a row (its used slots: `partners`, `shear_m`)
+/// kept for `partner`, zero if none. `hint`: the slot to look at first. A
+/// sphere meets its partners in the same order step after step (the list's
+/// order), so a contact is usually where it was, and the search of the row
+/// (quadratic in the contacts of a sphere) is skipped.
+#[inline]
+pub fn kept_spring(partners: &[u32], shear_m: &[Vec3], partner: u32, hint: usize) -> Vec3 {
+    if partners.get(hint) == Some(&partner) {
+        return shear_m[hint];
+    }
+    partners
+        .iter()
+        .position(|&p| p == partner)
+        .map_or(Vec3::zeros(), |k| shear_m[k])
+}

@@ -63,19 +63,16 @@ impl Spheres {
         i: usize,
         neighbours: &'a NeighbourList,
     ) -> impl Iterator<Item = usize> + 'a {
+        let x = self.position_m[i];
+        let r = self.radius_m[i];
         neighbours
             .partners_of(i)
             .iter()
             .map(|&j| j as usize)
-            .filter(move |&j| self.touches(i, j))
-    }
-
-    /// Whether sphere j is active and overlaps sphere i (the test
-    /// `contact::sphere_sphere` makes).
-    #[inline]
-    fn touches(&self, i: usize, j: usize) -> bool {
-        let reach = self.radius_m[i] + self.radius_m[j];
-        (self.position_m[i] - self.position_m[j]).norm_squared() < reach * reach && self.active[j]
+            .filter(move |&j| {
+                let reach = r + self.radius_m[j];
+                (x - self.position_m[j]).norm_squared() < reach * reach && self.active[j]
+            })
     }
 
     #[inline]
@@ -743,16 +740,11 @@ struct HistoryRows<'a> {
 /// Force, torque and contact history of sphere `i`. Returns the number of
 /// sphere–sphere contacts it has (which may exceed the slots it could fill).
 ///
-/// Contacts are met in the neighbour list's order, step after step, so the
-/// k-th contact found is usually the k-th of the old row (`hint`), and the
-/// search of the row is skipped. The new row goes to `next` (scratch, one
-/// per block of spheres) while the old one is read, and is copied back at
-/// the end: the same arithmetic in the same order as with two tables
-/// swapped every step (results bit-identical), in one table. Compacting
-/// the row in place instead, the contacts that last moved to the front as
-/// the GPU does, changed the order of the sums and made the dense bed of
-/// packing-small 25–40 % slower to step (measured on one thread; the
-/// cause not isolated).
+/// The new row goes to `next` (scratch, one per block of spheres) while the
+/// old one is read, and is copied back at the end: the arithmetic of two
+/// tables swapped every step, in one. (Compacting the row in place, as the
+/// GPU must, summed in another order and made packing-small's dense bed
+/// 25–40 % slower on one thread, cause not isolated.)
 fn sphere_load(
     ctx: &ForceContext,
     i: usize,
@@ -785,13 +777,8 @@ fn sphere_load(
             continue;
         };
         let j = j as u32;
-        let hint = n_contacts;
-        let k = if hint < old && rows.partners[hint] == j {
-            Some(hint)
-        } else {
-            rows.partners[..old].iter().position(|&p| p == j)
-        };
-        let spring = k.map_or(Vec3::zeros(), |k| rows.shear_m[k]);
+        let (partners, shear) = (&rows.partners[..old], &rows.shear_m[..old]);
+        let spring = history::kept_spring(partners, shear, j, n_contacts);
         let r = ctx
             .law
             .respond(ctx.sphere_pair, &c, spring, ctx.dt_s, ctx.update_history);

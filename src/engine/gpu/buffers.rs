@@ -8,7 +8,7 @@ use super::context::{GpuContext, GpuError};
 use super::kernel::groups;
 use super::params::{GpuParams, GpuWall};
 use crate::physics::Vec3;
-use crate::scenario::{sphere_mass_kg, GridKind, Model, Scenario};
+use crate::scenario::{sphere_mass_kg, GridKind, Scenario};
 
 pub const USAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE
     .union(wgpu::BufferUsages::COPY_SRC)
@@ -226,7 +226,7 @@ impl GpuData {
         let n = scenario.spheres.len();
         let slots = scenario.run.max_contacts_per_particle;
         // The largest per-sphere buffer: the history, or the Verlet list.
-        let relaxation = matches!(scenario.run.model, Model::Relaxation { .. });
+        let relaxation = scenario.run.model.is_relaxation();
         let (history_row, _) = bytes_per_sphere(slots, walls.len(), relaxation);
         let row_bytes = history_row.max(4 * params.sizes[3] as u64);
         let limit = ctx
@@ -290,7 +290,9 @@ impl GpuData {
         let n64 = n as u64;
         // One placeholder element each for the DEM laws.
         let relaxation_rows = if relaxation { n64 } else { 1 };
-        previous.resize(n.max(1), Vec4([0.0; 4]));
+        if !relaxation {
+            previous = vec![Vec4([0.0; 4])];
+        }
         let stride = (slots + walls.len()) as u64;
         let cells = params.grid_dims[3] as u64;
         let chunks: Vec<RowChunk> = (0..n64.div_ceil(per_chunk).max(1))
@@ -362,7 +364,7 @@ impl GpuData {
                 vel_im: storage(ctx, "vel_im", &vel_im),
                 omega_ii: storage(ctx, "omega_ii", &omega_ii),
                 cell_status: storage(ctx, "cell_status", &cell_status),
-                previous: storage(ctx, "previous", &previous[..relaxation_rows as usize]),
+                previous: storage(ctx, "previous", &previous),
                 correction: zeroed(ctx, "correction", relaxation_rows * 16),
                 id_of: storage(ctx, "id_of", &(0..n as u32).collect::<Vec<u32>>()),
             },

@@ -135,7 +135,7 @@ impl GpuEngine {
                 GridKernels::LinkedList(grid_linked_list::WgLinkedList::new(&ctx, &data)?)
             }
             GridKind::Sorted => {
-                let relaxation = matches!(scenario.run.model, Model::Relaxation { .. });
+                let relaxation = scenario.run.model.is_relaxation();
                 GridKernels::Sorted(grid_sorted::WgSorted::new(
                     &ctx, &data, n_cells, relaxation,
                 )?)
@@ -189,9 +189,8 @@ impl GpuEngine {
 
     /// Bytes on the device per sphere (all buffers that scale with N).
     pub fn bytes_per_sphere(scenario: &Scenario) -> u64 {
-        let relaxation = matches!(scenario.run.model, Model::Relaxation { .. });
-        let slots = scenario.run.max_contacts_per_particle;
-        buffers::bytes_per_sphere(slots, scenario.walls.len(), relaxation).1
+        let (slots, walls) = (scenario.run.max_contacts_per_particle, scenario.walls.len());
+        buffers::bytes_per_sphere(slots, walls, scenario.run.model.is_relaxation()).1
     }
 
     fn record(&mut self, work: impl FnOnce(&Self, &mut wgpu::ComputePass)) {
@@ -267,9 +266,8 @@ impl GpuEngine {
             return Ok(None);
         }
         self.submit();
-        // A query set holds at most 4096 timestamps (wgpu's limit).
         let per_step = 2 * DEM_STAGES.len() as u32;
-        let steps = steps.clamp(1, 4096 / per_step);
+        let steps = steps.clamp(1, wgpu::QUERY_SET_MAX_QUERIES / per_step);
         let count = per_step * steps;
         let device = &self.ctx.device;
         let queries = device.create_query_set(&wgpu::QuerySetDescriptor {
@@ -385,21 +383,13 @@ impl GpuEngine {
     /// Sphere–sphere contacts as id pairs (i, j), i < j, from the history
     /// slots.
     pub fn contact_pairs(&mut self) -> Result<Vec<(usize, usize)>> {
-        let ids = self.ids()?;
-        let slots = self.params.sizes[1] as usize;
-        let stride = slots + self.params.sizes[2] as usize;
-        let table = self.data.history.slots.clone();
-        let history: Vec<[u32; 4]> = self.read_rows(&table, stride)?;
-        let mut pairs = Vec::new();
-        for (slot, row) in history.chunks(stride).enumerate() {
-            let partners = row[..slots].iter().map(|s| s[3]);
-            for other in partners.take_while(|&p| p != u32::MAX) {
-                let (i, j) = (ids[slot] as usize, ids[other as usize] as usize);
-                if i < j {
-                    pairs.push((i, j));
-                }
-            }
-        }
+        let rows = self.history_by_id()?;
+        let mut pairs: Vec<(usize, usize)> = rows
+            .iter()
+            .enumerate()
+            .flat_map(|(i, row)| row.iter().map(move |&(j, _)| (i, j as usize)))
+            .filter(|&(i, j)| i < j)
+            .collect();
         pairs.sort_unstable();
         Ok(pairs)
     }
