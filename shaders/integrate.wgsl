@@ -1,9 +1,12 @@
 // Velocity Verlet in LIGGGHTS' split, mirroring CpuEngine::dem_step and
-// physics/integrator.rs: `first_half` kicks, drifts (and re-homes the
-// offset, see common.wgsl), removes escaped spheres and, with a Verlet list,
-// raises its rebuild flag when the sphere moved past half the skin (as
-// CpuEngine::kick_and_drift: one pass instead of two); `second_half` kicks
-// with the new forces.
+// physics/integrator.rs: `kick_and_drift` applies the last step's second
+// half kick (when SECOND_HALF_PENDING), this step's first, drifts (and
+// re-homes the offset, see common.wgsl), removes escaped spheres and, with
+// a Verlet list, raises its rebuild flag when the sphere moved past half the
+// skin (as CpuEngine::kick_and_drift: one pass instead of three). Both half
+// kicks use the same forces, the last step's, one after the other: the
+// arithmetic of a separate kick pass. `second_half` is that kick alone, for
+// whatever reads the velocities between steps (GpuEngine::settle).
 
 @group(0) @binding(0) var<storage, read> params: Params;
 @group(0) @binding(1) var<storage, read_write> pos_r: array<vec4<f32>>;
@@ -24,11 +27,18 @@ fn half_kick(i: u32) {
     omega_ii[i] = vec4<f32>(w.xyz + (half_dt * w.w) * torque_o[i].xyz, w.w);
 }
 
+// Whether the last step's second half kick is still to be applied: a
+// pipeline constant (GpuEngine records the variant that matches).
+override SECOND_HALF_PENDING: bool = true;
+
 @compute @workgroup_size(64)
-fn first_half(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+fn kick_and_drift(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
     if (i >= params.sizes.x || cell_status[i].w != ACTIVE) {
         return;
+    }
+    if (SECOND_HALF_PENDING) {
+        half_kick(i);
     }
     half_kick(i);
     let p = pos_r[i];

@@ -3,7 +3,7 @@
 // the last build; the list (and the linked-list grid it is built from) is
 // rebuilt only when some sphere has moved more than half the skin since.
 // The decision stays on the device — no read-back per step: the drift
-// (integrate.wgsl first_half) raises flag[0]; plan_rebuild turns it into
+// (integrate.wgsl kick_and_drift) raises flag[0]; plan_rebuild turns it into
 // the indirect dispatch arguments of the grid kernels and build_list (their
 // full sizes, or no workgroups at all: on lavapipe three dispatches over
 // every sphere that returned at once were a fifth of a pour's step) and

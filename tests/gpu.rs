@@ -693,10 +693,7 @@ fn profiled_steps_are_steps_and_every_stage_takes_device_time() {
     let profile = profile.expect("lavapipe and the GPUs talus targets write timestamps");
     assert_eq!(profile.steps, 150);
     let names: Vec<&str> = profile.stages.iter().map(|(n, _)| *n).collect();
-    assert_eq!(
-        names,
-        ["kick and drift", "grid and list", "forces", "second kick"]
-    );
+    assert_eq!(names, ["kick and drift", "grid and list", "forces"]);
     for (name, seconds) in &profile.stages {
         assert!(
             seconds.is_finite() && *seconds > 0.0,

@@ -1,11 +1,13 @@
-//! Host side of shaders/integrate.wgsl: the two velocity-Verlet half steps.
+//! Host side of shaders/integrate.wgsl: a step's kicks and drift, and the
+//! second half kick alone.
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
 use super::kernel::{dispatch, Binding, KernelFamily};
 
 pub struct WgIntegrate {
-    first_half: wgpu::ComputePipeline,
+    /// Indexed by whether the last step's second half kick is pending.
+    kick_and_drift: [wgpu::ComputePipeline; 2],
     second_half: wgpu::ComputePipeline,
     bind_group: wgpu::BindGroup,
 }
@@ -22,7 +24,18 @@ impl WgIntegrate {
             ],
         )?;
         Ok(WgIntegrate {
-            first_half: family.pipeline(&ctx.device, "first_half", &[])?,
+            kick_and_drift: [
+                family.pipeline(
+                    &ctx.device,
+                    "kick_and_drift",
+                    &[("SECOND_HALF_PENDING", 0.0)],
+                )?,
+                family.pipeline(
+                    &ctx.device,
+                    "kick_and_drift",
+                    &[("SECOND_HALF_PENDING", 1.0)],
+                )?,
+            ],
             second_half: family.pipeline(&ctx.device, "second_half", &[])?,
             bind_group: family.bind(
                 &ctx.device,
@@ -36,12 +49,14 @@ impl WgIntegrate {
         })
     }
 
-    /// Half kick, drift, removal of escaped spheres, the Verlet skin test.
-    pub fn first_half(&self, pass: &mut wgpu::ComputePass, n: u32) {
-        dispatch(pass, &self.first_half, &self.bind_group, n, 64);
+    /// The last step's second half kick when `pending`, this step's first
+    /// half kick, drift, removal of escaped spheres, the Verlet skin test.
+    pub fn kick_and_drift(&self, pass: &mut wgpu::ComputePass, n: u32, pending: bool) {
+        let pipeline = &self.kick_and_drift[pending as usize];
+        dispatch(pass, pipeline, &self.bind_group, n, 64);
     }
 
-    /// Half kick with the new forces.
+    /// The second half kick alone, with the new forces.
     pub fn second_half(&self, pass: &mut wgpu::ComputePass, n: u32) {
         dispatch(pass, &self.second_half, &self.bind_group, n, 64);
     }

@@ -40,15 +40,17 @@ use crate::spheres::Sphere;
 /// Steps recorded into one compute pass and submitted together.
 const STEPS_PER_SUBMIT: u32 = 256;
 
-/// A DEM step, stage by stage (`record_step`, and `profile` times each).
-type Stage = fn(&GpuEngine, &mut wgpu::ComputePass);
-const DEM_STAGES: [(&str, Stage); 4] = [
-    ("kick and drift", |e, pass| {
-        e.integrate.first_half(pass, e.n)
+/// A DEM step, stage by stage (`record_step`, and `profile` times each);
+/// the bool says whether the last step's second half kick is pending. As in
+/// the CPU engine, that kick waits for the next step's first stage, or for
+/// whatever reads the velocities first (`settle`).
+type Stage = fn(&GpuEngine, &mut wgpu::ComputePass, bool);
+const DEM_STAGES: [(&str, Stage); 3] = [
+    ("kick and drift", |e, pass, pending| {
+        e.integrate.kick_and_drift(pass, e.n, pending)
     }),
-    ("grid and list", |e, pass| e.build_grid(pass)),
-    ("forces", |e, pass| e.contacts.compute_loads(pass)),
-    ("second kick", |e, pass| e.integrate.second_half(pass, e.n)),
+    ("grid and list", |e, pass, _| e.build_grid(pass)),
+    ("forces", |e, pass, _| e.contacts.compute_loads(pass)),
 ];
 
 /// Device time per step of each stage of a DEM step, in seconds, from
@@ -84,6 +86,9 @@ pub struct GpuEngine {
     unrecorded_steps: u32,
     /// Steps recorded (the time of the state the next readback sees).
     step_index: u64,
+    /// The recorded state's last DEM step still owes its second half kick
+    /// (see `settle`).
+    half_kick_pending: bool,
     /// The largest speed the last sample's reduce found, and its step.
     fastest_m_s: Option<(u64, f64)>,
     dt_s: f64,
@@ -162,6 +167,7 @@ impl GpuEngine {
             pending: Vec::new(),
             unrecorded_steps: 0,
             step_index: 0,
+            half_kick_pending: false,
             fastest_m_s: None,
             dt_s: scenario.run.dt_s,
         };
@@ -207,23 +213,37 @@ impl GpuEngine {
         if self.unrecorded_steps > 0 {
             let steps = std::mem::take(&mut self.unrecorded_steps);
             self.record(|e, pass| {
-                for _ in 0..steps {
-                    e.record_step(pass);
+                for k in 0..steps {
+                    e.record_step(pass, k > 0 || e.half_kick_pending);
                 }
             });
             self.step_index += steps as u64;
+            self.half_kick_pending = matches!(self.model, Model::Dem(_));
         }
         if !self.pending.is_empty() {
             self.ctx.queue.submit(self.pending.drain(..));
         }
     }
 
-    /// One time step.
-    fn record_step(&self, pass: &mut wgpu::ComputePass) {
+    /// Submits the steps taken, then applies the pending second half kick:
+    /// the velocities are then those of the step's end. Everything that
+    /// reads them calls this first (a kick stage of its own in every step
+    /// cost lavapipe 0.15 ms of a 2.4 ms step at N = 8000).
+    fn settle(&mut self) {
+        self.submit();
+        if std::mem::take(&mut self.half_kick_pending) {
+            self.record(|e, pass| e.integrate.second_half(pass, e.n));
+            self.submit();
+        }
+    }
+
+    /// One time step; `pending`: the last step's second half kick is still
+    /// to be applied (DEM).
+    fn record_step(&self, pass: &mut wgpu::ComputePass, pending: bool) {
         match self.model {
             Model::Dem(_) => {
                 for (_, stage) in DEM_STAGES {
-                    stage(self, pass);
+                    stage(self, pass, pending);
                 }
             }
             Model::Relaxation { iterations, .. } => {
@@ -277,6 +297,7 @@ impl GpuEngine {
         });
         let mut encoder = device.create_command_encoder(&Default::default());
         for step in 0..steps {
+            let pending = step > 0 || self.half_kick_pending;
             for (k, (_, stage)) in DEM_STAGES.iter().enumerate() {
                 let first = per_step * step + 2 * k as u32;
                 let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
@@ -287,7 +308,7 @@ impl GpuEngine {
                         end_of_pass_write_index: Some(first + 1),
                     }),
                 });
-                stage(self, &mut pass);
+                stage(self, &mut pass, pending);
             }
         }
         let resolved = device.create_buffer(&wgpu::BufferDescriptor {
@@ -299,6 +320,7 @@ impl GpuEngine {
         encoder.resolve_query_set(&queries, 0..count, &resolved, 0);
         self.ctx.queue.submit([encoder.finish()]);
         self.step_index += steps as u64;
+        self.half_kick_pending = true;
         let bytes = self.ctx.read(&[(&resolved, 8 * count as u64)])?;
         let ticks: Vec<u64> = cast(&bytes[0]);
         let tick_s = self.ctx.queue.get_timestamp_period() as f64 * 1e-9;
@@ -533,7 +555,7 @@ impl Engine for GpuEngine {
     }
 
     fn save_state(&mut self) -> Result<crate::engine::checkpoint::EngineState> {
-        self.submit();
+        self.settle();
         let buffers = self.state_buffers();
         let sized: Vec<(&wgpu::Buffer, u64)> = buffers
             .iter()
@@ -585,6 +607,8 @@ impl Engine for GpuEngine {
         self.walls = cast(state.blob("walls")?);
         self.walls.truncate(self.walls.len().min(self.n_walls()));
         self.step_index = step_index;
+        // A checkpoint holds a settled state.
+        self.half_kick_pending = false;
         self.fastest_m_s = None;
         if self.neighbours.is_some() {
             self.record(|e, pass| {
@@ -611,9 +635,10 @@ impl Engine for GpuEngine {
     }
 
     fn sample(&mut self) -> Result<Sample> {
-        // The steps not yet recorded first: the reduce must follow them
-        // (recorded before them, it summed the previous sample's state).
-        self.submit();
+        // The steps not yet recorded first, and their last second half
+        // kick: the reduce must follow them (recorded before them, it summed
+        // the previous sample's state).
+        self.settle();
         self.record(|e, pass| e.reduce.dispatch(pass));
         self.submit();
         let partials_bytes = 48 * self.reduce.n_blocks as u64;
@@ -688,7 +713,7 @@ impl Engine for GpuEngine {
 
     fn spheres(&mut self) -> Result<Vec<(usize, Sphere)>> {
         let n = self.n as usize;
-        self.submit();
+        self.settle();
         let s = &self.data.spheres;
         let vec4s = 16 * n as u64;
         let parts = self.ctx.read(&[
