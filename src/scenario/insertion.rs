@@ -26,64 +26,28 @@ pub fn random_sequential_addition(
 ) -> Result<Vec<Vec3>, PlacementFailure> {
     let max_radius = radii_m.iter().copied().fold(0.0, f64::max);
     // Any two spheres that could violate the gap are in neighbouring cells.
-    let cell_m = 2.0 * max_radius + min_gap_m;
-    let dims = (hi - lo).map(|e| ((e / cell_m).floor() as usize).max(1));
-    let cell_of = |p: &Vec3| -> [usize; 3] {
-        let mut c = [0; 3];
-        for a in 0..3 {
-            c[a] = (((p[a] - lo[a]) / cell_m) as usize).min(dims[a] - 1);
-        }
-        c
-    };
-    let index_of = |c: [usize; 3]| (c[2] * dims.y + c[1]) * dims.x + c[0];
-    // Each cell keeps its spheres' centres and radii (not their indices):
-    // a test reads one place, not three (profiled: the insertion of a
-    // million spheres was half of setting up the GPU engine's run).
-    let mut cells: Vec<Vec<(Vec3, f64)>> = vec![Vec::new(); dims.x * dims.y * dims.z];
+    let mut placed = PlacedSpheres::new(lo, hi, 2.0 * max_radius + min_gap_m);
     let mut centres: Vec<Vec3> = vec![Vec3::zeros(); radii_m.len()];
     let mut order: Vec<usize> = (0..radii_m.len()).collect();
     // Stable, so equal radii keep their drawn order: deterministic.
     order.sort_by(|&a, &b| radii_m[b].total_cmp(&radii_m[a]));
-    let keeps_the_gap = |p: &Vec3, r: f64, cell: &[(Vec3, f64)]| {
-        cell.iter().all(|(q, r_q)| {
-            let reach = r + r_q + min_gap_m;
-            (p - q).norm_squared() >= reach * reach
-        })
-    };
-
     for index in order {
         let r = radii_m[index];
-        let mut placed = false;
+        let mut found = false;
         for _ in 0..max_attempts {
             let p = Vec3::new(
                 rng.uniform_in(lo.x + r, hi.x - r),
                 rng.uniform_in(lo.y + r, hi.y - r),
                 rng.uniform_in(lo.z + r, hi.z - r),
             );
-            let c = cell_of(&p);
-            // The home cell first (where an overlap is likeliest), then the
-            // rest: the answer does not depend on the order.
-            let mut free = keeps_the_gap(&p, r, &cells[index_of(c)]);
-            'search: for z in c[2].saturating_sub(1)..=(c[2] + 1).min(dims.z - 1) {
-                for y in c[1].saturating_sub(1)..=(c[1] + 1).min(dims.y - 1) {
-                    for x in c[0].saturating_sub(1)..=(c[0] + 1).min(dims.x - 1) {
-                        if !free {
-                            break 'search;
-                        }
-                        if [x, y, z] != c {
-                            free = keeps_the_gap(&p, r, &cells[index_of([x, y, z])]);
-                        }
-                    }
-                }
-            }
-            if free {
-                cells[index_of(c)].push((p, r));
+            if placed.keeps_the_gap(&p, r, min_gap_m) {
+                placed.push(p, r);
                 centres[index] = p;
-                placed = true;
+                found = true;
                 break;
             }
         }
-        if !placed {
+        if !found {
             return Err(PlacementFailure {
                 index,
                 attempts: max_attempts,
@@ -91,6 +55,108 @@ pub fn random_sequential_addition(
         }
     }
     Ok(centres)
+}
+
+/// Spheres held inline in a cell before the rest spill to a table of their
+/// own: a cell of the grid below holds about one sphere at the solid
+/// fractions insertion reaches with a narrow size distribution.
+const INLINE: usize = 2;
+
+/// The spheres placed so far, binned in a grid of cells no smaller than
+/// the largest diameter plus the gap. Each cell keeps its spheres' centres
+/// and radii (not their indices) inline, so a row of three cells is one
+/// stretch of memory. (A vector per cell chased a pointer per occupied
+/// cell: profiled, insertion was most of setting up a run of a million.)
+struct PlacedSpheres {
+    lo: Vec3,
+    cell_m: f64,
+    dims: [usize; 3],
+    cells: Vec<Cell>,
+    /// Spheres beyond `INLINE` in a cell, by cell.
+    spilled: std::collections::HashMap<usize, Vec<[f64; 4]>>,
+}
+
+#[derive(Clone, Copy, Default)]
+struct Cell {
+    count: u32,
+    /// Centre and radius of each sphere: x, y, z, r.
+    inline: [[f64; 4]; INLINE],
+}
+
+impl PlacedSpheres {
+    fn new(lo: Vec3, hi: Vec3, cell_m: f64) -> Self {
+        let dims = (hi - lo).map(|e| ((e / cell_m).floor() as usize).max(1));
+        PlacedSpheres {
+            lo,
+            cell_m,
+            dims: [dims.x, dims.y, dims.z],
+            cells: vec![Cell::default(); dims.x * dims.y * dims.z],
+            spilled: Default::default(),
+        }
+    }
+
+    fn cell_of(&self, p: &Vec3) -> [usize; 3] {
+        let mut c = [0; 3];
+        for a in 0..3 {
+            c[a] = (((p[a] - self.lo[a]) / self.cell_m) as usize).min(self.dims[a] - 1);
+        }
+        c
+    }
+
+    fn index_of(&self, c: [usize; 3]) -> usize {
+        (c[2] * self.dims[1] + c[1]) * self.dims[0] + c[0]
+    }
+
+    /// The cells around c, along one axis (clamped to the grid).
+    fn span(&self, c: [usize; 3], axis: usize) -> std::ops::RangeInclusive<usize> {
+        c[axis].saturating_sub(1)..=(c[axis] + 1).min(self.dims[axis] - 1)
+    }
+
+    /// Whether a sphere of radius r at p keeps the gap to every sphere
+    /// placed: only those of the 27 cells around p's can be that close.
+    fn keeps_the_gap(&self, p: &Vec3, r: f64, min_gap_m: f64) -> bool {
+        let c = self.cell_of(p);
+        // The home cell first (where an overlap is likeliest), then the
+        // rest: the answer does not depend on the order.
+        let home = self.index_of(c);
+        if !self.cell_keeps_the_gap(home, p, r, min_gap_m) {
+            return false;
+        }
+        for z in self.span(c, 2) {
+            for y in self.span(c, 1) {
+                for x in self.span(c, 0) {
+                    let cell = self.index_of([x, y, z]);
+                    if cell != home && !self.cell_keeps_the_gap(cell, p, r, min_gap_m) {
+                        return false;
+                    }
+                }
+            }
+        }
+        true
+    }
+
+    fn cell_keeps_the_gap(&self, cell: usize, p: &Vec3, r: f64, min_gap_m: f64) -> bool {
+        let keeps = |q: &[f64; 4]| {
+            let reach = r + q[3] + min_gap_m;
+            (p - Vec3::new(q[0], q[1], q[2])).norm_squared() >= reach * reach
+        };
+        let c = &self.cells[cell];
+        let held = (c.count as usize).min(INLINE);
+        c.inline[..held].iter().all(keeps)
+            && (c.count as usize <= INLINE || self.spilled[&cell].iter().all(keeps))
+    }
+
+    fn push(&mut self, p: Vec3, r: f64) {
+        let cell = self.index_of(self.cell_of(&p));
+        let c = &mut self.cells[cell];
+        let entry = [p.x, p.y, p.z, r];
+        if (c.count as usize) < INLINE {
+            c.inline[c.count as usize] = entry;
+        } else {
+            self.spilled.entry(cell).or_default().push(entry);
+        }
+        c.count += 1;
+    }
 }
 
 /// A unit vector uniformly distributed on the sphere.
@@ -119,6 +185,43 @@ mod tests {
             for j in 0..i {
                 let d = (centres[i] - centres[j]).norm();
                 assert!(d >= radii[i] + radii[j] + 0.1, "{i} and {j} too close");
+            }
+        }
+    }
+
+    #[test]
+    fn spheres_spilled_past_a_cells_inline_slots_are_tested_too() {
+        // Cells of edge 2: small spheres share one, more than INLINE of them.
+        let mut placed = PlacedSpheres::new(Vec3::zeros(), Vec3::new(6.0, 6.0, 6.0), 2.0);
+        let centres: Vec<Vec3> = (0..=INLINE + 1)
+            .map(|k| Vec3::new(2.2 + 0.5 * k as f64, 2.5, 2.5))
+            .collect();
+        for c in &centres {
+            placed.push(*c, 0.1);
+        }
+        assert!(!placed.spilled.is_empty());
+        let last = centres.last().unwrap();
+        let beside = last + Vec3::new(0.0, 0.15, 0.0);
+        assert!(!placed.keeps_the_gap(&beside, 0.1, 0.0));
+        assert!(placed.keeps_the_gap(&(last + Vec3::new(0.0, 0.25, 0.0)), 0.1, 0.0));
+        // And a sphere in the next cell sees them across the border.
+        assert!(!placed.keeps_the_gap(&Vec3::new(2.2, 1.99, 2.5), 0.45, 0.0));
+    }
+
+    #[test]
+    fn a_wide_size_range_keeps_the_gap() {
+        // One large sphere sets the cell edge, so the small ones crowd the
+        // cells: the spilled path is the common one here.
+        let mut rng = SeededRng::new(5);
+        let mut radii: Vec<f64> = (0..400).map(|_| rng.uniform_in(0.1, 0.3)).collect();
+        radii.push(1.5);
+        let hi = Vec3::new(12.0, 12.0, 12.0);
+        let centres =
+            random_sequential_addition(&radii, Vec3::zeros(), hi, 0.05, 10_000, &mut rng).unwrap();
+        for i in 0..radii.len() {
+            for j in 0..i {
+                let d = (centres[i] - centres[j]).norm();
+                assert!(d >= radii[i] + radii[j] + 0.05, "{i} and {j} too close");
             }
         }
     }
