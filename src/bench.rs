@@ -177,7 +177,8 @@ fn time_talus(scenario: &Scenario, engine: BenchEngine) -> Result<(f64, u64, Opt
 }
 
 /// Steps the GPU engine takes after the timed ones, each stage timestamped
-/// (`GpuEngine::profile`).
+/// (`GpuEngine::profile`), at most: never more than the timed steps (a
+/// large N timed over a few steps on lavapipe spent most of its run here).
 const PROFILED_STEPS: u32 = 100;
 
 fn time_engine(scenario: &Scenario, engine: BenchEngine) -> Result<(f64, u64, String)> {
@@ -208,7 +209,8 @@ fn time_engine(scenario: &Scenario, engine: BenchEngine) -> Result<(f64, u64, St
             let wall = steps(&mut e, scenario.run.steps)?;
             let builds = e.neighbour_builds()?;
             // After the timed steps: where a step's device time goes.
-            let profile = match e.profile(PROFILED_STEPS)? {
+            let profiled = scenario.run.steps.clamp(1, PROFILED_STEPS as u64) as u32;
+            let profile = match e.profile(profiled)? {
                 Some(p) => {
                     let stages: Vec<String> = p
                         .stages
