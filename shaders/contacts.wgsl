@@ -61,17 +61,32 @@ struct Accumulator {
     overlap_max: f32,
 }
 
+// The thread's own sphere, loaded once: the partner loops below store to
+// the history between their loads, and as far as the shader compiler knows
+// a store to one buffer may alias another, so each test loaded sphere i
+// again. With its velocities loaded once too (below), lavapipe's force pass
+// went 13.9 -> 10.3 ms on the pour at N = 64000 and 0.95 -> 0.57 ms in the
+// bed of the N = 1000 pour after 12000 steps (fastest of five and of three
+// runs).
+struct Me {
+    i: u32,
+    // Offset from the home cell's centre, and radius (pos_r[i]).
+    offset_r: vec4<f32>,
+    cell: vec3<i32>,
+    // Sphere i's first history slot.
+    row: u32,
+}
+
 // Pass 1 of a sphere: are i and j in contact? Only the cheap distance test
 // runs in the divergent neighbour loops; the contact law runs once per
 // contact found (pass 2), which keeps SIMD lanes busy on GPUs and lavapipe.
-fn touches(i: u32, j: u32) -> bool {
-    if (j == i) {
+fn touches(me: Me, j: u32) -> bool {
+    if (j == me.i) {
         return false;
     }
-    let a = pos_r[i];
     let b = pos_r[j];
-    let delta = separation(params, cell_status[i].xyz, a.xyz, cell_status[j].xyz, b.xyz);
-    let radius_sum = a.w + b.w;
+    let delta = separation(params, me.cell, me.offset_r.xyz, cell_status[j].xyz, b.xyz);
+    let radius_sum = me.offset_r.w + b.w;
     return dot(delta, delta) < radius_sum * radius_sum;
 }
 
@@ -92,59 +107,61 @@ struct Pending {
     energy_share: f32,
 }
 
-fn sphere_contact(i: u32, j: u32, k: u32) -> Pending {
-    let a = pos_r[i];
+// v_i, w_i: sphere i's vel_im and omega_ii.
+fn sphere_contact(me: Me, v_i: vec4<f32>, w_i: vec4<f32>, j: u32, k: u32) -> Pending {
+    let a = me.offset_r;
     let b = pos_r[j];
-    let delta = separation(params, cell_status[i].xyz, a.xyz, cell_status[j].xyz, b.xyz);
+    let delta = separation(params, me.cell, a.xyz, cell_status[j].xyz, b.xyz);
     let radius_sum = a.w + b.w;
     let distance = sqrt(dot(delta, delta));
     let overlap = radius_sum - distance;
     let lever_i = a.w - 0.5 * overlap;
     let lever_j = b.w - 0.5 * overlap;
-    let rolling = lever_i * omega_ii[i].xyz + lever_j * omega_ii[j].xyz;
-    let mi = 1.0 / vel_im[i].w;
-    let mj = 1.0 / vel_im[j].w;
-    let c = kinematics(delta / distance, overlap, vel_im[i].xyz - vel_im[j].xyz, rolling, lever_i,
+    let rolling = lever_i * w_i.xyz + lever_j * omega_ii[j].xyz;
+    let v_j = vel_im[j];
+    let mi = 1.0 / v_i.w;
+    let mj = 1.0 / v_j.w;
+    let c = kinematics(delta / distance, overlap, v_i.xyz - v_j.xyz, rolling, lever_i,
                        a.w * b.w / radius_sum, mi * mj / (mi + mj));
-    let slot = history_slot(i, k);
+    let slot = me.row + k;
     return Pending(c, params.sphere_pair, spring(slot), slot, j, 0.5);
 }
 
-fn wall_contact(i: u32, x: vec3<f32>, w: u32) -> Pending {
-    let r_i = pos_r[i].w;
+fn wall_contact(me: Me, v_i: vec4<f32>, w_i: vec4<f32>, x: vec3<f32>, w: u32) -> Pending {
+    let r_i = me.offset_r.w;
     let wall = walls[w];
     let prox = wall_proximity(wall, x, r_i);
-    let c = sphere_wall(x, vel_im[i].xyz, omega_ii[i].xyz, r_i, 1.0 / vel_im[i].w, prox.xyz, prox.w);
-    let slot = history_slot(i, params.sizes.y + w);
+    let c = sphere_wall(x, v_i.xyz, w_i.xyz, r_i, 1.0 / v_i.w, prox.xyz, prox.w);
+    let slot = me.row + params.sizes.y + w;
     return Pending(c, wall.pair, spring(slot), slot, 0u, 1.0);
 }
 
 // Appends partner j of sphere i with a fresh spring, unless it is one of
 // the `lasting` contacts at the front of the row.
-fn record_contact(i: u32, j: u32, lasting: u32, n: ptr<function, u32>) {
-    if (!touches(i, j)) {
+fn record_contact(me: Me, j: u32, lasting: u32, n: ptr<function, u32>) {
+    if (!touches(me, j)) {
         return;
     }
     for (var k = 0u; k < lasting; k++) {
-        if (history[history_slot(i, k)].w == j) {
+        if (history[me.row + k].w == j) {
             return;
         }
     }
     if (*n < params.sizes.y) {
-        set_slot(history_slot(i, *n), vec3<f32>(0.0), j);
+        set_slot(me.row + *n, vec3<f32>(0.0), j);
     }
     *n += 1u;
 }
 
-fn visit_cell(i: u32, cell: u32, lasting: u32, n: ptr<function, u32>) {
+fn visit_cell(me: Me, cell: u32, lasting: u32, n: ptr<function, u32>) {
     if (GRID_SORTED) {
         for (var k = grid_a[cell]; k < grid_a[cell + 1u]; k++) {
-            record_contact(i, k, lasting, n);
+            record_contact(me, k, lasting, n);
         }
     } else {
         var j = grid_a[cell];
         while (j != NO_PARTNER) {
-            record_contact(i, j, lasting, n);
+            record_contact(me, j, lasting, n);
             j = grid_b[j];
         }
     }
@@ -169,21 +186,22 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         history[history_slot(i, 0u)].w = NO_PARTNER;
         return;
     }
-    let x = absolute_position(params, home.xyz, pos_r[i].xyz);
-    let r_i = pos_r[i].w;
+    let me = Me(i, pos_r[i], home.xyz, history_slot(i, 0u));
+    let x = absolute_position(params, home.xyz, me.offset_r.xyz);
+    let r_i = me.offset_r.w;
     var acc = Accumulator(params.gravity_dt.xyz / vel_im[i].w, vec3<f32>(0.0), 0.0, 0.0);
     // The last step's contacts that still overlap, moved to the front in
     // their order (slot `lasting` <= slot k: a write never passes a read).
     var lasting = 0u;
     for (var k = 0u; k < slots; k++) {
-        let entry = history[history_slot(i, k)];
+        let entry = history[me.row + k];
         let j = entry.w;
         if (j == NO_PARTNER) {
             break;
         }
-        if (cell_status[j].w == ACTIVE && touches(i, j)) {
+        if (cell_status[j].w == ACTIVE && touches(me, j)) {
             if (lasting != k) {
-                history[history_slot(i, lasting)] = entry;
+                history[me.row + lasting] = entry;
             }
             lasting += 1u;
         }
@@ -199,14 +217,14 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         for (var k = 0u; k < neighbour_count[i]; k++) {
             let j = neighbour_list[base + k];
             if (cell_status[j].w == ACTIVE) {
-                record_contact(i, j, lasting, &n_contacts);
+                record_contact(me, j, lasting, &n_contacts);
             }
         }
     } else {
         for (var z = lo.z; z <= hi.z; z++) {
             for (var y = lo.y; y <= hi.y; y++) {
                 for (var xc = lo.x; xc <= hi.x; xc++) {
-                    visit_cell(i, cell_index(params, vec3<u32>(vec3<i32>(xc, y, z))), lasting, &n_contacts);
+                    visit_cell(me, cell_index(params, vec3<u32>(vec3<i32>(xc, y, z))), lasting, &n_contacts);
                 }
             }
         }
@@ -216,7 +234,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         atomicStore(&overflow[1], i);
     }
     if (n_contacts < slots) {
-        history[history_slot(i, n_contacts)].w = NO_PARTNER;
+        history[me.row + n_contacts].w = NO_PARTNER;
     }
     // Walls touched, as bits (at most 64 walls: scenario::MAX_WALL_SURFACES);
     // the springs of the others are cleared.
@@ -228,7 +246,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     }
     for (var w = 0u; w < n_walls; w++) {
         if ((near[w / 32u] & (1u << (w % 32u))) == 0u) {
-            set_slot(history_slot(i, slots + w), vec3<f32>(0.0), 0u);
+            set_slot(me.row + slots + w, vec3<f32>(0.0), 0u);
             continue;
         }
         let wall = walls[w];
@@ -236,20 +254,28 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
             wall_bits[w / 32u] |= 1u << (w % 32u);
             n_wall_contacts += 1u;
         } else {
-            set_slot(history_slot(i, slots + w), vec3<f32>(0.0), 0u);
+            set_slot(me.row + slots + w, vec3<f32>(0.0), 0u);
         }
     }
     // Sphere contacts first, then walls in order: the CPU's order of sums.
     let n_sphere = min(n_contacts, slots);
+    // Sphere i's velocities, loaded once, and only where there is a contact
+    // (most spheres of a pour have none).
+    var v_i = vec4<f32>(0.0);
+    var w_i = vec4<f32>(0.0);
+    if (n_sphere + n_wall_contacts > 0u) {
+        v_i = vel_im[i];
+        w_i = omega_ii[i];
+    }
     for (var k = 0u; k < n_sphere + n_wall_contacts; k++) {
         var p: Pending;
         if (k < n_sphere) {
-            p = sphere_contact(i, history[history_slot(i, k)].w, k);
+            p = sphere_contact(me, v_i, w_i, history[me.row + k].w, k);
         } else {
             let word = select(1u, 0u, wall_bits.x != 0u);
             let w = 32u * word + countTrailingZeros(wall_bits[word]);
             wall_bits[word] &= wall_bits[word] - 1u;
-            p = wall_contact(i, x, w);
+            p = wall_contact(me, v_i, w_i, x, w);
         }
         let r = respond(CONTACT_LAW, p.pair, p.c, p.shear_old, params.gravity_dt.w,
                         params.switches.y != 0u, params.extra.z);

@@ -19,12 +19,11 @@
 @group(0) @binding(7) var<storage, read> built_at: array<vec4<f32>>;
 @group(0) @binding(8) var<storage, read_write> neighbour_flag: array<atomic<u32>, 4>;
 
-fn half_kick(i: u32) {
+// A velocity (xyz, and its inverse mass or inertia in w) after a half
+// kick by a force or torque.
+fn kicked(v: vec4<f32>, load: vec4<f32>) -> vec4<f32> {
     let half_dt = 0.5 * params.gravity_dt.w;
-    let v = vel_im[i];
-    let w = omega_ii[i];
-    vel_im[i] = vec4<f32>(v.xyz + (half_dt * v.w) * force_e[i].xyz, v.w);
-    omega_ii[i] = vec4<f32>(w.xyz + (half_dt * w.w) * torque_o[i].xyz, w.w);
+    return vec4<f32>(v.xyz + (half_dt * v.w) * load.xyz, v.w);
 }
 
 // Whether the last step's second half kick is still to be applied: a
@@ -37,18 +36,29 @@ fn kick_and_drift(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wo
     if (i >= params.sizes.x || cell_status[i].w != ACTIVE) {
         return;
     }
+    // The state is loaded once and stored once, the kicks in registers: as
+    // far as the shader compiler knows a store to one buffer may alias
+    // another, so a load after a store is a load again (lavapipe,
+    // N = 64000: this kernel 2.3 -> 1.8 ms, fastest of five runs each).
+    let status = cell_status[i];
+    var v = vel_im[i];
+    var w = omega_ii[i];
+    let force = force_e[i];
+    let torque = torque_o[i];
     if (SECOND_HALF_PENDING) {
-        half_kick(i);
+        v = kicked(v, force);
+        w = kicked(w, torque);
     }
-    half_kick(i);
+    v = kicked(v, force);
+    w = kicked(w, torque);
     let p = pos_r[i];
-    let homed = rehome(params, cell_status[i].xyz, p.xyz + params.gravity_dt.w * vel_im[i].xyz);
+    let homed = rehome(params, status.xyz, p.xyz + params.gravity_dt.w * v.xyz);
     pos_r[i] = vec4<f32>(homed.offset, p.w);
     let removed = escape_status(params, absolute_position(params, homed.cell, homed.offset));
     cell_status[i] = vec4<i32>(homed.cell, removed);
     if (removed != ACTIVE) {
-        vel_im[i] = vec4<f32>(0.0, 0.0, 0.0, vel_im[i].w);
-        omega_ii[i] = vec4<f32>(0.0, 0.0, 0.0, omega_ii[i].w);
+        v = vec4<f32>(0.0, 0.0, 0.0, v.w);
+        w = vec4<f32>(0.0, 0.0, 0.0, w.w);
     } else if (params.sizes.w != 0u) {
         let moved = from_domain_min(params, homed.cell, homed.offset) - built_at[i].xyz;
         let half_skin = 0.5 * params.domain_max.w;
@@ -56,6 +66,8 @@ fn kick_and_drift(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wo
             atomicStore(&neighbour_flag[0], 1u);
         }
     }
+    vel_im[i] = v;
+    omega_ii[i] = w;
 }
 
 @compute @workgroup_size(64)
@@ -64,5 +76,6 @@ fn second_half(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
     if (i >= params.sizes.x || cell_status[i].w != ACTIVE) {
         return;
     }
-    half_kick(i);
+    vel_im[i] = kicked(vel_im[i], force_e[i]);
+    omega_ii[i] = kicked(omega_ii[i], torque_o[i]);
 }
