@@ -176,11 +176,11 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     let i = CHUNK_FIRST + local;
     let slots = params.sizes.y;
     let n_walls = params.sizes.z;
-    force_e[i] = vec4<f32>(0.0);
-    torque_o[i] = vec4<f32>(0.0);
-    counts[i] = vec2<u32>(0u);
     let home = cell_status[i];
     if (home.w != ACTIVE) {
+        force_e[i] = vec4<f32>(0.0);
+        torque_o[i] = vec4<f32>(0.0);
+        counts[i] = vec2<u32>(0u);
         // Slots past the last contact are never read: readers stop at the
         // first NO_PARTNER.
         history[history_slot(i, 0u)].w = NO_PARTNER;

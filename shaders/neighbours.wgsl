@@ -61,17 +61,21 @@ fn note_near_walls(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_w
     }
 }
 
-fn consider(i: u32, j: u32, n: ptr<function, u32>) {
+// Lists j for sphere i (offset and radius a, home cell cell_i; its row of
+// the list starts at `row`) if their surfaces are within the skin. Sphere
+// i's values come as arguments, loaded once: as far as the shader compiler
+// knows the list's stores may alias the buffers they came from (as in
+// contacts.wgsl).
+fn consider(i: u32, a: vec4<f32>, cell_i: vec3<i32>, row: u32, j: u32, n: ptr<function, u32>) {
     if (j == i) {
         return;
     }
-    let a = pos_r[i];
     let b = pos_r[j];
-    let delta = separation(params, cell_status[i].xyz, a.xyz, cell_status[j].xyz, b.xyz);
+    let delta = separation(params, cell_i, a.xyz, cell_status[j].xyz, b.xyz);
     let reach = a.w + b.w + params.domain_max.w;
     if (dot(delta, delta) < reach * reach) {
         if (*n < params.sizes.w) {
-            list[row_of(i) * params.sizes.w + *n] = j;
+            list[row + *n] = j;
         }
         *n += 1u;
     }
@@ -86,6 +90,8 @@ fn build_list(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     let i = CHUNK_FIRST + local;
     var n = 0u;
     let home = cell_status[i];
+    let offset_r = pos_r[i];
+    let row = row_of(i) * params.sizes.w;
     if (home.w == ACTIVE) {
         let c = clamp(home.xyz, vec3<i32>(0), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));
         let lo = max(c - vec3<i32>(1), vec3<i32>(0));
@@ -95,7 +101,7 @@ fn build_list(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
                 for (var x = lo.x; x <= hi.x; x++) {
                     var j = heads[cell_index(params, vec3<u32>(vec3<i32>(x, y, z)))];
                     while (j != NO_PARTNER) {
-                        consider(i, j, &n);
+                        consider(i, offset_r, home.xyz, row, j, &n);
                         j = next[j];
                     }
                 }
@@ -107,7 +113,7 @@ fn build_list(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
         atomicStore(&flag[2], i);
     }
     list_count[i] = min(n, params.sizes.w);
-    built_at[i] = vec4<f32>(from_domain_min(params, home.xyz, pos_r[i].xyz), 0.0);
+    built_at[i] = vec4<f32>(from_domain_min(params, home.xyz, offset_r.xyz), 0.0);
     near_walls[i] = near_wall_bits(i);
 }
 
