@@ -237,7 +237,12 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         history[me.row + n_contacts].w = NO_PARTNER;
     }
     // Walls touched, as bits (at most 64 walls: scenario::MAX_WALL_SURFACES);
-    // the springs of the others are cleared.
+    // the springs of the others are cleared. A wall slot holds a spring only
+    // while its wall is touched, so a sphere that touched no wall at the
+    // last step (counts[i].y = 0: most spheres) has none to clear: a store
+    // per wall and sphere saved. The sorted grid moves spheres between slots
+    // but not their counts, so there every slot is cleared.
+    let clear = GRID_SORTED || counts[i].y != 0u;
     var wall_bits = vec2<u32>(0u);
     var n_wall_contacts = 0u;
     var near = vec2<u32>(0xffffffffu);
@@ -245,15 +250,15 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         near = near_walls[i];
     }
     for (var w = 0u; w < n_walls; w++) {
-        if ((near[w / 32u] & (1u << (w % 32u))) == 0u) {
-            set_slot(me.row + slots + w, vec3<f32>(0.0), 0u);
-            continue;
+        var touching = false;
+        if ((near[w / 32u] & (1u << (w % 32u))) != 0u) {
+            let wall = walls[w];
+            touching = wall.kind_enabled.y != 0u && wall_proximity(wall, x, r_i).w < r_i;
         }
-        let wall = walls[w];
-        if (wall.kind_enabled.y != 0u && wall_proximity(wall, x, r_i).w < r_i) {
+        if (touching) {
             wall_bits[w / 32u] |= 1u << (w % 32u);
             n_wall_contacts += 1u;
-        } else {
+        } else if (clear) {
             set_slot(me.row + slots + w, vec3<f32>(0.0), 0u);
         }
     }

@@ -15,6 +15,7 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use talus::engine::cpu::CpuEngine;
 use talus::engine::Engine;
+use talus::physics::walls::WallGeometry;
 use talus::physics::Vec3;
 use talus::scenario::{GridKind, Scenario};
 
@@ -120,6 +121,71 @@ fn each_contact_keeps_its_spring_as_the_gpu_rows_change() {
         assert!(
             loaded > 10_000,
             "{} grid: {loaded} loaded springs checked",
+            grid.name()
+        );
+    }
+}
+
+/// A GPU wall slot holds a spring only while its sphere touches that wall
+/// (contacts.wgsl clears the slots of walls not touched, and skips that for
+/// spheres that touched no wall at the last step). The cloud flies into the
+/// box's walls, contacts begin and end; halfway one wall is switched off,
+/// which must clear the springs of every sphere against it.
+#[test]
+fn a_gpu_wall_spring_lives_only_while_its_wall_is_touched() {
+    let dir = tempfile::tempdir().unwrap();
+    for grid in [GridKind::LinkedList, GridKind::Sorted] {
+        let s = cloud(dir.path(), grid);
+        let Some(mut gpu) = common::gpu_engine(&s) else {
+            return;
+        };
+        let walls: Vec<WallGeometry> = s.walls.iter().map(|w| w.geometry).collect();
+        let (switched_off, switch_step) = (0, 15);
+        let mut was_loaded = BTreeSet::new();
+        let (mut loaded, mut ended) = (0, 0);
+        for step in 1..=30 {
+            if step == switch_step {
+                gpu.set_wall_enabled(switched_off, false);
+            }
+            gpu.step().unwrap();
+            let springs = gpu.wall_springs_by_id().unwrap();
+            let mut now_loaded = BTreeSet::new();
+            for (id, sphere) in gpu.spheres().unwrap() {
+                for (w, wall) in walls.iter().enumerate() {
+                    let spring = springs[id][w];
+                    let off = w == switched_off && step >= switch_step;
+                    // Clearly apart, whatever f32 rounding does at contact.
+                    let reach = sphere.radius_m * (1.0 + 1e-5);
+                    let apart = off || wall.proximity(&sphere.position_m, reach).is_none();
+                    if spring != Vec3::zeros() {
+                        assert!(
+                            !apart,
+                            "{} grid, step {step}: sphere {id} keeps spring {spring:?} of wall {w}, which it does not touch{}",
+                            grid.name(),
+                            if off { " (switched off)" } else { "" }
+                        );
+                        now_loaded.insert((id, w));
+                    } else if apart && was_loaded.contains(&(id, w)) {
+                        ended += 1;
+                    }
+                }
+            }
+            loaded += now_loaded.len();
+            was_loaded = now_loaded;
+        }
+        // Coverage floors: springs were live, and contacts ended.
+        assert!(
+            loaded > 1000,
+            "{} grid: {loaded} live wall springs",
+            grid.name()
+        );
+        assert!(
+            ended > 50,
+            "{} grid: {ended} wall contacts ended",
+            grid.name()
+        );
+        eprintln!(
+            "{} grid: {loaded} live wall springs, {ended} ended",
             grid.name()
         );
     }

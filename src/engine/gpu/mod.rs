@@ -442,6 +442,28 @@ impl GpuEngine {
         Ok(rows)
     }
 
+    /// Each sphere's wall slots of the tangential history (one spring per
+    /// wall, in wall order), by id: zero unless the sphere touches that
+    /// wall (for tests of the slots' clearing).
+    pub fn wall_springs_by_id(&mut self) -> Result<Vec<Vec<Vec3>>> {
+        let ids = self.ids()?;
+        let slots = self.params.sizes[1] as usize;
+        let stride = slots + self.n_walls();
+        let table = self.data.history.slots.clone();
+        let history: Vec<[u32; 4]> = self.read_rows(&table, stride)?;
+        let mut rows = vec![Vec::new(); self.n as usize];
+        for (slot, row) in history.chunks(stride).enumerate() {
+            rows[ids[slot] as usize] = row[slots..]
+                .iter()
+                .map(|s| {
+                    let [x, y, z, _] = s.map(|b| f32::from_bits(b) as f64);
+                    Vec3::new(x, y, z)
+                })
+                .collect();
+        }
+        Ok(rows)
+    }
+
     /// Sphere ids per cell of the last grid build, each list sorted.
     pub fn cell_contents(&mut self) -> Result<Vec<Vec<u32>>> {
         let ids = self.ids()?;
