@@ -14,6 +14,7 @@ mod common;
 use std::collections::{BTreeMap, BTreeSet};
 
 use talus::engine::cpu::CpuEngine;
+use talus::engine::gpu::GpuEngine;
 use talus::engine::Engine;
 use talus::physics::walls::WallGeometry;
 use talus::physics::Vec3;
@@ -86,6 +87,18 @@ fn cloud(dir: &std::path::Path, grid: GridKind) -> Scenario {
     s
 }
 
+/// The cloud in a GPU engine with each grid, or None without a GPU (the
+/// test then skips).
+fn gpu_clouds(dir: &std::path::Path) -> Option<Vec<(GridKind, Scenario, GpuEngine)>> {
+    [GridKind::LinkedList, GridKind::Sorted]
+        .into_iter()
+        .map(|grid| {
+            let s = cloud(dir, grid);
+            common::gpu_engine(&s).map(|gpu| (grid, s, gpu))
+        })
+        .collect()
+}
+
 #[test]
 fn each_contact_keeps_its_spring_as_the_cpu_rows_change() {
     let dir = tempfile::tempdir().unwrap();
@@ -105,12 +118,11 @@ fn each_contact_keeps_its_spring_as_the_cpu_rows_change() {
 #[test]
 fn each_contact_keeps_its_spring_as_the_gpu_rows_change() {
     let dir = tempfile::tempdir().unwrap();
-    for grid in [GridKind::LinkedList, GridKind::Sorted] {
-        let s = cloud(dir.path(), grid);
-        let Some(mut gpu) = common::gpu_engine(&s) else {
-            return;
-        };
-        let history = |e: &mut talus::engine::gpu::GpuEngine| e.history_by_id().unwrap();
+    let Some(runs) = gpu_clouds(dir.path()) else {
+        return;
+    };
+    for (grid, _, mut gpu) in runs {
+        let history = |e: &mut GpuEngine| e.history_by_id().unwrap();
         // f32 springs, each side rounded on its own.
         let (compacted, loaded) = step_and_check(&mut gpu, history, 30, 1e-4, 1e-12);
         assert!(
@@ -134,11 +146,10 @@ fn each_contact_keeps_its_spring_as_the_gpu_rows_change() {
 #[test]
 fn a_gpu_wall_spring_lives_only_while_its_wall_is_touched() {
     let dir = tempfile::tempdir().unwrap();
-    for grid in [GridKind::LinkedList, GridKind::Sorted] {
-        let s = cloud(dir.path(), grid);
-        let Some(mut gpu) = common::gpu_engine(&s) else {
-            return;
-        };
+    let Some(runs) = gpu_clouds(dir.path()) else {
+        return;
+    };
+    for (grid, s, mut gpu) in runs {
         let walls: Vec<WallGeometry> = s.walls.iter().map(|w| w.geometry).collect();
         let (switched_off, switch_step) = (0, 15);
         let mut was_loaded = BTreeSet::new();
