@@ -181,6 +181,29 @@ impl CellFrame {
     }
 }
 
+/// Sphere ids in grid-cell order (by id within a cell), the slots they are
+/// uploaded to: the spheres a workgroup's threads hold are then neighbours,
+/// whose partner lists and contacts are alike (threads run in lockstep) and
+/// whose state shares cache lines, where in id order (the insertion's,
+/// largest first) they were strangers. As the CPU engine's start in cell
+/// order (engine/cpu/order.rs); the sorted grid re-sorts at every step anyway.
+fn cell_order(scenario: &Scenario, frame: &CellFrame, params: &GpuParams) -> Vec<u32> {
+    let dims = params.grid_dims;
+    let cell_key = |x: &Vec3| {
+        let (cell, _) = frame.split(x);
+        let c: [u32; 3] = std::array::from_fn(|a| cell[a].clamp(0, dims[a] as i32 - 1) as u32);
+        (c[2] * dims[1] + c[1]) * dims[0] + c[0]
+    };
+    let keys: Vec<u32> = scenario
+        .spheres
+        .iter()
+        .map(|s| cell_key(&s.position_m))
+        .collect();
+    let mut order: Vec<u32> = (0..keys.len() as u32).collect();
+    order.sort_by_key(|&id| keys[id as usize]);
+    order
+}
+
 /// Bytes per sphere of the history table (the widest per-sphere row but
 /// for a long Verlet list), and in all, for the memory check and
 /// estimates.
@@ -275,7 +298,9 @@ impl GpuData {
         let mut previous = Vec::with_capacity(n);
         let mut cell_status = Vec::with_capacity(n);
         let frame = CellFrame::new(params);
-        for s in &scenario.spheres {
+        let slot_order = cell_order(scenario, &frame, params);
+        for &id in &slot_order {
+            let s = &scenario.spheres[id as usize];
             let m = sphere_mass_kg(s.radius_m, density);
             let inertia = crate::physics::integrator::sphere_inertia_kg_m2(m, s.radius_m);
             let (x, v, w) = (s.position_m, s.velocity_m_s, s.angular_velocity_rad_s);
@@ -366,7 +391,7 @@ impl GpuData {
                 cell_status: storage(ctx, "cell_status", &cell_status),
                 previous: storage(ctx, "previous", &previous),
                 correction: zeroed(ctx, "correction", relaxation_rows * 16),
-                id_of: storage(ctx, "id_of", &(0..n as u32).collect::<Vec<u32>>()),
+                id_of: storage(ctx, "id_of", &slot_order),
             },
             loads: GpuLoads {
                 force_e: zeroed(ctx, "force_e", 16 * n64),
