@@ -107,8 +107,10 @@ struct Pending {
     energy_share: f32,
 }
 
-// v_i, w_i: sphere i's vel_im and omega_ii.
-fn sphere_contact(me: Me, v_i: vec4<f32>, w_i: vec4<f32>, j: u32, k: u32) -> Pending {
+// v_i, w_i: sphere i's vel_im and omega_ii; entry: history slot k (the
+// partner j and its spring), read once by the caller.
+fn sphere_contact(me: Me, v_i: vec4<f32>, w_i: vec4<f32>, entry: vec4<u32>, k: u32) -> Pending {
+    let j = entry.w;
     let a = me.offset_r;
     let b = pos_r[j];
     let delta = separation(params, me.cell, a.xyz, cell_status[j].xyz, b.xyz);
@@ -123,8 +125,7 @@ fn sphere_contact(me: Me, v_i: vec4<f32>, w_i: vec4<f32>, j: u32, k: u32) -> Pen
     let mj = 1.0 / v_j.w;
     let c = kinematics(delta / distance, overlap, v_i.xyz - v_j.xyz, rolling, lever_i,
                        a.w * b.w / radius_sum, mi * mj / (mi + mj));
-    let slot = me.row + k;
-    return Pending(c, params.sphere_pair, spring(slot), slot, j, 0.5);
+    return Pending(c, params.sphere_pair, bitcast<vec3<f32>>(entry.xyz), me.row + k, j, 0.5);
 }
 
 fn wall_contact(me: Me, v_i: vec4<f32>, w_i: vec4<f32>, x: vec3<f32>, w: u32) -> Pending {
@@ -275,7 +276,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     for (var k = 0u; k < n_sphere + n_wall_contacts; k++) {
         var p: Pending;
         if (k < n_sphere) {
-            p = sphere_contact(me, v_i, w_i, history[me.row + k].w, k);
+            p = sphere_contact(me, v_i, w_i, history[me.row + k], k);
         } else {
             let word = select(1u, 0u, wall_bits.x != 0u);
             let w = 32u * word + countTrailingZeros(wall_bits[word]);
