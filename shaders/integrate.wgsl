@@ -2,8 +2,9 @@
 // physics/integrator.rs: `kick_and_drift` applies the last step's second
 // half kick (when SECOND_HALF_PENDING), this step's first, drifts (and
 // re-homes the offset, see common.wgsl), removes escaped spheres and, with
-// a Verlet list, raises its rebuild flag when the sphere moved past half the
-// skin (as CpuEngine::kick_and_drift: one pass instead of three). Both half
+// a Verlet list, notes whether the sphere moved past half the skin (as
+// CpuEngine::kick_and_drift: one pass instead of three) and plans this
+// step's rebuild (see `plan_rebuild`). Both half
 // kicks use the same forces, the last step's, one after the other: the
 // arithmetic of a separate kick pass. `second_half` is that kick alone, for
 // whatever reads the velocities between steps (GpuEngine::settle).
@@ -15,9 +16,20 @@
 @group(0) @binding(4) var<storage, read_write> cell_status: array<vec4<i32>>;
 @group(0) @binding(5) var<storage, read> force_e: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read> torque_o: array<vec4<f32>>;
-// The Verlet list's build positions and flags (neighbours.wgsl).
+// The Verlet list's build positions and flags (neighbours.wgsl), and the
+// indirect dispatch arguments of its rebuild kernels: [0..3] per sphere,
+// [3..6] per cell, then three per row chunk; the second half holds the
+// same for a step that rebuilds (buffers.rs GpuNeighbours).
 @group(0) @binding(7) var<storage, read> built_at: array<vec4<f32>>;
 @group(0) @binding(8) var<storage, read_write> neighbour_flag: array<atomic<u32>, 4>;
+@group(0) @binding(9) var<storage, read_write> rebuild_dispatch: array<u32>;
+
+// With a Verlet list (a pipeline constant): plan the rebuild.
+override PLAN_REBUILD: bool = false;
+// neighbour_flag[0]: bit 31 some sphere moved past half the skin, the rest
+// the workgroups of this dispatch done (see plan_rebuild).
+const REBUILD_BIT: u32 = 0x80000000u;
+var<workgroup> outgrown_here: atomic<u32>;
 
 // A velocity (xyz, and its inverse mass or inertia in w) after a half
 // kick by a force or torque.
@@ -31,11 +43,20 @@ fn kicked(v: vec4<f32>, load: vec4<f32>) -> vec4<f32> {
 override SECOND_HALF_PENDING: bool = true;
 
 @compute @workgroup_size(64)
-fn kick_and_drift(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+fn kick_and_drift(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>,
+                  @builtin(local_invocation_index) lane: u32) {
     let i = thread_index(gid, groups);
-    if (i >= params.sizes.x || cell_status[i].w != ACTIVE) {
-        return;
+    if (i < params.sizes.x && cell_status[i].w == ACTIVE && advance(i)) {
+        atomicStore(&outgrown_here, 1u);
     }
+    if (PLAN_REBUILD) {
+        plan_rebuild(lane, groups.x * groups.y);
+    }
+}
+
+// Kicks and drifts sphere i; returns whether it moved past half the skin
+// since the list's build.
+fn advance(i: u32) -> bool {
     // The state is loaded once and stored once, the kicks in registers: as
     // far as the shader compiler knows a store to one buffer may alias
     // another, so a load after a store is a load again (lavapipe,
@@ -56,18 +77,51 @@ fn kick_and_drift(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wo
     pos_r[i] = vec4<f32>(homed.offset, p.w);
     let removed = escape_status(params, absolute_position(params, homed.cell, homed.offset));
     cell_status[i] = vec4<i32>(homed.cell, removed);
+    var outgrown = false;
     if (removed != ACTIVE) {
         v = vec4<f32>(0.0, 0.0, 0.0, v.w);
         w = vec4<f32>(0.0, 0.0, 0.0, w.w);
-    } else if (params.sizes.w != 0u) {
+    } else if (PLAN_REBUILD) {
         let moved = from_domain_min(params, homed.cell, homed.offset) - built_at[i].xyz;
         let half_skin = 0.5 * params.domain_max.w;
-        if (dot(moved, moved) > half_skin * half_skin) {
-            atomicStore(&neighbour_flag[0], 1u);
-        }
+        outgrown = dot(moved, moved) > half_skin * half_skin;
     }
     vel_im[i] = v;
     omega_ii[i] = w;
+    return outgrown;
+}
+
+// Once every workgroup has drifted its spheres, the last one to finish
+// writes this step's rebuild dispatch arguments: the rebuild kernels' full
+// sizes, or no workgroups at all (a kernel of its own cost lavapipe a
+// dispatch a step). Each workgroup sets the flag's bit, if one of its
+// spheres outgrew the list, and then counts itself done, both on the one
+// atomic word: updates of one location are seen in one order by all, so
+// the workgroup whose count completes the dispatch sees every other's bit
+// (with two words, WGSL's relaxed atomics would promise no such thing).
+fn plan_rebuild(lane: u32, workgroups: u32) {
+    workgroupBarrier();
+    if (lane != 0u) {
+        return;
+    }
+    if (atomicLoad(&outgrown_here) != 0u) {
+        atomicOr(&neighbour_flag[0], REBUILD_BIT);
+    }
+    let before = atomicAdd(&neighbour_flag[0], 1u);
+    if ((before & ~REBUILD_BIT) + 1u != workgroups) {
+        return;
+    }
+    let rebuild = (before & REBUILD_BIT) != 0u;
+    let half = arrayLength(&rebuild_dispatch) / 2u;
+    for (var k = 0u; k < half; k++) {
+        // An x count of 0 dispatches nothing.
+        let skip = !rebuild && k % 3u == 0u;
+        rebuild_dispatch[k] = select(rebuild_dispatch[half + k], 0u, skip);
+    }
+    atomicStore(&neighbour_flag[0], 0u);
+    if (rebuild) {
+        atomicAdd(&neighbour_flag[3], 1u);
+    }
 }
 
 @compute @workgroup_size(64)

@@ -3,14 +3,13 @@
 // the last build; the list (and the linked-list grid it is built from) is
 // rebuilt only when some sphere has moved more than half the skin since.
 // The decision stays on the device — no read-back per step: the drift
-// (integrate.wgsl kick_and_drift) raises flag[0]; plan_rebuild turns it into
-// the indirect dispatch arguments of the grid kernels and build_list (their
+// (integrate.wgsl kick_and_drift) tests every sphere and writes the
+// indirect dispatch arguments of the grid kernels and build_list (their
 // full sizes, or no workgroups at all: on lavapipe three dispatches over
-// every sphere that returned at once were a fifth of a pour's step) and
-// lowers it.
+// every sphere that returned at once were a fifth of a pour's step).
 //
-// flag: [0] rebuild now, [1] most partners a sphere needed beyond its list
-// slots, [2] that sphere, [3] builds so far.
+// flag: [0] the drift's (integrate.wgsl), [1] most partners a sphere needed
+// beyond its list slots, [2] that sphere, [3] builds so far.
 //
 // A build also notes, per sphere, the walls within its radius plus the skin
 // of its build position (as the CPU's NeighbourList): only those can touch it
@@ -28,12 +27,8 @@
 @group(0) @binding(8) var<storage, read_write> list_count: array<u32>;
 @group(0) @binding(9) var<storage, read_write> built_at: array<vec4<f32>>;
 @group(0) @binding(10) var<storage, read_write> flag: array<atomic<u32>, 4>;
-// [0..3] per-sphere, [3..6] per-cell and then per-row-chunk dispatch
-// arguments of this step; the second half, those of a rebuilding step
-// (GpuNeighbours::rebuild_dispatch).
-@group(0) @binding(11) var<storage, read_write> rebuild_dispatch: array<u32>;
-@group(0) @binding(12) var<storage, read> walls: array<Wall>;
-@group(0) @binding(13) var<storage, read_write> near_walls: array<vec2<u32>>;
+@group(0) @binding(11) var<storage, read> walls: array<Wall>;
+@group(0) @binding(12) var<storage, read_write> near_walls: array<vec2<u32>>;
 // `list` holds the rows of a build_list pipeline's row chunk only
 // (CHUNK_FIRST, CHUNK_COUNT: common.wgsl); the other kernels here do not
 // touch it.
@@ -115,19 +110,4 @@ fn build_list(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     list_count[i] = min(n, params.sizes.w);
     built_at[i] = vec4<f32>(from_domain_min(params, home.xyz, offset_r.xyz), 0.0);
     near_walls[i] = near_wall_bits(i);
-}
-
-@compute @workgroup_size(1)
-fn plan_rebuild() {
-    let rebuild = atomicLoad(&flag[0]) != 0u;
-    let half = arrayLength(&rebuild_dispatch) / 2u;
-    for (var k = 0u; k < half; k++) {
-        // An x count of 0 dispatches nothing.
-        let skip = !rebuild && k % 3u == 0u;
-        rebuild_dispatch[k] = select(rebuild_dispatch[half + k], 0u, skip);
-    }
-    if (rebuild) {
-        atomicStore(&flag[0], 0u);
-        atomicAdd(&flag[3], 1u);
-    }
 }

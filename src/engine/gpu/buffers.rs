@@ -123,7 +123,7 @@ pub struct GpuNeighbours {
     pub near_walls: wgpu::Buffer,
     pub flag: wgpu::Buffer,
     /// Indirect dispatch arguments of the rebuild kernels, written on the
-    /// device each step (neighbours.wgsl `plan_rebuild`): [0..3] per
+    /// device each step (integrate.wgsl `plan_rebuild`): [0..3] per
     /// sphere, [3..6] per cell, then three per row chunk (its spheres); the
     /// second half holds the same for a step that rebuilds.
     pub rebuild_dispatch: wgpu::Buffer,
@@ -410,8 +410,8 @@ impl GpuData {
                     count: zeroed(ctx, "neighbour count", 4 * n64),
                     built_at: zeroed(ctx, "neighbours built at", 16 * n64),
                     near_walls: zeroed(ctx, "neighbours near walls", 8 * n64),
-                    // Up: the first step builds the list.
-                    flag: storage(ctx, "neighbour flag", &[1u32, 0, 0, 0]),
+                    // One build so far: setup's (see below).
+                    flag: storage(ctx, "neighbour flag", &[0u32, 0, 0, 1]),
                     rebuild_dispatch: {
                         let sizes = [params.sizes[0], params.grid_dims[3]]
                             .into_iter()
@@ -422,14 +422,10 @@ impl GpuData {
                                 [x, y, 1]
                             })
                             .collect();
-                        // This step's arguments start as a step that does
-                        // not rebuild (x = 0); the flag makes the first one.
-                        let idle =
-                            rebuilding
-                                .iter()
-                                .enumerate()
-                                .map(|(k, &a)| if k % 3 == 0 { 0 } else { a });
-                        let args: Vec<u32> = idle.chain(rebuilding.iter().copied()).collect();
+                        // This step's arguments start as a rebuilding
+                        // step's: setup (GpuEngine::new) builds the list
+                        // before any drift, and each drift then plans.
+                        let args: Vec<u32> = rebuilding.repeat(2);
                         ctx.device
                             .create_buffer_init(&wgpu::util::BufferInitDescriptor {
                                 label: Some("rebuild dispatch"),

@@ -13,7 +13,8 @@ pub struct WgIntegrate {
 }
 
 impl WgIntegrate {
-    pub fn new(ctx: &GpuContext, data: &GpuData) -> Result<Self, GpuError> {
+    /// `verlet`: DEM with a Verlet list, whose rebuild the drift plans.
+    pub fn new(ctx: &GpuContext, data: &GpuData, verlet: bool) -> Result<Self, GpuError> {
         use Binding::*;
         let family = KernelFamily::new(
             &ctx.device,
@@ -21,21 +22,22 @@ impl WgIntegrate {
             include_str!("../../../shaders/integrate.wgsl"),
             &[
                 Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite, Read, Read, Read, ReadWrite,
+                ReadWrite,
             ],
         )?;
         Ok(WgIntegrate {
-            kick_and_drift: [
-                family.pipeline(
-                    &ctx.device,
-                    "kick_and_drift",
-                    &[("SECOND_HALF_PENDING", 0.0)],
-                )?,
-                family.pipeline(
-                    &ctx.device,
-                    "kick_and_drift",
-                    &[("SECOND_HALF_PENDING", 1.0)],
-                )?,
-            ],
+            kick_and_drift: [false, true]
+                .map(|pending| {
+                    let constants = [
+                        ("SECOND_HALF_PENDING", pending as u8 as f64),
+                        ("PLAN_REBUILD", verlet as u8 as f64),
+                    ];
+                    family.pipeline(&ctx.device, "kick_and_drift", &constants)
+                })
+                .into_iter()
+                .collect::<Result<Vec<_>, _>>()?
+                .try_into()
+                .expect("two variants"),
             second_half: family.pipeline(&ctx.device, "second_half", &[])?,
             bind_group: family.bind(
                 &ctx.device,
@@ -44,13 +46,15 @@ impl WgIntegrate {
                     &data.loads.torque_o,
                     &data.neighbours.built_at,
                     &data.neighbours.flag,
+                    &data.neighbours.rebuild_dispatch,
                 ]),
             ),
         })
     }
 
     /// The last step's second half kick when `pending`, this step's first
-    /// half kick, drift, removal of escaped spheres, the Verlet skin test.
+    /// half kick, drift, removal of escaped spheres, the Verlet skin test
+    /// and the plan of this step's rebuild.
     pub fn kick_and_drift(&self, pass: &mut wgpu::ComputePass, n: u32, pending: bool) {
         let pipeline = &self.kick_and_drift[pending as usize];
         dispatch(pass, pipeline, &self.bind_group, n, 64);

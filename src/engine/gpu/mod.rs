@@ -147,7 +147,7 @@ impl GpuEngine {
             }
         };
         let mut engine = GpuEngine {
-            integrate: integrate::WgIntegrate::new(&ctx, &data)?,
+            integrate: integrate::WgIntegrate::new(&ctx, &data, verlet)?,
             contacts: contacts::WgContacts::new(&ctx, &data, params.switches[0])?,
             neighbours: if verlet {
                 Some(neighbours::WgNeighbours::new(&ctx, &data)?)
@@ -267,7 +267,6 @@ impl GpuEngine {
     fn build_grid(&self, pass: &mut wgpu::ComputePass) {
         match (&self.grid, &self.neighbours) {
             (GridKernels::LinkedList(g), Some(list)) => {
-                list.plan(pass);
                 g.build_indirect(pass, list.rebuild_dispatch());
                 list.build(pass);
             }
