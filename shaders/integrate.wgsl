@@ -4,10 +4,10 @@
 // re-homes the offset, see common.wgsl), removes escaped spheres and, with
 // a Verlet list, notes whether the sphere moved past half the skin (as
 // CpuEngine::kick_and_drift: one pass instead of three) and plans this
-// step's rebuild (see `plan_rebuild`). Both half
-// kicks use the same forces, the last step's, one after the other: the
-// arithmetic of a separate kick pass. `second_half` is that kick alone, for
-// whatever reads the velocities between steps (GpuEngine::settle).
+// step's rebuild (see `plan_rebuild`). Both half kicks use the same forces,
+// the last step's, one after the other: the arithmetic of a separate kick
+// pass. `second_half` is that kick alone, for whatever reads the velocities
+// between steps (GpuEngine::settle).
 
 @group(0) @binding(0) var<storage, read> params: Params;
 @group(0) @binding(1) var<storage, read_write> pos_r: array<vec4<f32>>;
