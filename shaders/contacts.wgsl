@@ -35,13 +35,14 @@
 // The history and the Verlet list above hold the rows of this pipeline's
 // row chunk only (CHUNK_FIRST, CHUNK_COUNT: common.wgsl).
 
-// Slot k of sphere i's history row.
-fn history_slot(i: u32, k: u32) -> u32 {
-    return row_of(i) * (params.sizes.y + params.sizes.z) + k;
+// The first slot of sphere i's history row.
+fn history_row(i: u32) -> u32 {
+    return row_of(i) * (params.sizes.y + params.sizes.z);
 }
 
-fn spring(slot: u32) -> vec3<f32> {
-    return bitcast<vec3<f32>>(history[slot].xyz);
+// The spring a history slot holds.
+fn spring_of(entry: vec4<u32>) -> vec3<f32> {
+    return bitcast<vec3<f32>>(entry.xyz);
 }
 
 fn set_slot(slot: u32, spring: vec3<f32>, partner: u32) {
@@ -125,7 +126,7 @@ fn sphere_contact(me: Me, v_i: vec4<f32>, w_i: vec4<f32>, entry: vec4<u32>, k: u
     let mj = 1.0 / v_j.w;
     let c = kinematics(delta / distance, overlap, v_i.xyz - v_j.xyz, rolling, lever_i,
                        a.w * b.w / radius_sum, mi * mj / (mi + mj));
-    return Pending(c, params.sphere_pair, bitcast<vec3<f32>>(entry.xyz), me.row + k, j, 0.5);
+    return Pending(c, params.sphere_pair, spring_of(entry), me.row + k, j, 0.5);
 }
 
 fn wall_contact(me: Me, v_i: vec4<f32>, w_i: vec4<f32>, x: vec3<f32>, w: u32) -> Pending {
@@ -134,7 +135,7 @@ fn wall_contact(me: Me, v_i: vec4<f32>, w_i: vec4<f32>, x: vec3<f32>, w: u32) ->
     let prox = wall_proximity(wall, x, r_i);
     let c = sphere_wall(x, v_i.xyz, w_i.xyz, r_i, 1.0 / v_i.w, prox.xyz, prox.w);
     let slot = me.row + params.sizes.y + w;
-    return Pending(c, wall.pair, spring(slot), slot, 0u, 1.0);
+    return Pending(c, wall.pair, spring_of(history[slot]), slot, 0u, 1.0);
 }
 
 // Appends partner j of sphere i with a fresh spring, unless it is one of
@@ -184,10 +185,10 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         counts[i] = vec2<u32>(0u);
         // Slots past the last contact are never read: readers stop at the
         // first NO_PARTNER.
-        history[history_slot(i, 0u)].w = NO_PARTNER;
+        history[history_row(i)].w = NO_PARTNER;
         return;
     }
-    let me = Me(i, pos_r[i], home.xyz, history_slot(i, 0u));
+    let me = Me(i, pos_r[i], home.xyz, history_row(i));
     let x = absolute_position(params, home.xyz, me.offset_r.xyz);
     let r_i = me.offset_r.w;
     var acc = Accumulator(params.gravity_dt.xyz / vel_im[i].w, vec3<f32>(0.0), 0.0, 0.0);

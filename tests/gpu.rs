@@ -406,11 +406,12 @@ fn gpu_engine_in_chunks(
     chunks: u64,
 ) -> Option<(talus::Result<talus::engine::gpu::GpuEngine>, u64)> {
     let mut ctx = common::gpu()?;
-    // The widest row: a shear table's, or the Verlet list's.
+    // The widest row: the history's, or the Verlet list's.
     let slots = s.run.max_contacts_per_particle;
-    let (shear_row, _) = talus::engine::gpu::buffers::bytes_per_sphere(slots, s.walls.len(), false);
+    let (history_row, _) =
+        talus::engine::gpu::buffers::bytes_per_sphere(slots, s.walls.len(), false);
     let list_row = 4 * talus::engine::gpu::buffers::neighbour_slots(slots) as u64;
-    let row_bytes = shear_row.max(list_row);
+    let row_bytes = history_row.max(list_row);
     let rows = (s.spheres.len() as u64)
         .div_ceil(chunks)
         .next_multiple_of(64);

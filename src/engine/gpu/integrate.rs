@@ -25,19 +25,15 @@ impl WgIntegrate {
                 ReadWrite,
             ],
         )?;
+        let variant = |pending: bool| {
+            let constants = [
+                ("SECOND_HALF_PENDING", pending as u8 as f64),
+                ("PLAN_REBUILD", verlet as u8 as f64),
+            ];
+            family.pipeline(&ctx.device, "kick_and_drift", &constants)
+        };
         Ok(WgIntegrate {
-            kick_and_drift: [false, true]
-                .map(|pending| {
-                    let constants = [
-                        ("SECOND_HALF_PENDING", pending as u8 as f64),
-                        ("PLAN_REBUILD", verlet as u8 as f64),
-                    ];
-                    family.pipeline(&ctx.device, "kick_and_drift", &constants)
-                })
-                .into_iter()
-                .collect::<Result<Vec<_>, _>>()?
-                .try_into()
-                .expect("two variants"),
+            kick_and_drift: [variant(false)?, variant(true)?],
             second_half: family.pipeline(&ctx.device, "second_half", &[])?,
             bind_group: family.bind(
                 &ctx.device,

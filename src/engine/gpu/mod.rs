@@ -98,6 +98,12 @@ fn cast<T: Pod>(bytes: &[u8]) -> Vec<T> {
     bytemuck::pod_collect_to_vec(bytes)
 }
 
+/// The spring a history slot holds (its f32 bits in xyz).
+fn spring_of(slot: &[u32; 4]) -> Vec3 {
+    let [x, y, z, _] = slot.map(|b| f32::from_bits(b) as f64);
+    Vec3::new(x, y, z)
+}
+
 impl GpuEngine {
     /// Uploads the scenario's spheres and walls and evaluates the initial
     /// forces (no history advance, as the CPU engine and LIGGGHTS do).
@@ -418,33 +424,37 @@ impl GpuEngine {
     /// Each sphere's contact partners and tangential displacements by id,
     /// sorted by partner (for tests against the CPU engine).
     pub fn history_by_id(&mut self) -> Result<Vec<Vec<(u32, Vec3)>>> {
-        let ids = self.ids()?;
-        let n = self.n as usize;
+        let rows = self.history_rows_by_id()?;
         let slots = self.params.sizes[1] as usize;
-        let stride = slots + self.params.sizes[2] as usize;
-        let table = self.data.history.slots.clone();
-        let history: Vec<[u32; 4]> = self.read_rows(&table, stride)?;
-        let mut rows = vec![Vec::new(); n];
-        for slot in 0..n {
-            let spring = |s: &[u32; 4]| s.map(|b| f32::from_bits(b) as f64);
-            let mut row: Vec<(u32, Vec3)> = history[slot * stride..][..slots]
-                .iter()
-                .take_while(|s| s[3] != u32::MAX)
-                .map(|s| {
-                    let [x, y, z, _] = spring(s);
-                    (ids[s[3] as usize], Vec3::new(x, y, z))
-                })
-                .collect();
-            row.sort_unstable_by_key(|(p, _)| *p);
-            rows[ids[slot] as usize] = row;
-        }
-        Ok(rows)
+        Ok(rows
+            .iter()
+            .map(|row| {
+                let mut contacts: Vec<(u32, Vec3)> = row[..slots]
+                    .iter()
+                    .take_while(|s| s[3] != u32::MAX)
+                    .map(|s| (s[3], spring_of(s)))
+                    .collect();
+                contacts.sort_unstable_by_key(|(p, _)| *p);
+                contacts
+            })
+            .collect())
     }
 
     /// Each sphere's wall slots of the tangential history (one spring per
     /// wall, in wall order), by id: zero unless the sphere touches that
     /// wall (for tests of the slots' clearing).
     pub fn wall_springs_by_id(&mut self) -> Result<Vec<Vec<Vec3>>> {
+        let rows = self.history_rows_by_id()?;
+        let slots = self.params.sizes[1] as usize;
+        Ok(rows
+            .iter()
+            .map(|row| row[slots..].iter().map(spring_of).collect())
+            .collect())
+    }
+
+    /// Each sphere's history row (its contact slots, partners renamed to
+    /// ids, then its wall slots), in id order.
+    fn history_rows_by_id(&mut self) -> Result<Vec<Vec<[u32; 4]>>> {
         let ids = self.ids()?;
         let slots = self.params.sizes[1] as usize;
         let stride = slots + self.n_walls();
@@ -452,13 +462,11 @@ impl GpuEngine {
         let history: Vec<[u32; 4]> = self.read_rows(&table, stride)?;
         let mut rows = vec![Vec::new(); self.n as usize];
         for (slot, row) in history.chunks(stride).enumerate() {
-            rows[ids[slot] as usize] = row[slots..]
-                .iter()
-                .map(|s| {
-                    let [x, y, z, _] = s.map(|b| f32::from_bits(b) as f64);
-                    Vec3::new(x, y, z)
-                })
-                .collect();
+            let mut row = row.to_vec();
+            for s in row[..slots].iter_mut().take_while(|s| s[3] != u32::MAX) {
+                s[3] = ids[s[3] as usize];
+            }
+            rows[ids[slot] as usize] = row;
         }
         Ok(rows)
     }
