@@ -242,9 +242,9 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     // the springs of the others are cleared. A wall slot holds a spring only
     // while its wall is touched, so a sphere that touched no wall at the
     // last step (counts[i].y = 0: most spheres) has none to clear: a store
-    // per wall and sphere saved. The sorted grid moves spheres between slots
-    // but not their counts, so there every slot is cleared.
-    let clear = GRID_SORTED || counts[i].y != 0u;
+    // per wall and sphere saved. (The sorted grid's reorder moves the counts
+    // with the spheres.)
+    let clear = counts[i].y != 0u;
     var wall_bits = vec2<u32>(0u);
     var n_wall_contacts = 0u;
     var near = vec2<u32>(0xffffffffu);

@@ -2,13 +2,17 @@
 // sphere in order[k], its partners renamed by `rank` (the slot each partner
 // moved to), then copy_back makes the permuted table current. A row is
 // `slots` contact slots then one per wall, each vec4<u32>: the spring's
-// bits in xyz, the partner in w (buffers.rs GpuHistory).
+// bits in xyz, the partner in w (buffers.rs GpuHistory). The contact
+// counts travel with the rows: the force pass reads a sphere's wall count
+// of the last step to know whether it has wall springs to clear.
 
 @group(0) @binding(0) var<storage, read> params: Params;
 @group(0) @binding(1) var<storage, read> order: array<u32>;
 @group(0) @binding(2) var<storage, read> rank: array<u32>;
 @group(0) @binding(3) var<storage, read_write> history: array<vec4<u32>>;
 @group(0) @binding(4) var<storage, read_write> history_sorted: array<vec4<u32>>;
+@group(0) @binding(5) var<storage, read_write> counts: array<vec2<u32>>;
+@group(0) @binding(6) var<storage, read_write> counts_sorted: array<vec2<u32>>;
 
 @compute @workgroup_size(64)
 fn permute_history(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -17,6 +21,7 @@ fn permute_history(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_w
         return;
     }
     let old = order[k];
+    counts_sorted[k] = counts[old];
     let slots = params.sizes.y;
     let stride = slots + params.sizes.z;
     for (var s = 0u; s < slots; s++) {
@@ -38,6 +43,7 @@ fn copy_back_history(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num
     if (k >= params.sizes.x) {
         return;
     }
+    counts[k] = counts_sorted[k];
     let slots = params.sizes.y;
     let stride = slots + params.sizes.z;
     for (var s = 0u; s < slots; s++) {

@@ -59,6 +59,7 @@ pub struct SortedCopies {
     pub previous: wgpu::Buffer,
     pub id_of: wgpu::Buffer,
     pub history: wgpu::Buffer,
+    pub counts: wgpu::Buffer,
     pub rank: wgpu::Buffer,
 }
 
@@ -367,6 +368,7 @@ impl GpuData {
                     previous: zeroed(ctx, "previous sorted", relaxation_rows * 16),
                     id_of: zeroed(ctx, "id_of sorted", 4 * n64),
                     history: zeroed(ctx, "history sorted", 16 * n64 * stride),
+                    counts: zeroed(ctx, "counts sorted", 8 * n64),
                     rank: zeroed(ctx, "rank", 4 * n64),
                 }),
             },

@@ -1,5 +1,6 @@
 //! Host side of shaders/reorder_history.wgsl: moves the tangential history
-//! into the order of the counting sort, renaming partners.
+//! into the order of the counting sort, renaming partners, and the contact
+//! counts with it.
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
@@ -18,7 +19,7 @@ impl WgReorderHistory {
             &ctx.device,
             "reorder_history",
             include_str!("../../../shaders/reorder_history.wgsl"),
-            &[Read, Read, Read, ReadWrite, ReadWrite],
+            &[Read, Read, Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite],
         )?;
         let c = data
             .grid
@@ -36,6 +37,8 @@ impl WgReorderHistory {
                 // more.
                 &h.slots[0],
                 &c.history,
+                &data.loads.counts,
+                &c.counts,
             ],
         );
         Ok(WgReorderHistory {
