@@ -19,8 +19,25 @@ pub fn half_kick(
     inv_inertia: f64,
     dt_s: f64,
 ) {
-    *velocity += (0.5 * dt_s * inv_mass) * force;
-    *angular_velocity += (0.5 * dt_s * inv_inertia) * torque;
+    let (dv, dw) = half_kick_increments(force, torque, inv_mass, inv_inertia, dt_s);
+    *velocity += dv;
+    *angular_velocity += dw;
+}
+
+/// What `half_kick` adds: (dt/2 · F/m, dt/2 · T/I). Two half kicks with the
+/// same forces add the same increments, computed once.
+#[inline]
+pub fn half_kick_increments(
+    force: &Vec3,
+    torque: &Vec3,
+    inv_mass: f64,
+    inv_inertia: f64,
+    dt_s: f64,
+) -> (Vec3, Vec3) {
+    (
+        (0.5 * dt_s * inv_mass) * force,
+        (0.5 * dt_s * inv_inertia) * torque,
+    )
 }
 
 /// x += dt · v.

@@ -107,6 +107,30 @@ pub fn escape(domain: &Domain, discharge: Option<Discharge>, x: &Vec3) -> Option
     }
 }
 
+/// The box of positions from which no sphere escapes: the domain above
+/// the removal plane, as (lowest, highest) corner. `escape` is `None` for
+/// every position inside it (bounds included); one outside may be on the
+/// removal plane or not finite, for `escape` to say. Testing this first
+/// is branch-free, for the passes over every sphere.
+pub fn staying_box(domain: &Domain, discharge: Option<Discharge>) -> (Vec3, Vec3) {
+    let mut lowest = domain.min_m;
+    if let Some(d) = discharge {
+        lowest.z = lowest.z.max(d.remove_below_z_m);
+    }
+    (lowest, domain.max_m)
+}
+
+/// Whether `x` is inside the box (bounds included) of `staying_box`.
+#[inline]
+pub fn stays(x: &Vec3, (lowest, highest): &(Vec3, Vec3)) -> bool {
+    (x.x >= lowest.x)
+        & (x.y >= lowest.y)
+        & (x.z >= lowest.z)
+        & (x.x <= highest.x)
+        & (x.y <= highest.y)
+        & (x.z <= highest.z)
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Model {
     /// Soft-sphere DEM with velocity Verlet.

@@ -28,12 +28,16 @@ use self::neighbours::NeighbourList;
 use super::{Engine, Sample};
 use crate::error::{Error, Result};
 use crate::physics::contact::{self, Body, ContactLaw};
-use crate::physics::integrator::{drift, half_kick, position_verlet, sphere_inertia_kg_m2};
+use crate::physics::integrator::{
+    drift, half_kick, half_kick_increments, position_verlet, sphere_inertia_kg_m2,
+};
 use crate::physics::material::PairMaterial;
 use crate::physics::relaxation;
 use crate::physics::walls::WallGeometry;
 use crate::physics::Vec3;
-use crate::scenario::{escape, sphere_mass_kg, Discharge, Domain, Escape, Model, Scenario};
+use crate::scenario::{
+    escape, sphere_mass_kg, staying_box, stays, Discharge, Domain, Escape, Model, Scenario,
+};
 use crate::spheres::Sphere;
 
 /// Sphere state, one entry per slot (removed spheres stay, inactive). Slots
@@ -364,6 +368,10 @@ impl CpuEngine {
                     let mut next = Vec::new();
                     for (k, load) in loads.iter_mut().enumerate() {
                         let i = block * b + k;
+                        if let Some(free) = free_load(&ctx, i) {
+                            (*load, counts[k], touching[k]) = (free, 0, 0);
+                            continue;
+                        }
                         let rows = HistoryRows {
                             count: &mut counts[k],
                             partners: &mut partners[k * capacity..(k + 1) * capacity],
@@ -419,15 +427,17 @@ impl CpuEngine {
     /// The last step's second half kick (when pending), this step's first
     /// half kick, and the drift of every sphere in one pass (each sphere
     /// reads and writes only its own state: one sweep over memory instead of
-    /// five). Both half kicks use the same forces, the last step's, and are
-    /// applied one after the other, so the arithmetic is that of a separate
-    /// kick pass. Returns whether some active sphere left the domain or
+    /// five). Both half kicks use the same forces, the last step's: their
+    /// increment is computed once and added twice, one kick after the
+    /// other, so the arithmetic is that of a separate kick pass. Returns whether some active sphere left the domain or
     /// passed the removal plane, and whether some other moved past the
     /// neighbour list's half skin.
     fn kick_and_drift(&mut self) -> (bool, bool) {
         let dt = self.dt_s;
         let second_half = std::mem::take(&mut self.half_kick_pending);
-        let (domain, discharge, list) = (&self.domain, self.discharge, &self.neighbours);
+        let (domain, discharge) = (&self.domain, self.discharge);
+        let stay = staying_box(domain, discharge);
+        let (built_at, half_skin_sq, unbuilt) = self.neighbours.half_skin_test();
         let s = &mut self.spheres;
         let b = BLOCK;
         let motion = (
@@ -435,27 +445,41 @@ impl CpuEngine {
             s.velocity_m_s.par_chunks_mut(b),
             s.angular_velocity_rad_s.par_chunks_mut(b),
         );
+        // Zipped slices, not indices (no bounds checks), and the escape test
+        // only for spheres outside the staying box: 190 instructions a
+        // sphere before, most of them those (callgrind, the pour at 8000).
         (motion.into_par_iter(), self.loads.par_chunks(b))
             .into_par_iter()
             .enumerate()
             .map(|(block, ((xs, vs, ws), loads))| {
+                let slots = block * b..block * b + loads.len();
+                let own = s.inv_mass[slots.clone()]
+                    .iter()
+                    .zip(&s.inv_inertia[slots.clone()])
+                    .zip(&s.active[slots.clone()])
+                    .zip(&built_at[slots]);
                 let (mut escaped, mut outgrown) = (false, false);
-                for (k, load) in loads.iter().enumerate() {
-                    let i = block * b + k;
-                    let (x, v, w) = (&mut xs[k], &mut vs[k], &mut ws[k]);
-                    let (inv_m, inv_i) = (s.inv_mass[i], s.inv_inertia[i]);
+                let motion = xs.iter_mut().zip(vs.iter_mut()).zip(ws.iter_mut());
+                for (((x, v), w), (load, (((&inv_m, &inv_i), &active), x0))) in
+                    motion.zip(loads.iter().zip(own))
+                {
+                    let (f, t) = (&load.force_n, &load.torque_n_m);
+                    let (dv, dw) = half_kick_increments(f, t, inv_m, inv_i, dt);
                     if second_half {
-                        half_kick(v, w, &load.force_n, &load.torque_n_m, inv_m, inv_i, dt);
+                        (*v, *w) = (*v + dv, *w + dw);
                     }
-                    half_kick(v, w, &load.force_n, &load.torque_n_m, inv_m, inv_i, dt);
+                    (*v, *w) = (*v + dv, *w + dw);
                     drift(x, v, dt);
-                    if !s.active[i] {
+                    if !active {
                         continue;
                     }
-                    if escape(domain, discharge, x).is_some() {
+                    let far = unbuilt | ((*x - x0).norm_squared() > half_skin_sq);
+                    if stays(x, &stay) {
+                        outgrown |= far;
+                    } else if escape(domain, discharge, x).is_some() {
                         escaped = true;
                     } else {
-                        outgrown |= list.outgrown_by(i, x);
+                        outgrown |= far;
                     }
                 }
                 (escaped, outgrown)
@@ -735,6 +759,36 @@ struct HistoryRows<'a> {
     shear_m: &'a mut [Vec3],
     wall_shear_m: &'a mut [Vec3],
     wall_touching: &'a mut u64,
+}
+
+/// The load of sphere `i` if it touches nothing (its weight; nothing if
+/// inactive), with what `sphere_load` would find: no contact, so an empty
+/// history row and no wall spring. Most spheres of a pour touch nothing,
+/// and this test, the listed partners' distances and the near walls, is
+/// about a third of the instructions `sphere_load` runs to find that out
+/// (callgrind, the pour at 8000: the setup of its contact loop, most of it).
+#[inline]
+fn free_load(ctx: &ForceContext, i: usize) -> Option<Load> {
+    let s = ctx.spheres;
+    if !s.active[i] {
+        return Some(Load::default());
+    }
+    let (x, r) = (&s.position_m[i], s.radius_m[i]);
+    let mut near = ctx.neighbours.near_walls(i);
+    while near != 0 {
+        let w = near.trailing_zeros() as usize;
+        near &= near - 1;
+        if ctx.wall_enabled[w] && ctx.walls[w].proximity(x, r).is_some() {
+            return None;
+        }
+    }
+    if s.touching(i, ctx.neighbours).next().is_some() {
+        return None;
+    }
+    Some(Load {
+        force_n: s.mass_kg[i] * ctx.gravity_m_s2,
+        ..Load::default()
+    })
 }
 
 /// Force, torque and contact history of sphere `i`. Returns the number of

@@ -113,6 +113,17 @@ impl NeighbourList {
         !self.built || (x - self.built_at_m[i]).norm_squared() > 0.25 * self.skin_m * self.skin_m
     }
 
+    /// `outgrown_by` for passes over every sphere: the build position of
+    /// each slot, the squared half skin, and whether the list was never
+    /// built (then every sphere has outgrown it).
+    pub fn half_skin_test(&self) -> (&[Vec3], f64, bool) {
+        (
+            &self.built_at_m,
+            0.25 * self.skin_m * self.skin_m,
+            !self.built,
+        )
+    }
+
     pub fn build(&mut self, positions: &[Vec3], radii: &[f64], active: &[bool]) {
         self.grid.build(positions, active);
         let grid = &self.grid;
