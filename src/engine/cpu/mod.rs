@@ -67,16 +67,19 @@ impl Spheres {
         i: usize,
         neighbours: &'a NeighbourList,
     ) -> impl Iterator<Item = usize> + 'a {
-        let x = self.position_m[i];
-        let r = self.radius_m[i];
+        let (x, r) = (self.position_m[i], self.radius_m[i]);
         neighbours
             .partners_of(i)
             .iter()
             .map(|&j| j as usize)
-            .filter(move |&j| {
-                let reach = r + self.radius_m[j];
-                (x - self.position_m[j]).norm_squared() < reach * reach && self.active[j]
-            })
+            .filter(move |&j| self.touches(&x, r, j))
+    }
+
+    /// Whether active sphere j overlaps a sphere of radius r at x.
+    #[inline]
+    fn touches(&self, x: &Vec3, r: f64, j: usize) -> bool {
+        let reach = r + self.radius_m[j];
+        (x - self.position_m[j]).norm_squared() < reach * reach && self.active[j]
     }
 
     #[inline]
@@ -365,13 +368,10 @@ impl CpuEngine {
                 .map(|(block, (loads, history))| {
                     let (counts, partners, shear, wall_shear, touching) = history;
                     let mut worst = None;
-                    let mut next = Vec::new();
-                    for (k, load) in loads.iter_mut().enumerate() {
-                        let i = block * b + k;
-                        if let Some(free) = free_load(&ctx, i) {
-                            (*load, counts[k], touching[k]) = (free, 0, 0);
-                            continue;
-                        }
+                    let (mut next, mut busy) = (Vec::new(), Vec::new());
+                    free_loads(&ctx, block * b, loads, counts, touching, &mut busy);
+                    for &k in &busy {
+                        let (i, load) = (block * b + k, &mut loads[k]);
                         let rows = HistoryRows {
                             count: &mut counts[k],
                             partners: &mut partners[k * capacity..(k + 1) * capacity],
@@ -761,34 +761,58 @@ struct HistoryRows<'a> {
     wall_touching: &'a mut u64,
 }
 
-/// The load of sphere `i` if it touches nothing (its weight; nothing if
-/// inactive), with what `sphere_load` would find: no contact, so an empty
-/// history row and no wall spring. Most spheres of a pour touch nothing,
-/// and this test, the listed partners' distances and the near walls, is
-/// about a third of the instructions `sphere_load` runs to find that out
-/// (callgrind, the pour at 8000: the setup of its contact loop, most of it).
-#[inline]
-fn free_load(ctx: &ForceContext, i: usize) -> Option<Load> {
+/// Gives each sphere of the block of slots from `first` that touches
+/// nothing (no listed partner within reach, no enabled near wall) its load,
+/// its weight (nothing if inactive), and what `sphere_load` would find: no
+/// contact, so an empty history row and no wall spring. The others go to
+/// `busy` (their places in the block), for `sphere_load`. Most spheres of a
+/// pour touch nothing; finding that out in `sphere_load`, in the setup of
+/// its contact loop, cost a sphere three times the instructions this does
+/// (callgrind, the pour at 8000), and a loop over the block's zipped rows
+/// needs no bounds checks.
+fn free_loads(
+    ctx: &ForceContext,
+    first: usize,
+    loads: &mut [Load],
+    counts: &mut [u32],
+    wall_touching: &mut [u64],
+    busy: &mut Vec<usize>,
+) {
     let s = ctx.spheres;
-    if !s.active[i] {
-        return Some(Load::default());
-    }
-    let (x, r) = (&s.position_m[i], s.radius_m[i]);
-    let mut near = ctx.neighbours.near_walls(i);
-    while near != 0 {
-        let w = near.trailing_zeros() as usize;
-        near &= near - 1;
-        if ctx.wall_enabled[w] && ctx.walls[w].proximity(x, r).is_some() {
-            return None;
+    let slots = first..first + loads.len();
+    let own = (s.active[slots.clone()].iter())
+        .zip(&s.position_m[slots.clone()])
+        .zip(&s.radius_m[slots.clone()])
+        .zip(&s.mass_kg[slots.clone()])
+        .zip(ctx.neighbours.rows(slots));
+    let rows = loads.iter_mut().zip(counts).zip(wall_touching);
+    for (k, (((load, count), touching), ((((&active, x), &r), &m), (near, partners)))) in
+        rows.zip(own).enumerate()
+    {
+        let near_wall = || {
+            let mut near = near;
+            while near != 0 {
+                let w = near.trailing_zeros() as usize;
+                near &= near - 1;
+                if ctx.wall_enabled[w] && ctx.walls[w].proximity(x, r).is_some() {
+                    return true;
+                }
+            }
+            false
+        };
+        if active && (near_wall() || partners.iter().any(|&j| s.touches(x, r, j as usize))) {
+            busy.push(k);
+            continue;
         }
+        load.force_n = if active {
+            m * ctx.gravity_m_s2
+        } else {
+            Vec3::zeros()
+        };
+        load.torque_n_m = Vec3::zeros();
+        load.tally = Tally::default();
+        (*count, *touching) = (0, 0);
     }
-    if s.touching(i, ctx.neighbours).next().is_some() {
-        return None;
-    }
-    Some(Load {
-        force_n: s.mass_kg[i] * ctx.gravity_m_s2,
-        ..Load::default()
-    })
 }
 
 /// Force, torque and contact history of sphere `i`. Returns the number of

@@ -189,6 +189,13 @@ impl NeighbourList {
         self.near_walls[i]
     }
 
+    /// `near_walls` and `partners_of` of each slot in `slots`, in order.
+    pub fn rows(&self, slots: std::ops::Range<usize>) -> impl Iterator<Item = (u64, &[u32])> {
+        let starts = self.start[slots.start..=slots.end].windows(2);
+        let partners = starts.map(|w| &self.partners[w[0] as usize..w[1] as usize]);
+        self.near_walls[slots].iter().copied().zip(partners)
+    }
+
     /// Sphere i's listed partners in build order (some may have been removed
     /// since: callers check `active`).
     pub fn partners_of(&self, i: usize) -> &[u32] {
