@@ -8,9 +8,9 @@
 //! step's second half kick, this step's first, drift, escape and skin
 //! tests) and `compute_loads` (forces from the Verlet list); the second
 //! half kick waits for the next step's pass, or for whatever reads the
-//! velocities first (`settle`). The list is rebuilt, and the
-//! spheres re-sorted into cell order (`order`), only when a sphere has moved
-//! half the skin. Where speed needed more than the plain form (profiled on
+//! velocities first (`settle`). The list is rebuilt only when a sphere has
+//! moved half the skin, and the spheres are re-sorted into cell order
+//! (`order`) at every other build. Where speed needed more than the plain form (profiled on
 //! the pour at 8 000 and 64 000 spheres), the comment at that place says
 //! what it bought.
 
@@ -532,7 +532,14 @@ impl CpuEngine {
             self.remove_escaped();
         }
         if outgrown {
-            self.sort_by_cell();
+            // Between two sorts (two builds) a sphere moves at most the
+            // skin, about a tenth of a cell, so the cell order barely
+            // decays: re-sorting at every build cost 3 % more at N = 64 000
+            // (2 threads, three interleaved runs each). The build count is
+            // in a checkpoint, so a resumed run sorts where it would have.
+            if self.neighbours.builds() % 2 == 0 {
+                self.sort_by_cell();
+            }
             let s = &self.spheres;
             self.neighbours.build(&s.position_m, &s.radius_m, &s.active);
         }

@@ -209,6 +209,9 @@ impl NeighbourList {
         state.put_u32s("neighbour_partners", &self.partners);
         state.put_vec3s("neighbour_built_at_m", &self.built_at_m);
         state.put_u32s("neighbour_built", &[self.built as u32]);
+        // The count decides which builds re-sort the spheres (`dem_step`).
+        let builds = [self.builds as u32, (self.builds >> 32) as u32];
+        state.put_u32s("neighbour_builds", &builds);
     }
 
     /// The list of a checkpoint; `radii` in the checkpoint's slot order.
@@ -229,6 +232,8 @@ impl NeighbourList {
         self.partners = partners;
         self.built_at_m = state.vec3s("neighbour_built_at_m", n_spheres)?;
         self.built = state.u32s("neighbour_built", Some(1))?[0] != 0;
+        let builds = state.u32s("neighbour_builds", Some(2))?;
+        self.builds = builds[0] as u64 | (builds[1] as u64) << 32;
         self.note_near_walls(radii);
         Ok(())
     }
@@ -281,6 +286,18 @@ mod tests {
         positions[1].x += 0.02 * skin;
         list.update(&positions, &radii, &active);
         assert_eq!(list.builds(), 2);
+        // A checkpoint keeps the list and the count of builds (which
+        // decides the engine's re-sorts).
+        let mut state = EngineState {
+            meta: serde_json::Value::Null,
+            blobs: Vec::new(),
+        };
+        list.save(&mut state);
+        let mut restored = NeighbourList::new(GridKind::Sorted, &domain, 0.05, skin, n, &[]);
+        restored.update(&positions, &radii, &active);
+        restored.restore(&state, n, &radii).unwrap();
+        assert_eq!(restored.builds(), 2);
+        assert!((0..n).all(|i| restored.partners_of(i) == list.partners_of(i)));
     }
 
     #[test]
