@@ -710,3 +710,31 @@ fn profiled_steps_are_steps_and_every_stage_takes_device_time() {
     let d = largest_position_difference(&gpu.spheres().unwrap(), &cpu.spheres().unwrap());
     assert!(d <= 1e-4 * mean_radius(&s), "{d:e} m after 200 steps");
 }
+
+/// The memory check's bytes per sphere are what the engine allocates: two
+/// engines on the same domain and grid cells, one with a third of the
+/// spheres, differ by exactly that many bytes per sphere, on either grid
+/// (the cells and the fixed buffers cancel).
+#[test]
+fn device_buffers_grow_by_the_estimated_bytes_per_sphere() {
+    let mut s = common::load(&common::reference_scenario("packing-small"));
+    // Largest first, so the smaller set keeps the largest radius (the cell).
+    s.spheres
+        .sort_by(|a, b| b.radius_m.partial_cmp(&a.radius_m).unwrap());
+    for grid in [GridKind::LinkedList, GridKind::Sorted] {
+        let full = with_grid(&s, grid);
+        let mut part = full.clone();
+        part.spheres.truncate(full.spheres.len() / 3);
+        let Some(big) = common::gpu_engine(&full) else {
+            return;
+        };
+        let small = common::gpu_engine(&part).unwrap();
+        let added = (full.spheres.len() - part.spheres.len()) as u64;
+        let per_sphere = talus::engine::gpu::GpuEngine::bytes_per_sphere(&full);
+        assert_eq!(
+            big.device_bytes() - small.device_bytes(),
+            per_sphere * added,
+            "{grid:?}: {per_sphere} B per sphere estimated"
+        );
+    }
+}

@@ -537,7 +537,7 @@ impl CpuEngine {
             // decays: re-sorting at every build cost 3 % more at N = 64 000
             // (2 threads, three interleaved runs each). The build count is
             // in a checkpoint, so a resumed run sorts where it would have.
-            if self.neighbours.builds() % 2 == 0 {
+            if self.neighbours.builds().is_multiple_of(2) {
                 self.sort_by_cell();
             }
             let s = &self.spheres;

@@ -207,19 +207,64 @@ fn cell_order(scenario: &Scenario, frame: &CellFrame, params: &GpuParams) -> Vec
 
 /// Bytes per sphere of the history table (the widest per-sphere row but
 /// for a long Verlet list), and in all, for the memory check and
-/// estimates.
+/// estimates; the Verlet list's rows (`verlet_list_bytes_per_sphere`, when
+/// the engine keeps a list) and the sorted grid's copies
+/// (`sorted_copies_bytes_per_sphere`) come on top.
 pub fn bytes_per_sphere(slots: usize, walls: usize, relaxation: bool) -> (u64, u64) {
     let history = 16 * (slots + walls) as u64;
     let relaxation_state = if relaxation { 2 * 16 } else { 0 };
-    let total = 5 * 16 + 4 + relaxation_state // spheres
+    let total = 4 * 16 + 4 + relaxation_state // spheres (with id_of)
         + 2 * 16 + 8 // loads
         + history
-        + 2 * 4 // grid per sphere
-        + 4 * neighbour_slots(slots) as u64 + 4 + 16 + 8; // Verlet list
+        + 4 // grid (next, or order)
+        + 4 + 16 + 8; // list count, build position, near walls
     (history, total)
 }
 
+/// Bytes per sphere of the Verlet list's rows.
+pub fn verlet_list_bytes_per_sphere(slots: usize) -> u64 {
+    4 * neighbour_slots(slots) as u64
+}
+
+/// Bytes per sphere of the sorted grid's reorder copies (`SortedCopies`):
+/// the sphere state, the history row, the counts, the slot's id and rank.
+pub fn sorted_copies_bytes_per_sphere(slots: usize, walls: usize, relaxation: bool) -> u64 {
+    let previous = if relaxation { 16 } else { 0 };
+    4 * 16 + previous + 16 * (slots + walls) as u64 + 8 + 4 + 4
+}
+
 impl GpuData {
+    /// Bytes of every buffer the engine holds on the device.
+    pub fn device_bytes(&self) -> u64 {
+        let (s, l, g, v) = (&self.spheres, &self.loads, &self.grid, &self.neighbours);
+        let mut buffers = vec![&self.params, &self.walls];
+        buffers.extend([&s.pos_r, &s.vel_im, &s.omega_ii, &s.cell_status]);
+        buffers.extend([&s.previous, &s.correction, &s.id_of]);
+        buffers.extend([&l.force_e, &l.torque_o, &l.counts, &l.overflow]);
+        buffers.extend(&self.history.slots);
+        buffers.extend([&g.a, &g.b]);
+        buffers.extend(&g.cursor);
+        if let Some(c) = &g.copies {
+            buffers.extend([
+                &c.pos_r,
+                &c.vel_im,
+                &c.omega_ii,
+                &c.cell_status,
+                &c.previous,
+            ]);
+            buffers.extend([&c.id_of, &c.history, &c.counts, &c.rank]);
+        }
+        buffers.extend(&v.list);
+        buffers.extend([
+            &v.count,
+            &v.built_at,
+            &v.near_walls,
+            &v.flag,
+            &v.rebuild_dispatch,
+        ]);
+        buffers.iter().map(|b| b.size()).sum()
+    }
+
     /// Bindings 0–4 of every kernel that reads sphere state: parameters,
     /// offset + radius, velocity + inverse mass, angular velocity + inverse
     /// inertia, home cell + status.

@@ -66,6 +66,15 @@ enum GridKernels {
     Sorted(grid_sorted::WgSorted),
 }
 
+/// Whether the engine keeps a Verlet list: DEM on the linked-list grid with
+/// a skin (without one, the grid is rebuilt and its cells searched every
+/// step).
+fn keeps_verlet_list(scenario: &Scenario) -> bool {
+    matches!(scenario.run.model, Model::Dem(_))
+        && scenario.run.grid == GridKind::LinkedList
+        && scenario.run.neighbour_skin_m > 0.0
+}
+
 pub struct GpuEngine {
     ctx: GpuContext,
     data: GpuData,
@@ -108,9 +117,7 @@ impl GpuEngine {
     /// Uploads the scenario's spheres and walls and evaluates the initial
     /// forces (no history advance, as the CPU engine and LIGGGHTS do).
     pub fn new(ctx: GpuContext, scenario: &Scenario) -> Result<Self> {
-        let verlet = matches!(scenario.run.model, Model::Dem(_))
-            && scenario.run.grid == GridKind::LinkedList
-            && scenario.run.neighbour_skin_m > 0.0;
+        let verlet = keeps_verlet_list(scenario);
         let skin_m = if verlet {
             scenario.run.neighbour_skin_m
         } else {
@@ -202,7 +209,22 @@ impl GpuEngine {
     /// Bytes on the device per sphere (all buffers that scale with N).
     pub fn bytes_per_sphere(scenario: &Scenario) -> u64 {
         let (slots, walls) = (scenario.run.max_contacts_per_particle, scenario.walls.len());
-        buffers::bytes_per_sphere(slots, walls, scenario.run.model.is_relaxation()).1
+        let relaxation = scenario.run.model.is_relaxation();
+        let copies = match scenario.run.grid {
+            GridKind::LinkedList => 0,
+            GridKind::Sorted => buffers::sorted_copies_bytes_per_sphere(slots, walls, relaxation),
+        };
+        let list = match keeps_verlet_list(scenario) {
+            true => buffers::verlet_list_bytes_per_sphere(slots),
+            false => 0,
+        };
+        buffers::bytes_per_sphere(slots, walls, relaxation).1 + list + copies
+    }
+
+    /// Bytes of the engine's buffers on the device (for tests of the
+    /// estimate above).
+    pub fn device_bytes(&self) -> u64 {
+        self.data.device_bytes()
     }
 
     fn record(&mut self, work: impl FnOnce(&Self, &mut wgpu::ComputePass)) {
