@@ -10,9 +10,9 @@
 //! half kick waits for the next step's pass, or for whatever reads the
 //! velocities first (`settle`). The list is rebuilt only when a sphere has
 //! moved half the skin, and the spheres are re-sorted into cell order
-//! (`order`) at every other build. Where speed needed more than the plain form (profiled on
-//! the pour at 8 000 and 64 000 spheres), the comment at that place says
-//! what it bought.
+//! (`order`) at every fourth build. Where speed needed more than the plain
+//! form (profiled on the pour at 8 000 and 64 000 spheres), the comment at
+//! that place says what it bought.
 
 pub mod grid;
 pub mod history;
@@ -429,9 +429,10 @@ impl CpuEngine {
     /// reads and writes only its own state: one sweep over memory instead of
     /// five). Both half kicks use the same forces, the last step's: their
     /// increment is computed once and added twice, one kick after the
-    /// other, so the arithmetic is that of a separate kick pass. Returns whether some active sphere left the domain or
-    /// passed the removal plane, and whether some other moved past the
-    /// neighbour list's half skin.
+    /// other, so the arithmetic is that of a separate kick pass. Returns
+    /// whether some active sphere left the domain or passed the removal
+    /// plane, and whether some other moved past the neighbour list's half
+    /// skin.
     fn kick_and_drift(&mut self) -> (bool, bool) {
         let dt = self.dt_s;
         let second_half = std::mem::take(&mut self.half_kick_pending);
@@ -532,12 +533,15 @@ impl CpuEngine {
             self.remove_escaped();
         }
         if outgrown {
-            // Between two sorts (two builds) a sphere moves at most the
-            // skin, about a tenth of a cell, so the cell order barely
-            // decays: re-sorting at every build cost 3 % more at N = 64 000
-            // (2 threads, three interleaved runs each). The build count is
-            // in a checkpoint, so a resumed run sorts where it would have.
-            if self.neighbours.builds().is_multiple_of(2) {
+            // Between two sorts a sphere moves at most two skins (half of
+            // one per build), with the default skin under a quarter of a
+            // cell, so the cell order barely decays (LAMMPS, and LIGGGHTS
+            // after it, sorts every 1000 steps by default: `atom_modify
+            // sort`). Re-sorting at every build cost 6 %
+            // more at N = 64 000, at every other build 3 % (2 threads,
+            // three interleaved runs each). The build count is in a
+            // checkpoint, so a resumed run sorts where it would have.
+            if self.neighbours.builds().is_multiple_of(SORT_EVERY_BUILDS) {
                 self.sort_by_cell();
             }
             let s = &self.spheres;
@@ -714,6 +718,9 @@ impl CpuEngine {
             .collect()
     }
 }
+
+/// List builds per re-sort of the spheres into cell order (see `dem_step`).
+const SORT_EVERY_BUILDS: u64 = 4;
 
 /// Spheres per rayon work item in the per-sphere passes.
 const BLOCK: usize = 256;

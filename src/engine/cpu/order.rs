@@ -1,5 +1,5 @@
 //! Spatial re-sorting: the engine keeps its spheres in the order of their
-//! grid cells, re-sorted at every other neighbour-list build, so a sphere's
+//! grid cells, re-sorted at every fourth neighbour-list build, so a sphere's
 //! neighbours lie close to it in memory. Generated spheres have random ids
 //! (random sequential addition), and at 64 000 spheres two thirds of the
 //! force pass went on cache misses fetching listed partners (profiled:
