@@ -845,12 +845,9 @@ fn sphere_load(
     next: &mut Vec<(u32, Vec3)>,
 ) -> usize {
     let s = ctx.spheres;
+    // Inactive spheres never get here: `free_loads` gives them no load.
+    debug_assert!(s.active[i], "sphere_load of inactive slot {i}");
     let previously_touching = std::mem::take(rows.wall_touching);
-    if !s.active[i] {
-        *rows.count = 0;
-        *load = Load::default();
-        return 0;
-    }
     let (x, r) = (s.position_m[i], s.radius_m[i]);
     // The full state of sphere i is gathered at its first contact: most
     // spheres of a pour touch nothing, and their velocities need not be read.

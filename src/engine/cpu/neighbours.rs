@@ -110,12 +110,13 @@ impl NeighbourList {
     /// `i` moved more than half the skin since): for engines that test each
     /// sphere in a pass of their own and then call `build`.
     pub fn outgrown_by(&self, i: usize, x: &Vec3) -> bool {
-        !self.built || (x - self.built_at_m[i]).norm_squared() > 0.25 * self.skin_m * self.skin_m
+        let (built_at, half_skin_sq, unbuilt) = self.half_skin_test();
+        unbuilt || (x - built_at[i]).norm_squared() > half_skin_sq
     }
 
-    /// `outgrown_by` for passes over every sphere: the build position of
-    /// each slot, the squared half skin, and whether the list was never
-    /// built (then every sphere has outgrown it).
+    /// The test of `outgrown_by`, for passes over every sphere: the build
+    /// position of each slot, the squared half skin, and whether the list
+    /// was never built (then every sphere has outgrown it).
     pub fn half_skin_test(&self) -> (&[Vec3], f64, bool) {
         (
             &self.built_at_m,
