@@ -1,5 +1,12 @@
 // Parameters are read from storage buffers, not uniforms: see Binding in
-// src/engine/gpu/kernel.rs for the measurement behind that.
+// src/engine/gpu/kernel.rs for the measurement behind that. Each kernel
+// file binds them as `params_buffer` and each entry point first copies
+// them into the private `params` that everything reads: as far as the
+// shader compiler knows a store to any buffer may change them, so every
+// use after a store loaded them again (a function given `params` loads all
+// 32 words), and on lavapipe a buffer load costs about 3.5 ns a word and
+// invocation. Lavapipe, pour at N = 8000: forces 2.1 -> 1.2 ms a step, the
+// list build 0.28 -> 0.20, kick and drift 1.7 -> 1.0.
 //
 // Shared by every kernel (prepended to each kernel file by the host, see
 // src/engine/gpu/kernel.rs). Structs mirror src/engine/gpu/params.rs field
@@ -50,6 +57,16 @@ override CHUNK_COUNT: u32 = 0u;
 // Sphere i's row in this chunk's tables (i is always the thread's own).
 fn row_of(i: u32) -> u32 {
     return i - CHUNK_FIRST;
+}
+
+// Sphere i's texel in the state textures (buffers.rs StateTexels: rows of
+// STATE_TEXEL_ROW spheres), read by the kernels that gather other spheres'
+// positions: lavapipe loads a storage buffer at per-lane addresses one lane
+// at a time, a texture with a vector gather (7x faster, measured there).
+const STATE_TEXEL_ROW: u32 = 8192u;
+
+fn state_texel(i: u32) -> vec2<u32> {
+    return vec2<u32>(i % STATE_TEXEL_ROW, i / STATE_TEXEL_ROW);
 }
 
 // Linear thread index of a 2D dispatch (rows of at most 65535 workgroups).

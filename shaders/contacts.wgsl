@@ -9,11 +9,13 @@
 // keeps list order through a scratch row, which a GPU thread does not have
 // for `slots` slots: the same contacts and springs, summed in another order.
 
-@group(0) @binding(0) var<storage, read> params: Params;
-@group(0) @binding(1) var<storage, read> pos_r: array<vec4<f32>>;
+@group(0) @binding(0) var<storage, read> params_buffer: Params;
+// A private copy, set first thing by each entry point: see common.wgsl.
+var<private> params: Params;
+// Bindings 1 and 4, pos_r and cell_status, are read as the state texels
+// (bindings 16 and 17, pos_r_of and cell_status_of below).
 @group(0) @binding(2) var<storage, read> vel_im: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> omega_ii: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read> cell_status: array<vec4<i32>>;
 // Linked list: cell heads and next pointers. Sorted: cell starts (the
 // spheres are reordered by cell, so a cell is a range of slots) and order.
 @group(0) @binding(5) var<storage, read> grid_a: array<u32>;
@@ -34,6 +36,16 @@
 @group(0) @binding(15) var<storage, read> near_walls: array<vec2<u32>>;
 // The history and the Verlet list above hold the rows of this pipeline's
 // row chunk only (CHUNK_FIRST, CHUNK_COUNT: common.wgsl).
+@group(0) @binding(16) var pos_r_texels: texture_2d<f32>;
+@group(0) @binding(17) var cell_status_texels: texture_2d<i32>;
+
+fn pos_r_of(j: u32) -> vec4<f32> {
+    return textureLoad(pos_r_texels, state_texel(j), 0);
+}
+
+fn cell_status_of(j: u32) -> vec4<i32> {
+    return textureLoad(cell_status_texels, state_texel(j), 0);
+}
 
 // The first slot of sphere i's history row.
 fn history_row(i: u32) -> u32 {
@@ -85,8 +97,8 @@ fn touches(me: Me, j: u32) -> bool {
     if (j == me.i) {
         return false;
     }
-    let b = pos_r[j];
-    let delta = separation(params, me.cell, me.offset_r.xyz, cell_status[j].xyz, b.xyz);
+    let b = pos_r_of(j);
+    let delta = separation(params, me.cell, me.offset_r.xyz, cell_status_of(j).xyz, b.xyz);
     let radius_sum = me.offset_r.w + b.w;
     return dot(delta, delta) < radius_sum * radius_sum;
 }
@@ -113,8 +125,8 @@ struct Pending {
 fn sphere_contact(me: Me, v_i: vec4<f32>, w_i: vec4<f32>, entry: vec4<u32>, k: u32) -> Pending {
     let j = entry.w;
     let a = me.offset_r;
-    let b = pos_r[j];
-    let delta = separation(params, me.cell, a.xyz, cell_status[j].xyz, b.xyz);
+    let b = pos_r_of(j);
+    let delta = separation(params, me.cell, a.xyz, cell_status_of(j).xyz, b.xyz);
     let radius_sum = a.w + b.w;
     let distance = sqrt(dot(delta, delta));
     let overlap = radius_sum - distance;
@@ -171,6 +183,7 @@ fn visit_cell(me: Me, cell: u32, lasting: u32, n: ptr<function, u32>) {
 
 @compute @workgroup_size(64)
 fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    params = params_buffer;
     let local = thread_index(gid, groups);
     if (local >= CHUNK_COUNT) {
         return;
@@ -178,7 +191,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     let i = CHUNK_FIRST + local;
     let slots = params.sizes.y;
     let n_walls = params.sizes.z;
-    let home = cell_status[i];
+    let home = cell_status_of(i);
     if (home.w != ACTIVE) {
         force_e[i] = vec4<f32>(0.0);
         torque_o[i] = vec4<f32>(0.0);
@@ -188,7 +201,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         history[history_row(i)].w = NO_PARTNER;
         return;
     }
-    let me = Me(i, pos_r[i], home.xyz, history_row(i));
+    let me = Me(i, pos_r_of(i), home.xyz, history_row(i));
     let x = absolute_position(params, home.xyz, me.offset_r.xyz);
     let r_i = me.offset_r.w;
     var acc = Accumulator(params.gravity_dt.xyz / vel_im[i].w, vec3<f32>(0.0), 0.0, 0.0);
@@ -201,7 +214,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         if (j == NO_PARTNER) {
             break;
         }
-        if (cell_status[j].w == ACTIVE && touches(me, j)) {
+        if (cell_status_of(j).w == ACTIVE && touches(me, j)) {
             if (lasting != k) {
                 history[me.row + lasting] = entry;
             }
@@ -218,7 +231,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         let base = local * params.sizes.w;
         for (var k = 0u; k < neighbour_count[i]; k++) {
             let j = neighbour_list[base + k];
-            if (cell_status[j].w == ACTIVE) {
+            if (cell_status_of(j).w == ACTIVE) {
                 record_contact(me, j, lasting, &n_contacts);
             }
         }

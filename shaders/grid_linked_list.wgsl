@@ -3,7 +3,9 @@
 // per sphere in the fullest cell). Mirrors engine/cpu/grid.rs; the order
 // within a list depends on thread timing, the set does not.
 
-@group(0) @binding(0) var<storage, read> params: Params;
+@group(0) @binding(0) var<storage, read> params_buffer: Params;
+// A private copy, set first thing by each entry point: see common.wgsl.
+var<private> params: Params;
 @group(0) @binding(1) var<storage, read> cell_status: array<vec4<i32>>;
 @group(0) @binding(2) var<storage, read_write> heads: array<atomic<u32>>;
 @group(0) @binding(3) var<storage, read_write> next: array<u32>;
@@ -12,6 +14,7 @@
 
 @compute @workgroup_size(64)
 fn clear_heads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    params = params_buffer;
     let c = thread_index(gid, groups);
     if (c < params.grid_dims.w) {
         atomicStore(&heads[c], NO_PARTNER);
@@ -20,6 +23,7 @@ fn clear_heads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
 
 @compute @workgroup_size(64)
 fn insert(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    params = params_buffer;
     let i = thread_index(gid, groups);
     if (i >= params.sizes.x || cell_status[i].w != ACTIVE) {
         return;

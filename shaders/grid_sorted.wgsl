@@ -6,7 +6,9 @@
 // engine/cpu/grid.rs; the order within a cell depends on thread timing, the
 // set does not.
 
-@group(0) @binding(0) var<storage, read> params: Params;
+@group(0) @binding(0) var<storage, read> params_buffer: Params;
+// A private copy, set first thing by each entry point: see common.wgsl.
+var<private> params: Params;
 @group(0) @binding(1) var<storage, read> cell_status: array<vec4<i32>>;
 @group(0) @binding(2) var<storage, read_write> cell_start: array<atomic<u32>>;
 @group(0) @binding(3) var<storage, read_write> cursor: array<atomic<u32>>;
@@ -14,6 +16,7 @@
 
 @compute @workgroup_size(64)
 fn clear_counts(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    params = params_buffer;
     let c = thread_index(gid, groups);
     if (c <= params.grid_dims.w + 1u) {
         atomicStore(&cell_start[c], 0u);
@@ -30,6 +33,7 @@ fn bin(i: u32) -> u32 {
 
 @compute @workgroup_size(64)
 fn histogram(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    params = params_buffer;
     let i = thread_index(gid, groups);
     if (i >= params.sizes.x) {
         return;
@@ -39,6 +43,7 @@ fn histogram(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
 
 @compute @workgroup_size(64)
 fn init_cursor(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    params = params_buffer;
     let c = thread_index(gid, groups);
     if (c <= params.grid_dims.w) {
         atomicStore(&cursor[c], atomicLoad(&cell_start[c]));
@@ -47,6 +52,7 @@ fn init_cursor(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
 
 @compute @workgroup_size(64)
 fn scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    params = params_buffer;
     let i = thread_index(gid, groups);
     if (i >= params.sizes.x) {
         return;

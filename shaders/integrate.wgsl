@@ -9,7 +9,9 @@
 // pass. `second_half` is that kick alone, for whatever reads the velocities
 // between steps (GpuEngine::settle).
 
-@group(0) @binding(0) var<storage, read> params: Params;
+@group(0) @binding(0) var<storage, read> params_buffer: Params;
+// A private copy, set first thing by each entry point: see common.wgsl.
+var<private> params: Params;
 @group(0) @binding(1) var<storage, read_write> pos_r: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read_write> vel_im: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> omega_ii: array<vec4<f32>>;
@@ -23,6 +25,10 @@
 @group(0) @binding(7) var<storage, read> built_at: array<vec4<f32>>;
 @group(0) @binding(8) var<storage, read_write> neighbour_flag: array<atomic<u32>, 4>;
 @group(0) @binding(9) var<storage, read_write> rebuild_dispatch: array<u32>;
+// The state texels (common.wgsl state_texel): the drift writes each moved
+// sphere's pos_r and cell_status there too.
+@group(0) @binding(10) var pos_r_texels: texture_storage_2d<rgba32float, write>;
+@group(0) @binding(11) var cell_status_texels: texture_storage_2d<rgba32sint, write>;
 
 // With a Verlet list (a pipeline constant): plan the rebuild.
 override PLAN_REBUILD: bool = false;
@@ -45,6 +51,7 @@ override SECOND_HALF_PENDING: bool = true;
 @compute @workgroup_size(64)
 fn kick_and_drift(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>,
                   @builtin(local_invocation_index) lane: u32) {
+    params = params_buffer;
     let i = thread_index(gid, groups);
     if (i < params.sizes.x && cell_status[i].w == ACTIVE && advance(i)) {
         atomicStore(&outgrown_here, 1u);
@@ -74,9 +81,13 @@ fn advance(i: u32) -> bool {
     w = kicked(w, torque);
     let p = pos_r[i];
     let homed = rehome(params, status.xyz, p.xyz + params.gravity_dt.w * v.xyz);
-    pos_r[i] = vec4<f32>(homed.offset, p.w);
+    let moved_to = vec4<f32>(homed.offset, p.w);
+    pos_r[i] = moved_to;
     let removed = escape_status(params, absolute_position(params, homed.cell, homed.offset));
-    cell_status[i] = vec4<i32>(homed.cell, removed);
+    let new_status = vec4<i32>(homed.cell, removed);
+    cell_status[i] = new_status;
+    textureStore(pos_r_texels, state_texel(i), moved_to);
+    textureStore(cell_status_texels, state_texel(i), new_status);
     var outgrown = false;
     if (removed != ACTIVE) {
         v = vec4<f32>(0.0, 0.0, 0.0, v.w);
@@ -124,8 +135,21 @@ fn plan_rebuild(lane: u32, workgroups: u32) {
     }
 }
 
+// The state texels made equal to pos_r and cell_status, after the host
+// wrote those (GpuEngine::new, restore_state).
+@compute @workgroup_size(64)
+fn mirror_state(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    params = params_buffer;
+    let i = thread_index(gid, groups);
+    if (i < params.sizes.x) {
+        textureStore(pos_r_texels, state_texel(i), pos_r[i]);
+        textureStore(cell_status_texels, state_texel(i), cell_status[i]);
+    }
+}
+
 @compute @workgroup_size(64)
 fn second_half(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    params = params_buffer;
     let i = thread_index(gid, groups);
     if (i >= params.sizes.x || cell_status[i].w != ACTIVE) {
         return;

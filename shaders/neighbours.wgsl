@@ -16,7 +16,9 @@
 // before the next build, and compute_loads tests no other (on lavapipe the
 // five faces of a box were a seventh of a pour's step).
 
-@group(0) @binding(0) var<storage, read> params: Params;
+@group(0) @binding(0) var<storage, read> params_buffer: Params;
+// A private copy, set first thing by each entry point: see common.wgsl.
+var<private> params: Params;
 @group(0) @binding(1) var<storage, read> pos_r: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> vel_im: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> omega_ii: array<vec4<f32>>;
@@ -29,6 +31,9 @@
 @group(0) @binding(10) var<storage, read_write> flag: array<atomic<u32>, 4>;
 @group(0) @binding(11) var<storage, read> walls: array<Wall>;
 @group(0) @binding(12) var<storage, read_write> near_walls: array<vec2<u32>>;
+// The state texels (common.wgsl state_texel), for the partners' positions.
+@group(0) @binding(13) var pos_r_texels: texture_2d<f32>;
+@group(0) @binding(14) var cell_status_texels: texture_2d<i32>;
 // `list` holds the rows of a build_list pipeline's row chunk only
 // (CHUNK_FIRST, CHUNK_COUNT: common.wgsl); the other kernels here do not
 // touch it.
@@ -50,6 +55,7 @@ fn near_wall_bits(i: u32) -> vec2<u32> {
 
 @compute @workgroup_size(64)
 fn note_near_walls(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    params = params_buffer;
     let i = thread_index(gid, groups);
     if (i < params.sizes.x) {
         near_walls[i] = near_wall_bits(i);
@@ -65,8 +71,9 @@ fn consider(i: u32, a: vec4<f32>, cell_i: vec3<i32>, row: u32, j: u32, n: ptr<fu
     if (j == i) {
         return;
     }
-    let b = pos_r[j];
-    let delta = separation(params, cell_i, a.xyz, cell_status[j].xyz, b.xyz);
+    let b = textureLoad(pos_r_texels, state_texel(j), 0);
+    let cell_j = textureLoad(cell_status_texels, state_texel(j), 0).xyz;
+    let delta = separation(params, cell_i, a.xyz, cell_j, b.xyz);
     let reach = a.w + b.w + params.domain_max.w;
     if (dot(delta, delta) < reach * reach) {
         if (*n < params.sizes.w) {
@@ -78,6 +85,7 @@ fn consider(i: u32, a: vec4<f32>, cell_i: vec3<i32>, row: u32, j: u32, n: ptr<fu
 
 @compute @workgroup_size(64)
 fn build_list(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    params = params_buffer;
     let local = thread_index(gid, groups);
     if (local >= CHUNK_COUNT) {
         return;

@@ -12,7 +12,9 @@ struct Partial {
     tallies: vec4<u32>,
 }
 
-@group(0) @binding(0) var<storage, read> params: Params;
+@group(0) @binding(0) var<storage, read> params_buffer: Params;
+// A private copy, set first thing by each entry point: see common.wgsl.
+var<private> params: Params;
 @group(0) @binding(1) var<storage, read> pos_r: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> vel_im: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> omega_ii: array<vec4<f32>>;
@@ -31,6 +33,7 @@ var<workgroup> tallies: array<vec4<u32>, 256>;
 @compute @workgroup_size(256)
 fn reduce(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
           @builtin(num_workgroups) groups: vec3<u32>) {
+    params = params_buffer;
     let block = wid.x + wid.y * groups.x;
     let i = block * REDUCE_BLOCK + lid;
     var e = vec4<f32>(0.0);

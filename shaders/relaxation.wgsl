@@ -4,7 +4,9 @@
 // and `apply` (scaled by the relaxation factor), then `finish` (implicit
 // velocities) and `tally` (contact counts and overlaps, no forces).
 
-@group(0) @binding(0) var<storage, read> params: Params;
+@group(0) @binding(0) var<storage, read> params_buffer: Params;
+// A private copy, set first thing by each entry point: see common.wgsl.
+var<private> params: Params;
 @group(0) @binding(1) var<storage, read_write> pos_r: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read_write> vel_im: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> omega_ii: array<vec4<f32>>;
@@ -40,6 +42,7 @@ fn settle(i: u32, offset: vec3<f32>, remove: bool) {
 
 @compute @workgroup_size(64)
 fn predict(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    params = params_buffer;
     let i = thread_index(gid, groups);
     if (i >= params.sizes.x || cell_status[i].w != ACTIVE) {
         return;
@@ -128,6 +131,7 @@ fn overlaps(i: u32) {
 
 @compute @workgroup_size(64)
 fn corrections(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    params = params_buffer;
     let i = thread_index(gid, groups);
     if (i >= params.sizes.x) {
         return;
@@ -142,6 +146,7 @@ fn corrections(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
 
 @compute @workgroup_size(64)
 fn apply(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    params = params_buffer;
     let i = thread_index(gid, groups);
     if (i >= params.sizes.x || cell_status[i].w != ACTIVE) {
         return;
@@ -151,6 +156,7 @@ fn apply(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
 
 @compute @workgroup_size(64)
 fn finish(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    params = params_buffer;
     let i = thread_index(gid, groups);
     if (i >= params.sizes.x || cell_status[i].w != ACTIVE) {
         return;

@@ -8,7 +8,9 @@
 // The tangential history is permuted by reorder_history.wgsl (one kernel
 // binds at most 16 buffers).
 
-@group(0) @binding(0) var<storage, read> params: Params;
+@group(0) @binding(0) var<storage, read> params_buffer: Params;
+// A private copy, set first thing by each entry point: see common.wgsl.
+var<private> params: Params;
 @group(0) @binding(1) var<storage, read> order: array<u32>;
 @group(0) @binding(2) var<storage, read_write> rank: array<u32>;
 @group(0) @binding(3) var<storage, read_write> a0: array<vec4<f32>>;
@@ -23,6 +25,9 @@
 @group(0) @binding(12) var<storage, read_write> b3: array<vec4<i32>>;
 @group(0) @binding(13) var<storage, read_write> b4: array<vec4<f32>>;
 @group(0) @binding(14) var<storage, read_write> b5: array<u32>;
+// The state texels (common.wgsl state_texel) follow a0 and a3.
+@group(0) @binding(15) var pos_r_texels: texture_storage_2d<rgba32float, write>;
+@group(0) @binding(16) var cell_status_texels: texture_storage_2d<rgba32sint, write>;
 
 // a0..a5: offset + radius, velocity + inverse mass, angular velocity +
 // inverse inertia, home cell + status, previous offset, id; b*: their copies.
@@ -31,6 +36,7 @@
 override RELAXATION: bool;
 @compute @workgroup_size(64)
 fn permute_state(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    params = params_buffer;
     let k = thread_index(gid, groups);
     if (k >= params.sizes.x) {
         return;
@@ -49,14 +55,19 @@ fn permute_state(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
 
 @compute @workgroup_size(64)
 fn copy_back_state(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    params = params_buffer;
     let k = thread_index(gid, groups);
     if (k >= params.sizes.x) {
         return;
     }
-    a0[k] = b0[k];
+    let offset_r = b0[k];
+    let status = b3[k];
+    a0[k] = offset_r;
     a1[k] = b1[k];
     a2[k] = b2[k];
-    a3[k] = b3[k];
+    a3[k] = status;
+    textureStore(pos_r_texels, state_texel(k), offset_r);
+    textureStore(cell_status_texels, state_texel(k), status);
     if (RELAXATION) {
         a4[k] = b4[k];
     }

@@ -6,7 +6,9 @@
 // counts travel with the rows: the force pass reads a sphere's wall count
 // of the last step to know whether it has wall springs to clear.
 
-@group(0) @binding(0) var<storage, read> params: Params;
+@group(0) @binding(0) var<storage, read> params_buffer: Params;
+// A private copy, set first thing by each entry point: see common.wgsl.
+var<private> params: Params;
 @group(0) @binding(1) var<storage, read> order: array<u32>;
 @group(0) @binding(2) var<storage, read> rank: array<u32>;
 @group(0) @binding(3) var<storage, read_write> history: array<vec4<u32>>;
@@ -16,6 +18,7 @@
 
 @compute @workgroup_size(64)
 fn permute_history(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    params = params_buffer;
     let k = thread_index(gid, groups);
     if (k >= params.sizes.x) {
         return;
@@ -39,6 +42,7 @@ fn permute_history(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_w
 
 @compute @workgroup_size(64)
 fn copy_back_history(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    params = params_buffer;
     let k = thread_index(gid, groups);
     if (k >= params.sizes.x) {
         return;

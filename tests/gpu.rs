@@ -738,3 +738,36 @@ fn device_buffers_grow_by_the_estimated_bytes_per_sphere() {
         );
     }
 }
+
+/// The kernels that gather other spheres' positions read them from the
+/// state texels (buffers.rs StateTexels): every writer of pos_r and
+/// cell_status keeps the texels equal, on both grids (the sorted one
+/// reorders the spheres at every step) and after a checkpoint is restored
+/// into an engine whose texels hold the scenario's start.
+#[test]
+fn state_texels_follow_the_sphere_state() {
+    let s = common::load(&common::reference_scenario("packing-small"));
+    for grid in [GridKind::LinkedList, GridKind::Sorted] {
+        let s = with_grid(&s, grid);
+        let Some(mut engine) = common::gpu_engine(&s) else {
+            return;
+        };
+        assert_eq!(
+            engine.texel_mismatches().unwrap(),
+            0,
+            "{grid:?} at the start"
+        );
+        for _ in 0..200 {
+            engine.step().unwrap();
+        }
+        assert_eq!(
+            engine.texel_mismatches().unwrap(),
+            0,
+            "{grid:?} after 200 steps"
+        );
+        let state = engine.save_state().unwrap();
+        let mut restored = common::gpu_engine(&s).unwrap();
+        restored.restore_state(&state).unwrap();
+        assert_eq!(restored.texel_mismatches().unwrap(), 0, "{grid:?} restored");
+    }
+}

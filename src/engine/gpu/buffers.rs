@@ -138,7 +138,93 @@ pub struct GpuData {
     pub history: GpuHistory,
     pub grid: GpuGrid,
     pub neighbours: GpuNeighbours,
+    pub texels: StateTexels,
     pub chunks: Vec<RowChunk>,
+}
+
+/// Spheres per row of the state textures (`STATE_TEXEL_ROW` in
+/// common.wgsl): sphere i is texel (i % row, i / row). 8192 is the width
+/// every WebGPU device supports; the rows then cap N at 8192 times the
+/// device's largest texture height (1.3e8 on lavapipe, 2.7e8 at 32768).
+pub const STATE_TEXEL_ROW: u32 = 8192;
+
+/// Bytes per sphere of the state textures (two rgba32 texels).
+pub const STATE_TEXEL_BYTES_PER_SPHERE: u64 = 32;
+
+/// A copy of `pos_r` and `cell_status` in textures, for the kernels that
+/// gather other spheres' positions (contacts.wgsl, neighbours.wgsl): every
+/// kernel that writes those buffers in a DEM step writes the texels too
+/// (integrate.wgsl kick_and_drift, reorder.wgsl copy_back_state, and
+/// integrate.wgsl mirror_state after the host wrote them). Why: lavapipe
+/// (Mesa 22.3) loads from a storage buffer at a per-lane address with a
+/// loop over the SIMD lanes, a branch and a stack round trip per lane,
+/// where a texel fetch is a vector gather. Measured on this project's
+/// 2-core machine, 65536 threads: four vec4 storage-buffer loads and a
+/// store 54 ns a thread, the same from textures 7.8 ns; eight random
+/// pairs of vec4 loads 247 against 60 ns. On GPUs both go through the
+/// same caches.
+pub struct StateTexels {
+    pub pos_r: wgpu::Texture,
+    pub cell_status: wgpu::Texture,
+    pub pos_r_view: wgpu::TextureView,
+    pub cell_status_view: wgpu::TextureView,
+}
+
+impl StateTexels {
+    /// The textures' size for n spheres: rows of STATE_TEXEL_ROW texels.
+    pub fn extent(n: u64) -> wgpu::Extent3d {
+        let row = STATE_TEXEL_ROW as u64;
+        wgpu::Extent3d {
+            width: n.clamp(1, row) as u32,
+            height: n.div_ceil(row).max(1) as u32,
+            depth_or_array_layers: 1,
+        }
+    }
+
+    fn new(ctx: &GpuContext, n: u64) -> Result<Self, GpuError> {
+        let extent = Self::extent(n);
+        let most = ctx.limits.max_texture_dimension_2d;
+        if extent.height > most {
+            return Err(GpuError::TooManyTexelRows {
+                spheres: n,
+                rows: extent.height as u64,
+                limit: most as u64,
+                largest_spheres: most as u64 * STATE_TEXEL_ROW as u64,
+            });
+        }
+        let make = |label: &str, format: wgpu::TextureFormat| {
+            ctx.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size: extent,
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage: wgpu::TextureUsages::STORAGE_BINDING
+                    | wgpu::TextureUsages::TEXTURE_BINDING
+                    | wgpu::TextureUsages::COPY_SRC,
+                view_formats: &[],
+            })
+        };
+        let pos_r = make("pos_r texels", wgpu::TextureFormat::Rgba32Float);
+        let cell_status = make("cell_status texels", wgpu::TextureFormat::Rgba32Sint);
+        Ok(StateTexels {
+            pos_r_view: pos_r.create_view(&Default::default()),
+            cell_status_view: cell_status.create_view(&Default::default()),
+            pos_r,
+            cell_status,
+        })
+    }
+
+    /// The two views, in binding order (kernel.rs READ_TEXELS, WRITE_TEXELS).
+    pub fn views(&self) -> [&wgpu::TextureView; 2] {
+        [&self.pos_r_view, &self.cell_status_view]
+    }
+
+    fn bytes(&self) -> u64 {
+        let texels = |t: &wgpu::Texture| t.width() as u64 * t.height() as u64;
+        16 * (texels(&self.pos_r) + texels(&self.cell_status))
+    }
 }
 
 /// Verlet-list slots per sphere on the GPU: twice the contact slots, at
@@ -217,7 +303,8 @@ pub fn bytes_per_sphere(slots: usize, walls: usize, relaxation: bool) -> (u64, u
         + 2 * 16 + 8 // loads
         + history
         + 4 // grid (next, or order)
-        + 4 + 16 + 8; // list count, build position, near walls
+        + 4 + 16 + 8 // list count, build position, near walls
+        + STATE_TEXEL_BYTES_PER_SPHERE;
     (history, total)
 }
 
@@ -234,7 +321,7 @@ pub fn sorted_copies_bytes_per_sphere(slots: usize, walls: usize, relaxation: bo
 }
 
 impl GpuData {
-    /// Bytes of every buffer the engine holds on the device.
+    /// Bytes of every buffer and texture the engine holds on the device.
     pub fn device_bytes(&self) -> u64 {
         let (s, l, g, v) = (&self.spheres, &self.loads, &self.grid, &self.neighbours);
         let mut buffers = vec![&self.params, &self.walls];
@@ -262,7 +349,7 @@ impl GpuData {
             &v.flag,
             &v.rebuild_dispatch,
         ]);
-        buffers.iter().map(|b| b.size()).sum()
+        buffers.iter().map(|b| b.size()).sum::<u64>() + self.texels.bytes()
     }
 
     /// Bindings 0–4 of every kernel that reads sphere state: parameters,
@@ -482,6 +569,7 @@ impl GpuData {
                     },
                 }
             },
+            texels: StateTexels::new(ctx, n64)?,
             chunks,
         })
     }

@@ -4,7 +4,7 @@
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
-use super::kernel::{dispatch, Binding, KernelFamily};
+use super::kernel::{dispatch, Binding, KernelFamily, READ_TEXELS};
 use crate::scenario::GridKind;
 
 pub struct WgContacts {
@@ -18,20 +18,22 @@ impl WgContacts {
     /// `law`: the contact law's code (GpuParams::switches[0]).
     pub fn new(ctx: &GpuContext, data: &GpuData, law: u32) -> Result<Self, GpuError> {
         use Binding::*;
+        let mut bindings = vec![
+            Read, Read, Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite,
+            ReadWrite, ReadWrite, Read, Read, Read,
+        ];
+        bindings.extend(READ_TEXELS);
         let family = KernelFamily::new(
             &ctx.device,
             "contacts",
             include_str!("../../../shaders/contacts.wgsl"),
-            &[
-                Read, Read, Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite,
-                ReadWrite, ReadWrite, Read, Read, Read,
-            ],
+            &bindings,
         )?;
         let sorted = (data.grid.kind == GridKind::Sorted) as u32 as f64;
         let (l, h, g) = (&data.loads, &data.history, &data.grid);
         let bind_groups = (0..data.chunks.len())
             .map(|c| {
-                family.bind(
+                family.bind_with_texels(
                     &ctx.device,
                     &data.bindings(&[
                         &g.a,
@@ -46,6 +48,7 @@ impl WgContacts {
                         &data.neighbours.count,
                         &data.neighbours.near_walls,
                     ]),
+                    &data.texels.views(),
                 )
             })
             .collect();

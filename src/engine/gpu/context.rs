@@ -24,6 +24,13 @@ pub enum GpuError {
         limit: u64,
         largest_spheres: u64,
     },
+    #[error("the state textures of {spheres} spheres need {rows} rows, more than the device's {limit}; at most {largest_spheres} spheres fit")]
+    TooManyTexelRows {
+        spheres: u64,
+        rows: u64,
+        limit: u64,
+        largest_spheres: u64,
+    },
     #[error("GPU {what}: {message}")]
     Failed { what: String, message: String },
     #[error("the GPU device was lost: {0}")]
@@ -120,6 +127,8 @@ impl GpuContext {
             max_storage_buffers_per_shader_stage: STORAGE_BUFFERS_PER_STAGE,
             max_storage_buffer_binding_size: available.max_storage_buffer_binding_size,
             max_buffer_size: available.max_buffer_size,
+            // The state textures' rows (buffers.rs StateTexels).
+            max_texture_dimension_2d: available.max_texture_dimension_2d,
             ..wgpu::Limits::default()
         };
         let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);

@@ -3,12 +3,13 @@
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
-use super::kernel::{dispatch, Binding, KernelFamily};
+use super::kernel::{dispatch, Binding, KernelFamily, WRITE_TEXELS};
 
 pub struct WgIntegrate {
     /// Indexed by whether the last step's second half kick is pending.
     kick_and_drift: [wgpu::ComputePipeline; 2],
     second_half: wgpu::ComputePipeline,
+    mirror_state: wgpu::ComputePipeline,
     bind_group: wgpu::BindGroup,
 }
 
@@ -16,14 +17,16 @@ impl WgIntegrate {
     /// `verlet`: DEM with a Verlet list, whose rebuild the drift plans.
     pub fn new(ctx: &GpuContext, data: &GpuData, verlet: bool) -> Result<Self, GpuError> {
         use Binding::*;
+        let mut bindings = vec![
+            Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite, Read, Read, Read, ReadWrite,
+            ReadWrite,
+        ];
+        bindings.extend(WRITE_TEXELS);
         let family = KernelFamily::new(
             &ctx.device,
             "integrate",
             include_str!("../../../shaders/integrate.wgsl"),
-            &[
-                Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite, Read, Read, Read, ReadWrite,
-                ReadWrite,
-            ],
+            &bindings,
         )?;
         let variant = |pending: bool| {
             let constants = [
@@ -35,7 +38,8 @@ impl WgIntegrate {
         Ok(WgIntegrate {
             kick_and_drift: [variant(false)?, variant(true)?],
             second_half: family.pipeline(&ctx.device, "second_half", &[])?,
-            bind_group: family.bind(
+            mirror_state: family.pipeline(&ctx.device, "mirror_state", &[])?,
+            bind_group: family.bind_with_texels(
                 &ctx.device,
                 &data.bindings(&[
                     &data.loads.force_e,
@@ -44,6 +48,7 @@ impl WgIntegrate {
                     &data.neighbours.flag,
                     &data.neighbours.rebuild_dispatch,
                 ]),
+                &data.texels.views(),
             ),
         })
     }
@@ -54,6 +59,11 @@ impl WgIntegrate {
     pub fn kick_and_drift(&self, pass: &mut wgpu::ComputePass, n: u32, pending: bool) {
         let pipeline = &self.kick_and_drift[pending as usize];
         dispatch(pass, pipeline, &self.bind_group, n, 64);
+    }
+
+    /// The state texels made equal to the sphere state the host wrote.
+    pub fn mirror_state(&self, pass: &mut wgpu::ComputePass, n: u32) {
+        dispatch(pass, &self.mirror_state, &self.bind_group, n, 64);
     }
 
     /// The second half kick alone, with the new forces.

@@ -10,14 +10,32 @@ pub const COMMON_WGSL: &str = include_str!("../../../shaders/common.wgsl");
 /// (see `thread_index` in common.wgsl).
 pub const MAX_GROUPS_PER_DIMENSION: u32 = 65_535;
 
-/// Every binding is a storage buffer, parameters included: lavapipe (Mesa
+/// Every buffer binding is a storage buffer, parameters included: lavapipe (Mesa
 /// 22.3) specializes shaders on the contents of uniform buffers and looks
 /// the variant up at every dispatch, which made a step 17 times slower.
+/// Textures come only for the state texels (buffers.rs StateTexels), after
+/// a family's buffers.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Binding {
     Read,
     ReadWrite,
+    /// A texture read with textureLoad.
+    Texels(wgpu::TextureSampleType),
+    /// A write-only storage texture.
+    WriteTexels(wgpu::TextureFormat),
 }
+
+/// The state texels' two textures, read (pos_r, cell_status).
+pub const READ_TEXELS: [Binding; 2] = [
+    Binding::Texels(wgpu::TextureSampleType::Float { filterable: false }),
+    Binding::Texels(wgpu::TextureSampleType::Sint),
+];
+
+/// The state texels' two textures, written.
+pub const WRITE_TEXELS: [Binding; 2] = [
+    Binding::WriteTexels(wgpu::TextureFormat::Rgba32Float),
+    Binding::WriteTexels(wgpu::TextureFormat::Rgba32Sint),
+];
 
 /// A compiled kernel family: one layout shared by its entry points.
 pub struct KernelFamily {
@@ -46,13 +64,24 @@ impl KernelFamily {
             .map(|(k, b)| wgpu::BindGroupLayoutEntry {
                 binding: k as u32,
                 visibility: wgpu::ShaderStages::COMPUTE,
-                ty: wgpu::BindingType::Buffer {
-                    ty: match b {
-                        Binding::Read => wgpu::BufferBindingType::Storage { read_only: true },
-                        Binding::ReadWrite => wgpu::BufferBindingType::Storage { read_only: false },
+                ty: match *b {
+                    Binding::Read | Binding::ReadWrite => wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Storage {
+                            read_only: *b == Binding::Read,
+                        },
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
                     },
-                    has_dynamic_offset: false,
-                    min_binding_size: None,
+                    Binding::Texels(sample_type) => wgpu::BindingType::Texture {
+                        sample_type,
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    Binding::WriteTexels(format) => wgpu::BindingType::StorageTexture {
+                        access: wgpu::StorageTextureAccess::WriteOnly,
+                        format,
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                    },
                 },
                 count: None,
             })
@@ -99,12 +128,28 @@ impl KernelFamily {
 
     /// A bind group of `buffers`, in binding order.
     pub fn bind(&self, device: &wgpu::Device, buffers: &[&wgpu::Buffer]) -> wgpu::BindGroup {
+        self.bind_with_texels(device, buffers, &[])
+    }
+
+    /// A bind group of `buffers` then `textures`, in binding order.
+    pub fn bind_with_texels(
+        &self,
+        device: &wgpu::Device,
+        buffers: &[&wgpu::Buffer],
+        textures: &[&wgpu::TextureView],
+    ) -> wgpu::BindGroup {
         let entries: Vec<wgpu::BindGroupEntry> = buffers
             .iter()
+            .map(|b| b.as_entire_binding())
+            .chain(
+                textures
+                    .iter()
+                    .map(|t| wgpu::BindingResource::TextureView(t)),
+            )
             .enumerate()
-            .map(|(k, b)| wgpu::BindGroupEntry {
+            .map(|(k, resource)| wgpu::BindGroupEntry {
                 binding: k as u32,
-                resource: b.as_entire_binding(),
+                resource,
             })
             .collect();
         device.create_bind_group(&wgpu::BindGroupDescriptor {

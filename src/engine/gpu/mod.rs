@@ -185,6 +185,7 @@ impl GpuEngine {
             dt_s: scenario.run.dt_s,
         };
         engine.record(|e, pass| {
+            e.integrate.mirror_state(pass, e.n);
             e.build_grid(pass);
             match e.model {
                 Model::Dem(_) => e.contacts.compute_loads(pass),
@@ -379,6 +380,55 @@ impl GpuEngine {
         }
         let flag: Vec<u32> = self.read(&self.data.neighbours.flag.clone(), 4)?;
         Ok(flag[3] as u64)
+    }
+
+    /// Spheres whose state texels (buffers.rs StateTexels) differ from
+    /// their pos_r or cell_status, bit for bit (for tests: the kernels that
+    /// gather positions read the texels).
+    pub fn texel_mismatches(&mut self) -> Result<usize> {
+        let n = self.n as usize;
+        let pos_r: Vec<[u32; 4]> = self.read(&self.data.spheres.pos_r.clone(), n)?;
+        let cell_status: Vec<[u32; 4]> = self.read(&self.data.spheres.cell_status.clone(), n)?;
+        let texels = &self.data.texels;
+        let extent = texels.pos_r.size();
+        let row_bytes = (16 * extent.width).next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
+        let size = row_bytes as u64 * extent.height as u64;
+        let device = &self.ctx.device;
+        let mut encoder = device.create_command_encoder(&Default::default());
+        let copies: Vec<wgpu::Buffer> = [&texels.pos_r, &texels.cell_status]
+            .into_iter()
+            .map(|texture| {
+                let copy = device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("texels read back"),
+                    size,
+                    usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC,
+                    mapped_at_creation: false,
+                });
+                encoder.copy_texture_to_buffer(
+                    texture.as_image_copy(),
+                    wgpu::TexelCopyBufferInfo {
+                        buffer: &copy,
+                        layout: wgpu::TexelCopyBufferLayout {
+                            offset: 0,
+                            bytes_per_row: Some(row_bytes),
+                            rows_per_image: None,
+                        },
+                    },
+                    extent,
+                );
+                copy
+            })
+            .collect();
+        self.ctx.queue.submit([encoder.finish()]);
+        let bytes = self.ctx.read(&[(&copies[0], size), (&copies[1], size)])?;
+        let row = buffers::STATE_TEXEL_ROW as usize;
+        let texel = |bytes: &[u8], i: usize| -> [u32; 4] {
+            let at = (i / row) * row_bytes as usize + 16 * (i % row);
+            bytemuck::pod_read_unaligned(&bytes[at..at + 16])
+        };
+        Ok((0..n)
+            .filter(|&i| texel(&bytes[0], i) != pos_r[i] || texel(&bytes[1], i) != cell_status[i])
+            .count())
     }
 
     /// Submits what is recorded and reads `count` elements of type `T`
@@ -661,14 +711,13 @@ impl Engine for GpuEngine {
         // A checkpoint holds a settled state.
         self.half_kick_pending = false;
         self.fastest_m_s = None;
-        if self.neighbours.is_some() {
-            self.record(|e, pass| {
-                if let Some(list) = &e.neighbours {
-                    list.note_near_walls(pass, e.n);
-                }
-            });
-            self.submit();
-        }
+        self.record(|e, pass| {
+            e.integrate.mirror_state(pass, e.n);
+            if let Some(list) = &e.neighbours {
+                list.note_near_walls(pass, e.n);
+            }
+        });
+        self.submit();
         self.ctx.wait()?;
         Ok(())
     }

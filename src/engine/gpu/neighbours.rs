@@ -5,7 +5,7 @@
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
-use super::kernel::{dispatch, dispatch_indirect, Binding, KernelFamily};
+use super::kernel::{dispatch, dispatch_indirect, Binding, KernelFamily, READ_TEXELS};
 
 pub struct WgNeighbours {
     /// [c]: the build over row chunk c (buffers.rs `RowChunk`), with its
@@ -19,18 +19,20 @@ pub struct WgNeighbours {
 impl WgNeighbours {
     pub fn new(ctx: &GpuContext, data: &GpuData) -> Result<Self, GpuError> {
         use Binding::*;
+        let mut bindings = vec![
+            Read, Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite,
+            Read, ReadWrite,
+        ];
+        bindings.extend(READ_TEXELS);
         let family = KernelFamily::new(
             &ctx.device,
             "neighbours",
             include_str!("../../../shaders/neighbours.wgsl"),
-            &[
-                Read, Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite,
-                ReadWrite, Read, ReadWrite,
-            ],
+            &bindings,
         )?;
         let l = &data.neighbours;
         let bind = |c: usize| {
-            family.bind(
+            family.bind_with_texels(
                 &ctx.device,
                 &data.bindings(&[
                     &data.grid.a,
@@ -42,6 +44,7 @@ impl WgNeighbours {
                     &data.walls,
                     &l.near_walls,
                 ]),
+                &data.texels.views(),
             )
         };
         Ok(WgNeighbours {

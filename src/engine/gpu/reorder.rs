@@ -3,7 +3,7 @@
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
-use super::kernel::{dispatch, Binding, KernelFamily};
+use super::kernel::{dispatch, Binding, KernelFamily, WRITE_TEXELS};
 
 pub struct WgReorder {
     permute_state: wgpu::ComputePipeline,
@@ -18,6 +18,7 @@ impl WgReorder {
         use Binding::*;
         let mut bindings = vec![Read, Read];
         bindings.extend([ReadWrite; 13]);
+        bindings.extend(WRITE_TEXELS);
         let family = KernelFamily::new(
             &ctx.device,
             "reorder",
@@ -34,7 +35,7 @@ impl WgReorder {
         Ok(WgReorder {
             permute_state: family.pipeline(&ctx.device, "permute_state", &constants)?,
             copy_back_state: family.pipeline(&ctx.device, "copy_back_state", &constants)?,
-            bind_group: family.bind(
+            bind_group: family.bind_with_texels(
                 &ctx.device,
                 &[
                     &data.params,
@@ -53,6 +54,7 @@ impl WgReorder {
                     &c.previous,
                     &c.id_of,
                 ],
+                &data.texels.views(),
             ),
         })
     }
