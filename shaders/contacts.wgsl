@@ -205,10 +205,14 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     let x = absolute_position(params, home.xyz, me.offset_r.xyz);
     let r_i = me.offset_r.w;
     var acc = Accumulator(params.gravity_dt.xyz / vel_im[i].w, vec3<f32>(0.0), 0.0, 0.0);
+    // The last step's contact counts (sphere, wall): the row holds that
+    // many sphere contacts (capped at the slots), then NO_PARTNER. Most
+    // spheres of a pour have none, and their row is then not read at all.
+    let before = counts[i];
     // The last step's contacts that still overlap, moved to the front in
     // their order (slot `lasting` <= slot k: a write never passes a read).
     var lasting = 0u;
-    for (var k = 0u; k < slots; k++) {
+    for (var k = 0u; k < min(before.x, slots); k++) {
         let entry = history[me.row + k];
         let j = entry.w;
         if (j == NO_PARTNER) {
@@ -229,7 +233,10 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     if (params.sizes.w != 0u) {
         // Listed partners, in build order; some may have left since.
         let base = local * params.sizes.w;
-        for (var k = 0u; k < neighbour_count[i]; k++) {
+        // The count loaded once: a loop bound is evaluated at every
+        // iteration, and after the history stores a load again.
+        let listed = neighbour_count[i];
+        for (var k = 0u; k < listed; k++) {
             let j = neighbour_list[base + k];
             if (cell_status_of(j).w == ACTIVE) {
                 record_contact(me, j, lasting, &n_contacts);
@@ -254,10 +261,10 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     // Walls touched, as bits (at most 64 walls: scenario::MAX_WALL_SURFACES);
     // the springs of the others are cleared. A wall slot holds a spring only
     // while its wall is touched, so a sphere that touched no wall at the
-    // last step (counts[i].y = 0: most spheres) has none to clear: a store
+    // last step (before.y = 0: most spheres) has none to clear: a store
     // per wall and sphere saved. (The sorted grid's reorder moves the counts
     // with the spheres.)
-    let clear = counts[i].y != 0u;
+    let clear = before.y != 0u;
     var wall_bits = vec2<u32>(0u);
     var n_wall_contacts = 0u;
     var near = vec2<u32>(0xffffffffu);
