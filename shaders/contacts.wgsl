@@ -12,10 +12,10 @@
 @group(0) @binding(0) var<storage, read> params_buffer: Params;
 // A private copy, set first thing by each entry point: see common.wgsl.
 var<private> params: Params;
-// Bindings 1 and 4, pos_r and cell_status, are read as the state texels
-// (bindings 16 and 17, pos_r_of and cell_status_of below).
+@group(0) @binding(1) var<storage, read> pos_r: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> vel_im: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> omega_ii: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> cell_status: array<vec4<i32>>;
 // Linked list: cell heads and next pointers. Sorted: cell starts (the
 // spheres are reordered by cell, so a cell is a range of slots) and order.
 @group(0) @binding(5) var<storage, read> grid_a: array<u32>;
@@ -36,15 +36,52 @@ var<private> params: Params;
 @group(0) @binding(15) var<storage, read> near_walls: array<vec2<u32>>;
 // The history and the Verlet list above hold the rows of this pipeline's
 // row chunk only (CHUNK_FIRST, CHUNK_COUNT: common.wgsl).
+// The state texels (buffers.rs StateTexels), when STATE_TEXELS: the
+// spheres' state is read from them, the loads written to them too.
 @group(0) @binding(16) var pos_r_texels: texture_2d<f32>;
 @group(0) @binding(17) var cell_status_texels: texture_2d<i32>;
+@group(0) @binding(18) var vel_im_texels: texture_2d<f32>;
+@group(0) @binding(19) var omega_ii_texels: texture_2d<f32>;
+@group(0) @binding(20) var force_e_texels: texture_storage_2d<rgba32float, write>;
+@group(0) @binding(21) var torque_o_texels: texture_storage_2d<rgba32float, write>;
+
+override STATE_TEXELS: bool = false;
 
 fn pos_r_of(j: u32) -> vec4<f32> {
-    return textureLoad(pos_r_texels, state_texel(j), 0);
+    if (STATE_TEXELS) {
+        return textureLoad(pos_r_texels, state_texel(j), 0);
+    }
+    return pos_r[j];
 }
 
 fn cell_status_of(j: u32) -> vec4<i32> {
-    return textureLoad(cell_status_texels, state_texel(j), 0);
+    if (STATE_TEXELS) {
+        return textureLoad(cell_status_texels, state_texel(j), 0);
+    }
+    return cell_status[j];
+}
+
+fn vel_im_of(j: u32) -> vec4<f32> {
+    if (STATE_TEXELS) {
+        return textureLoad(vel_im_texels, state_texel(j), 0);
+    }
+    return vel_im[j];
+}
+
+fn omega_ii_of(j: u32) -> vec4<f32> {
+    if (STATE_TEXELS) {
+        return textureLoad(omega_ii_texels, state_texel(j), 0);
+    }
+    return omega_ii[j];
+}
+
+fn set_loads(i: u32, force: vec4<f32>, torque: vec4<f32>) {
+    force_e[i] = force;
+    torque_o[i] = torque;
+    if (STATE_TEXELS) {
+        textureStore(force_e_texels, state_texel(i), force);
+        textureStore(torque_o_texels, state_texel(i), torque);
+    }
 }
 
 // The first slot of sphere i's history row.
@@ -132,8 +169,8 @@ fn sphere_contact(me: Me, v_i: vec4<f32>, w_i: vec4<f32>, entry: vec4<u32>, k: u
     let overlap = radius_sum - distance;
     let lever_i = a.w - 0.5 * overlap;
     let lever_j = b.w - 0.5 * overlap;
-    let rolling = lever_i * w_i.xyz + lever_j * omega_ii[j].xyz;
-    let v_j = vel_im[j];
+    let rolling = lever_i * w_i.xyz + lever_j * omega_ii_of(j).xyz;
+    let v_j = vel_im_of(j);
     let mi = 1.0 / v_i.w;
     let mj = 1.0 / v_j.w;
     let c = kinematics(delta / distance, overlap, v_i.xyz - v_j.xyz, rolling, lever_i,
@@ -193,8 +230,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     let n_walls = params.sizes.z;
     let home = cell_status_of(i);
     if (home.w != ACTIVE) {
-        force_e[i] = vec4<f32>(0.0);
-        torque_o[i] = vec4<f32>(0.0);
+        set_loads(i, vec4<f32>(0.0), vec4<f32>(0.0));
         counts[i] = vec2<u32>(0u);
         // Slots past the last contact are never read: readers stop at the
         // first NO_PARTNER.
@@ -204,7 +240,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     let me = Me(i, pos_r_of(i), home.xyz, history_row(i));
     let x = absolute_position(params, home.xyz, me.offset_r.xyz);
     let r_i = me.offset_r.w;
-    var acc = Accumulator(params.gravity_dt.xyz / vel_im[i].w, vec3<f32>(0.0), 0.0, 0.0);
+    var acc = Accumulator(params.gravity_dt.xyz / vel_im_of(i).w, vec3<f32>(0.0), 0.0, 0.0);
     // The last step's contact counts (sphere, wall): the row holds that
     // many sphere contacts (capped at the slots), then NO_PARTNER. Most
     // spheres of a pour have none, and their row is then not read at all.
@@ -291,8 +327,8 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     var v_i = vec4<f32>(0.0);
     var w_i = vec4<f32>(0.0);
     if (n_sphere + n_wall_contacts > 0u) {
-        v_i = vel_im[i];
-        w_i = omega_ii[i];
+        v_i = vel_im_of(i);
+        w_i = omega_ii_of(i);
     }
     for (var k = 0u; k < n_sphere + n_wall_contacts; k++) {
         var p: Pending;
@@ -312,7 +348,17 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         acc.overlap_max = max(acc.overlap_max, p.c.overlap / p.c.effective_radius);
         set_slot(p.slot, r.shear, p.partner);
     }
-    force_e[i] = vec4<f32>(acc.force, acc.energy);
-    torque_o[i] = vec4<f32>(acc.torque, acc.overlap_max);
+    set_loads(i, vec4<f32>(acc.force, acc.energy), vec4<f32>(acc.torque, acc.overlap_max));
     counts[i] = vec2<u32>(n_contacts, n_wall_contacts);
+}
+
+// The loads' texels made equal to their buffers, after the host wrote
+// those (GpuEngine::restore_state).
+@compute @workgroup_size(64)
+fn mirror_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    params = params_buffer;
+    let i = thread_index(gid, groups);
+    if (STATE_TEXELS && i < params.sizes.x) {
+        set_loads(i, force_e[i], torque_o[i]);
+    }
 }

@@ -25,10 +25,84 @@ var<private> params: Params;
 @group(0) @binding(7) var<storage, read> built_at: array<vec4<f32>>;
 @group(0) @binding(8) var<storage, read_write> neighbour_flag: array<atomic<u32>, 4>;
 @group(0) @binding(9) var<storage, read_write> rebuild_dispatch: array<u32>;
-// The state texels (common.wgsl state_texel): the drift writes each moved
-// sphere's pos_r and cell_status there too.
-@group(0) @binding(10) var pos_r_texels: texture_storage_2d<rgba32float, write>;
-@group(0) @binding(11) var cell_status_texels: texture_storage_2d<rgba32sint, write>;
+// The state texels (buffers.rs StateTexels), when STATE_TEXELS: the state
+// is read from them and written to the buffers and to them.
+@group(0) @binding(10) var pos_r_texels: texture_storage_2d<rgba32float, read_write>;
+@group(0) @binding(11) var cell_status_texels: texture_storage_2d<rgba32sint, read_write>;
+@group(0) @binding(12) var vel_im_texels: texture_storage_2d<rgba32float, read_write>;
+@group(0) @binding(13) var omega_ii_texels: texture_storage_2d<rgba32float, read_write>;
+@group(0) @binding(14) var force_e_texels: texture_2d<f32>;
+@group(0) @binding(15) var torque_o_texels: texture_2d<f32>;
+@group(0) @binding(16) var built_at_texels: texture_2d<f32>;
+
+override STATE_TEXELS: bool = false;
+
+fn pos_r_of(i: u32) -> vec4<f32> {
+    if (STATE_TEXELS) {
+        return textureLoad(pos_r_texels, state_texel(i));
+    }
+    return pos_r[i];
+}
+
+fn cell_status_of(i: u32) -> vec4<i32> {
+    if (STATE_TEXELS) {
+        return textureLoad(cell_status_texels, state_texel(i));
+    }
+    return cell_status[i];
+}
+
+fn vel_im_of(i: u32) -> vec4<f32> {
+    if (STATE_TEXELS) {
+        return textureLoad(vel_im_texels, state_texel(i));
+    }
+    return vel_im[i];
+}
+
+fn omega_ii_of(i: u32) -> vec4<f32> {
+    if (STATE_TEXELS) {
+        return textureLoad(omega_ii_texels, state_texel(i));
+    }
+    return omega_ii[i];
+}
+
+fn force_e_of(i: u32) -> vec4<f32> {
+    if (STATE_TEXELS) {
+        return textureLoad(force_e_texels, state_texel(i), 0);
+    }
+    return force_e[i];
+}
+
+fn torque_o_of(i: u32) -> vec4<f32> {
+    if (STATE_TEXELS) {
+        return textureLoad(torque_o_texels, state_texel(i), 0);
+    }
+    return torque_o[i];
+}
+
+fn built_at_of(i: u32) -> vec4<f32> {
+    if (STATE_TEXELS) {
+        return textureLoad(built_at_texels, state_texel(i), 0);
+    }
+    return built_at[i];
+}
+
+fn set_position(i: u32, offset_r: vec4<f32>, status: vec4<i32>) {
+    pos_r[i] = offset_r;
+    cell_status[i] = status;
+    if (STATE_TEXELS) {
+        textureStore(pos_r_texels, state_texel(i), offset_r);
+        textureStore(cell_status_texels, state_texel(i), status);
+    }
+}
+
+fn set_velocities(i: u32, v: vec4<f32>, w: vec4<f32>) {
+    vel_im[i] = v;
+    omega_ii[i] = w;
+    if (STATE_TEXELS) {
+        textureStore(vel_im_texels, state_texel(i), v);
+        textureStore(omega_ii_texels, state_texel(i), w);
+    }
+}
 
 // With a Verlet list (a pipeline constant): plan the rebuild.
 override PLAN_REBUILD: bool = false;
@@ -53,7 +127,7 @@ fn kick_and_drift(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wo
                   @builtin(local_invocation_index) lane: u32) {
     params = params_buffer;
     let i = thread_index(gid, groups);
-    if (i < params.sizes.x && cell_status[i].w == ACTIVE && advance(i)) {
+    if (i < params.sizes.x && cell_status_of(i).w == ACTIVE && advance(i)) {
         atomicStore(&outgrown_here, 1u);
     }
     if (PLAN_REBUILD) {
@@ -68,37 +142,31 @@ fn advance(i: u32) -> bool {
     // far as the shader compiler knows a store to one buffer may alias
     // another, so a load after a store is a load again (lavapipe,
     // N = 64000: this kernel 2.3 -> 1.8 ms, fastest of five runs each).
-    let status = cell_status[i];
-    var v = vel_im[i];
-    var w = omega_ii[i];
-    let force = force_e[i];
-    let torque = torque_o[i];
+    let status = cell_status_of(i);
+    var v = vel_im_of(i);
+    var w = omega_ii_of(i);
+    let force = force_e_of(i);
+    let torque = torque_o_of(i);
     if (SECOND_HALF_PENDING) {
         v = kicked(v, force);
         w = kicked(w, torque);
     }
     v = kicked(v, force);
     w = kicked(w, torque);
-    let p = pos_r[i];
+    let p = pos_r_of(i);
     let homed = rehome(params, status.xyz, p.xyz + params.gravity_dt.w * v.xyz);
-    let moved_to = vec4<f32>(homed.offset, p.w);
-    pos_r[i] = moved_to;
     let removed = escape_status(params, absolute_position(params, homed.cell, homed.offset));
-    let new_status = vec4<i32>(homed.cell, removed);
-    cell_status[i] = new_status;
-    textureStore(pos_r_texels, state_texel(i), moved_to);
-    textureStore(cell_status_texels, state_texel(i), new_status);
+    set_position(i, vec4<f32>(homed.offset, p.w), vec4<i32>(homed.cell, removed));
     var outgrown = false;
     if (removed != ACTIVE) {
         v = vec4<f32>(0.0, 0.0, 0.0, v.w);
         w = vec4<f32>(0.0, 0.0, 0.0, w.w);
     } else if (PLAN_REBUILD) {
-        let moved = from_domain_min(params, homed.cell, homed.offset) - built_at[i].xyz;
+        let moved = from_domain_min(params, homed.cell, homed.offset) - built_at_of(i).xyz;
         let half_skin = 0.5 * params.domain_max.w;
         outgrown = dot(moved, moved) > half_skin * half_skin;
     }
-    vel_im[i] = v;
-    omega_ii[i] = w;
+    set_velocities(i, v, w);
     return outgrown;
 }
 
@@ -135,15 +203,15 @@ fn plan_rebuild(lane: u32, workgroups: u32) {
     }
 }
 
-// The state texels made equal to pos_r and cell_status, after the host
+// The sphere state's texels made equal to its buffers, after the host
 // wrote those (GpuEngine::new, restore_state).
 @compute @workgroup_size(64)
 fn mirror_state(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     params = params_buffer;
     let i = thread_index(gid, groups);
-    if (i < params.sizes.x) {
-        textureStore(pos_r_texels, state_texel(i), pos_r[i]);
-        textureStore(cell_status_texels, state_texel(i), cell_status[i]);
+    if (STATE_TEXELS && i < params.sizes.x) {
+        set_position(i, pos_r[i], cell_status[i]);
+        set_velocities(i, vel_im[i], omega_ii[i]);
     }
 }
 
@@ -151,9 +219,8 @@ fn mirror_state(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
 fn second_half(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     params = params_buffer;
     let i = thread_index(gid, groups);
-    if (i >= params.sizes.x || cell_status[i].w != ACTIVE) {
+    if (i >= params.sizes.x || cell_status_of(i).w != ACTIVE) {
         return;
     }
-    vel_im[i] = kicked(vel_im[i], force_e[i]);
-    omega_ii[i] = kicked(omega_ii[i], torque_o[i]);
+    set_velocities(i, kicked(vel_im_of(i), force_e_of(i)), kicked(omega_ii_of(i), torque_o_of(i)));
 }

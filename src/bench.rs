@@ -230,7 +230,8 @@ fn time_engine(scenario: &Scenario, engine: BenchEngine) -> Result<(f64, u64, St
                 e.device(),
                 e.row_chunks()
             );
-            (wall, GpuEngine::bytes_per_sphere(scenario), about)
+            let bytes = GpuEngine::bytes_per_sphere(scenario, e.keeps_state_texels());
+            (wall, bytes, about)
         }
     })
 }

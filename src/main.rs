@@ -251,9 +251,10 @@ fn check(path: &Path, force: bool) -> Result<()> {
         memory as f64 / (1 << 20) as f64,
         CpuEngine::bytes_per_sphere(&s)
     );
-    let gpu = GpuEngine::bytes_per_sphere(&s);
+    let gpu = GpuEngine::bytes_per_sphere(&s, false);
+    let cpu_adapter = GpuEngine::bytes_per_sphere(&s, true);
     println!(
-        "  memory (gpu)   {:.2} MiB ({gpu} B per sphere)",
+        "  memory (gpu)   {:.2} MiB ({gpu} B per sphere; {cpu_adapter} B on a CPU adapter such as lavapipe)",
         (gpu as usize * n + 8 * cells) as f64 / (1 << 20) as f64
     );
     Ok(())

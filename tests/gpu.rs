@@ -234,8 +234,12 @@ fn tangential_history_after_a_step_matches_with_either_grid() {
     }
 }
 
-fn max_position_difference(s: &Scenario, steps: u64) -> Option<f64> {
-    let mut gpu = common::gpu_engine(s)?;
+/// `texels`: the state texels on or off (None: as the device chooses).
+fn max_position_difference(s: &Scenario, steps: u64, texels: Option<bool>) -> Option<f64> {
+    let mut gpu = match texels {
+        Some(on) => common::gpu_engine_with_texels(s, on)?,
+        None => common::gpu_engine(s)?,
+    };
     let mut cpu = CpuEngine::new(s).unwrap();
     for _ in 0..steps {
         gpu.step().unwrap();
@@ -266,25 +270,31 @@ fn largest_position_difference(
 fn one_step_of_the_cloud_matches_within_1e6_of_the_mean_radius() {
     let dir = tempfile::tempdir().unwrap();
     let s = common::overlapping_cloud(dir.path());
-    let Some(d) = max_position_difference(&s, 1) else {
+    let Some(d) = max_position_difference(&s, 1, None) else {
         return;
     };
     eprintln!("one step: largest position difference {d:e} m");
     assert!(d <= 1e-6 * mean_radius(&s), "{d:e} m");
 }
 
-/// The first 200 steps of the pour. (A contact-rich system such as the
-/// overlapping cloud is chaotic: after 200 steps f32 round-off has grown to
-/// about 5e-5 m there, so such runs are compared by their statistics, as
-/// in `packing_poly_settles_like_the_cpu_engine`.)
+/// The first 200 steps of the pour, with the state read from buffers (as
+/// on GPUs) and, where the device keeps them (lavapipe), from the state
+/// texels. (A contact-rich system such as the overlapping cloud is
+/// chaotic: after 200 steps f32 round-off has grown to about 5e-5 m there,
+/// so such runs are compared by their statistics, as in
+/// `packing_poly_settles_like_the_cpu_engine`.)
 #[test]
 fn two_hundred_steps_of_the_pour_match_within_1e4_of_the_mean_radius() {
     let s = common::load(&common::reference_scenario("packing-poly"));
-    let Some(d) = max_position_difference(&s, 200) else {
+    let Some(d) = max_position_difference(&s, 200, Some(false)) else {
         return;
     };
-    eprintln!("200 steps of the pour: largest position difference {d:e} m");
+    eprintln!("200 steps of the pour, state in buffers: largest position difference {d:e} m");
     assert!(d <= 1e-4 * mean_radius(&s), "{d:e} m");
+    if let Some(d) = max_position_difference(&s, 200, Some(true)) {
+        eprintln!("200 steps of the pour, state texels: largest position difference {d:e} m");
+        assert!(d <= 1e-4 * mean_radius(&s), "{d:e} m");
+    }
 }
 
 #[test]
@@ -730,7 +740,8 @@ fn device_buffers_grow_by_the_estimated_bytes_per_sphere() {
         };
         let small = common::gpu_engine(&part).unwrap();
         let added = (full.spheres.len() - part.spheres.len()) as u64;
-        let per_sphere = talus::engine::gpu::GpuEngine::bytes_per_sphere(&full);
+        let per_sphere =
+            talus::engine::gpu::GpuEngine::bytes_per_sphere(&full, big.keeps_state_texels());
         assert_eq!(
             big.device_bytes() - small.device_bytes(),
             per_sphere * added,
@@ -739,19 +750,21 @@ fn device_buffers_grow_by_the_estimated_bytes_per_sphere() {
     }
 }
 
-/// The kernels that gather other spheres' positions read them from the
-/// state texels (buffers.rs StateTexels): every writer of pos_r and
-/// cell_status keeps the texels equal, on both grids (the sorted one
-/// reorders the spheres at every step) and after a checkpoint is restored
-/// into an engine whose texels hold the scenario's start.
+/// On a device that keeps state texels (buffers.rs StateTexels: lavapipe)
+/// the kernels read the state from them: every writer of the mirrored
+/// buffers keeps the texels equal, on both grids (the sorted one reorders
+/// the spheres at every step) and after a checkpoint is restored into an
+/// engine whose texels hold the scenario's start.
 #[test]
 fn state_texels_follow_the_sphere_state() {
     let s = common::load(&common::reference_scenario("packing-small"));
     for grid in [GridKind::LinkedList, GridKind::Sorted] {
         let s = with_grid(&s, grid);
-        let Some(mut engine) = common::gpu_engine(&s) else {
+        let Some(mut engine) = common::gpu_engine_with_texels(&s, true) else {
+            eprintln!("skipped: the device keeps no state texels");
             return;
         };
+        assert!(engine.keeps_state_texels());
         assert_eq!(
             engine.texel_mismatches().unwrap(),
             0,
@@ -766,7 +779,7 @@ fn state_texels_follow_the_sphere_state() {
             "{grid:?} after 200 steps"
         );
         let state = engine.save_state().unwrap();
-        let mut restored = common::gpu_engine(&s).unwrap();
+        let mut restored = common::gpu_engine_with_texels(&s, true).unwrap();
         restored.restore_state(&state).unwrap();
         assert_eq!(restored.texel_mismatches().unwrap(), 0, "{grid:?} restored");
     }

@@ -113,6 +113,21 @@ pub fn gpu_engine(scenario: &Scenario) -> Option<talus::engine::gpu::GpuEngine> 
     Some(talus::engine::gpu::GpuEngine::new(ctx, scenario).unwrap_or_else(|e| panic!("{e}")))
 }
 
+/// A GPU engine with its state texels (buffers.rs StateTexels) on or off,
+/// where the device can keep them (a CPU adapter); None without a device
+/// or when texels are asked of one that cannot keep them.
+pub fn gpu_engine_with_texels(
+    scenario: &Scenario,
+    texels: bool,
+) -> Option<talus::engine::gpu::GpuEngine> {
+    let mut ctx = gpu()?;
+    if texels && !ctx.state_texels {
+        return None;
+    }
+    ctx.state_texels = texels;
+    Some(talus::engine::gpu::GpuEngine::new(ctx, scenario).unwrap_or_else(|e| panic!("{e}")))
+}
+
 pub fn run_gpu(scenario: &Scenario) -> Option<RunRecord> {
     let mut engine = gpu_engine(scenario)?;
     Some(driver::run(scenario, &mut engine, |_| {}).unwrap_or_else(|e| panic!("{e}")))

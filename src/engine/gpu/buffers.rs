@@ -148,26 +148,42 @@ pub struct GpuData {
 /// device's largest texture height (1.3e8 on lavapipe, 2.7e8 at 32768).
 pub const STATE_TEXEL_ROW: u32 = 8192;
 
-/// Bytes per sphere of the state textures (two rgba32 texels).
-pub const STATE_TEXEL_BYTES_PER_SPHERE: u64 = 32;
+/// Bytes per sphere of the state textures when the engine keeps them
+/// (seven rgba32 texels).
+pub const STATE_TEXEL_BYTES_PER_SPHERE: u64 = 7 * 16;
 
-/// A copy of `pos_r` and `cell_status` in textures, for the kernels that
-/// gather other spheres' positions (contacts.wgsl, neighbours.wgsl): every
-/// kernel that writes those buffers in a DEM step writes the texels too
-/// (integrate.wgsl kick_and_drift, reorder.wgsl copy_back_state, and
-/// integrate.wgsl mirror_state after the host wrote them). Why: lavapipe
-/// (Mesa 22.3) loads from a storage buffer at a per-lane address with a
-/// loop over the SIMD lanes, a branch and a stack round trip per lane,
-/// where a texel fetch is a vector gather. Measured on this project's
-/// 2-core machine, 65536 threads: four vec4 storage-buffer loads and a
-/// store 54 ns a thread, the same from textures 7.8 ns; eight random
-/// pairs of vec4 loads 247 against 60 ns. On GPUs both go through the
-/// same caches.
+/// One state texture and its view.
+pub struct Texels {
+    pub texture: wgpu::Texture,
+    pub view: wgpu::TextureView,
+}
+
+/// Copies in textures of the per-sphere arrays that the kernels read at
+/// every step (`pos_r`, `cell_status`, `vel_im`, `omega_ii`, `force_e`,
+/// `torque_o`, the list's `built_at`), kept on CPU adapters (lavapipe)
+/// only. The buffers stay the state (the host, the grids, the reductions
+/// and checkpoints use them); every kernel that writes one of them writes
+/// its texels too (integrate.wgsl, contacts.wgsl, neighbours.wgsl,
+/// reorder.wgsl), and the mirror kernels copy them after the host wrote
+/// the buffers (GpuEngine::new, restore_state). Why: lavapipe (Mesa 22.3)
+/// loads from a storage buffer at a per-lane address one SIMD lane at a
+/// time (a branch and a stack round trip each), where a texel is fetched
+/// with vector code. Measured on this project's 2-core machine, 65536
+/// threads: four vec4 storage-buffer loads and a store 54 ns a thread, the
+/// same from textures 7.8 ns; eight random vec4 loads 126 ns from a buffer,
+/// 13 from a read-write storage texture. On GPUs both go through the same
+/// caches, so there the engine keeps no texels (1x1 placeholders, which
+/// the kernels never touch: STATE_TEXELS in the shaders).
 pub struct StateTexels {
-    pub pos_r: wgpu::Texture,
-    pub cell_status: wgpu::Texture,
-    pub pos_r_view: wgpu::TextureView,
-    pub cell_status_view: wgpu::TextureView,
+    /// Whether the kernels use the texels (else the textures are 1x1).
+    pub enabled: bool,
+    pub pos_r: Texels,
+    pub cell_status: Texels,
+    pub vel_im: Texels,
+    pub omega_ii: Texels,
+    pub force_e: Texels,
+    pub torque_o: Texels,
+    pub built_at: Texels,
 }
 
 impl StateTexels {
@@ -181,8 +197,8 @@ impl StateTexels {
         }
     }
 
-    fn new(ctx: &GpuContext, n: u64) -> Result<Self, GpuError> {
-        let extent = Self::extent(n);
+    fn new(ctx: &GpuContext, n: u64, enabled: bool) -> Result<Self, GpuError> {
+        let extent = Self::extent(if enabled { n } else { 1 });
         let most = ctx.limits.max_texture_dimension_2d;
         if extent.height > most {
             return Err(GpuError::TooManyTexelRows {
@@ -193,7 +209,7 @@ impl StateTexels {
             });
         }
         let make = |label: &str, format: wgpu::TextureFormat| {
-            ctx.device.create_texture(&wgpu::TextureDescriptor {
+            let texture = ctx.device.create_texture(&wgpu::TextureDescriptor {
                 label: Some(label),
                 size: extent,
                 mip_level_count: 1,
@@ -204,26 +220,48 @@ impl StateTexels {
                     | wgpu::TextureUsages::TEXTURE_BINDING
                     | wgpu::TextureUsages::COPY_SRC,
                 view_formats: &[],
-            })
+            });
+            Texels {
+                view: texture.create_view(&Default::default()),
+                texture,
+            }
         };
-        let pos_r = make("pos_r texels", wgpu::TextureFormat::Rgba32Float);
-        let cell_status = make("cell_status texels", wgpu::TextureFormat::Rgba32Sint);
+        let float = wgpu::TextureFormat::Rgba32Float;
         Ok(StateTexels {
-            pos_r_view: pos_r.create_view(&Default::default()),
-            cell_status_view: cell_status.create_view(&Default::default()),
-            pos_r,
-            cell_status,
+            enabled,
+            pos_r: make("pos_r texels", float),
+            cell_status: make("cell_status texels", wgpu::TextureFormat::Rgba32Sint),
+            vel_im: make("vel_im texels", float),
+            omega_ii: make("omega_ii texels", float),
+            force_e: make("force_e texels", float),
+            torque_o: make("torque_o texels", float),
+            built_at: make("built_at texels", float),
         })
     }
 
-    /// The two views, in binding order (kernel.rs READ_TEXELS, WRITE_TEXELS).
-    pub fn views(&self) -> [&wgpu::TextureView; 2] {
-        [&self.pos_r_view, &self.cell_status_view]
+    /// The sphere state's four: pos_r, cell_status, vel_im, omega_ii.
+    pub fn state_views(&self) -> [&wgpu::TextureView; 4] {
+        [
+            &self.pos_r.view,
+            &self.cell_status.view,
+            &self.vel_im.view,
+            &self.omega_ii.view,
+        ]
     }
 
     fn bytes(&self) -> u64 {
-        let texels = |t: &wgpu::Texture| t.width() as u64 * t.height() as u64;
-        16 * (texels(&self.pos_r) + texels(&self.cell_status))
+        let all = [
+            &self.pos_r,
+            &self.cell_status,
+            &self.vel_im,
+            &self.omega_ii,
+            &self.force_e,
+            &self.torque_o,
+            &self.built_at,
+        ];
+        all.iter()
+            .map(|t| 16 * t.texture.width() as u64 * t.texture.height() as u64)
+            .sum()
     }
 }
 
@@ -294,8 +332,9 @@ fn cell_order(scenario: &Scenario, frame: &CellFrame, params: &GpuParams) -> Vec
 /// Bytes per sphere of the history table (the widest per-sphere row but
 /// for a long Verlet list), and in all, for the memory check and
 /// estimates; the Verlet list's rows (`verlet_list_bytes_per_sphere`, when
-/// the engine keeps a list) and the sorted grid's copies
-/// (`sorted_copies_bytes_per_sphere`) come on top.
+/// the engine keeps a list), the sorted grid's copies
+/// (`sorted_copies_bytes_per_sphere`) and the state texels
+/// (`STATE_TEXEL_BYTES_PER_SPHERE`, on CPU adapters) come on top.
 pub fn bytes_per_sphere(slots: usize, walls: usize, relaxation: bool) -> (u64, u64) {
     let history = 16 * (slots + walls) as u64;
     let relaxation_state = if relaxation { 2 * 16 } else { 0 };
@@ -303,8 +342,7 @@ pub fn bytes_per_sphere(slots: usize, walls: usize, relaxation: bool) -> (u64, u
         + 2 * 16 + 8 // loads
         + history
         + 4 // grid (next, or order)
-        + 4 + 16 + 8 // list count, build position, near walls
-        + STATE_TEXEL_BYTES_PER_SPHERE;
+        + 4 + 16 + 8; // list count, build position, near walls
     (history, total)
 }
 
@@ -569,7 +607,7 @@ impl GpuData {
                     },
                 }
             },
-            texels: StateTexels::new(ctx, n64)?,
+            texels: StateTexels::new(ctx, n64, ctx.state_texels)?,
             chunks,
         })
     }

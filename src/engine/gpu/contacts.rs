@@ -4,7 +4,7 @@
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
-use super::kernel::{dispatch, Binding, KernelFamily, READ_TEXELS};
+use super::kernel::{dispatch, storage_texels, Binding, KernelFamily, STATE_TEXELS};
 use crate::scenario::GridKind;
 
 pub struct WgContacts {
@@ -12,6 +12,7 @@ pub struct WgContacts {
     compute_loads: Vec<(wgpu::ComputePipeline, u32)>,
     /// [c]: the history and Verlet-list rows of chunk c.
     bind_groups: Vec<wgpu::BindGroup>,
+    mirror_loads: wgpu::ComputePipeline,
 }
 
 impl WgContacts {
@@ -22,7 +23,8 @@ impl WgContacts {
             Read, Read, Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite,
             ReadWrite, ReadWrite, Read, Read, Read,
         ];
-        bindings.extend(READ_TEXELS);
+        bindings.extend(STATE_TEXELS);
+        bindings.extend([storage_texels(false, wgpu::StorageTextureAccess::WriteOnly); 2]);
         let family = KernelFamily::new(
             &ctx.device,
             "contacts",
@@ -30,6 +32,10 @@ impl WgContacts {
             &bindings,
         )?;
         let sorted = (data.grid.kind == GridKind::Sorted) as u32 as f64;
+        let t = &data.texels;
+        let texels = ("STATE_TEXELS", t.enabled as u8 as f64);
+        let mut views = t.state_views().to_vec();
+        views.extend([&t.force_e.view, &t.torque_o.view]);
         let (l, h, g) = (&data.loads, &data.history, &data.grid);
         let bind_groups = (0..data.chunks.len())
             .map(|c| {
@@ -48,7 +54,7 @@ impl WgContacts {
                         &data.neighbours.count,
                         &data.neighbours.near_walls,
                     ]),
-                    &data.texels.views(),
+                    &views,
                 )
             })
             .collect();
@@ -62,13 +68,21 @@ impl WgContacts {
                         ("CONTACT_LAW", law as f64),
                         ("CHUNK_FIRST", c.first as f64),
                         ("CHUNK_COUNT", c.count as f64),
+                        texels,
                     ];
                     let pipeline = family.pipeline(&ctx.device, "compute_loads", &constants)?;
                     Ok((pipeline, c.count))
                 })
                 .collect::<Result<_, GpuError>>()?,
             bind_groups,
+            mirror_loads: family.pipeline(&ctx.device, "mirror_loads", &[texels])?,
         })
+    }
+
+    /// The loads' texels made equal to the buffers the host wrote.
+    pub fn mirror_loads(&self, pass: &mut wgpu::ComputePass, n: u32) {
+        // Any chunk's bind group: this kernel reads no rows.
+        dispatch(pass, &self.mirror_loads, &self.bind_groups[0], n, 64);
     }
 
     /// Forces, the history advanced in place.

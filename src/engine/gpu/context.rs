@@ -62,6 +62,10 @@ pub struct GpuContext {
     /// Whether the device writes timestamps at compute-pass boundaries
     /// (`GpuEngine::profile`); requested when the adapter offers them.
     pub timestamps: bool,
+    /// Whether engines on this device keep their state texels
+    /// (buffers.rs StateTexels): on a CPU adapter that can read and write
+    /// rgba32 storage textures. Public so that tests can run either way.
+    pub state_texels: bool,
     lost: Arc<Mutex<Option<String>>>,
 }
 
@@ -132,14 +136,30 @@ impl GpuContext {
             ..wgpu::Limits::default()
         };
         let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+        // Read-write storage textures of rgba32 formats are a native
+        // feature, adapter by adapter.
+        let format_features = wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES;
+        let read_write = |format| {
+            adapter
+                .get_texture_format_features(format)
+                .flags
+                .contains(wgpu::TextureFormatFeatureFlags::STORAGE_READ_WRITE)
+        };
+        let state_texels = info.device_type == wgpu::DeviceType::Cpu
+            && adapter.features().contains(format_features)
+            && read_write(wgpu::TextureFormat::Rgba32Float)
+            && read_write(wgpu::TextureFormat::Rgba32Sint);
+        let mut features = wgpu::Features::empty();
+        if timestamps {
+            features |= wgpu::Features::TIMESTAMP_QUERY;
+        }
+        if state_texels {
+            features |= format_features;
+        }
         let (device, queue) = adapter
             .request_device(&wgpu::DeviceDescriptor {
                 label: Some("talus"),
-                required_features: if timestamps {
-                    wgpu::Features::TIMESTAMP_QUERY
-                } else {
-                    wgpu::Features::empty()
-                },
+                required_features: features,
                 required_limits: limits.clone(),
                 ..Default::default()
             })
@@ -160,6 +180,7 @@ impl GpuContext {
             adapter: info,
             limits,
             timestamps,
+            state_texels,
             lost,
         })
     }

@@ -3,7 +3,7 @@
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
-use super::kernel::{dispatch, Binding, KernelFamily, WRITE_TEXELS};
+use super::kernel::{dispatch, state_storage_texels, Binding, KernelFamily, FLOAT_TEXELS};
 
 pub struct WgIntegrate {
     /// Indexed by whether the last step's second half kick is pending.
@@ -21,24 +21,30 @@ impl WgIntegrate {
             Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite, Read, Read, Read, ReadWrite,
             ReadWrite,
         ];
-        bindings.extend(WRITE_TEXELS);
+        bindings.extend(state_storage_texels(wgpu::StorageTextureAccess::ReadWrite));
+        bindings.extend([FLOAT_TEXELS; 3]);
         let family = KernelFamily::new(
             &ctx.device,
             "integrate",
             include_str!("../../../shaders/integrate.wgsl"),
             &bindings,
         )?;
+        let t = &data.texels;
+        let texels = ("STATE_TEXELS", t.enabled as u8 as f64);
         let variant = |pending: bool| {
             let constants = [
                 ("SECOND_HALF_PENDING", pending as u8 as f64),
                 ("PLAN_REBUILD", verlet as u8 as f64),
+                texels,
             ];
             family.pipeline(&ctx.device, "kick_and_drift", &constants)
         };
+        let mut views = t.state_views().to_vec();
+        views.extend([&t.force_e.view, &t.torque_o.view, &t.built_at.view]);
         Ok(WgIntegrate {
             kick_and_drift: [variant(false)?, variant(true)?],
-            second_half: family.pipeline(&ctx.device, "second_half", &[])?,
-            mirror_state: family.pipeline(&ctx.device, "mirror_state", &[])?,
+            second_half: family.pipeline(&ctx.device, "second_half", &[texels])?,
+            mirror_state: family.pipeline(&ctx.device, "mirror_state", &[texels])?,
             bind_group: family.bind_with_texels(
                 &ctx.device,
                 &data.bindings(&[
@@ -48,7 +54,7 @@ impl WgIntegrate {
                     &data.neighbours.flag,
                     &data.neighbours.rebuild_dispatch,
                 ]),
-                &data.texels.views(),
+                &views,
             ),
         })
     }
@@ -61,7 +67,7 @@ impl WgIntegrate {
         dispatch(pass, pipeline, &self.bind_group, n, 64);
     }
 
-    /// The state texels made equal to the sphere state the host wrote.
+    /// The sphere state's texels made equal to the buffers the host wrote.
     pub fn mirror_state(&self, pass: &mut wgpu::ComputePass, n: u32) {
         dispatch(pass, &self.mirror_state, &self.bind_group, n, 64);
     }

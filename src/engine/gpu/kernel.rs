@@ -21,21 +21,31 @@ pub enum Binding {
     ReadWrite,
     /// A texture read with textureLoad.
     Texels(wgpu::TextureSampleType),
-    /// A write-only storage texture.
-    WriteTexels(wgpu::TextureFormat),
+    /// A storage texture, write-only or read-write.
+    StorageTexels(wgpu::TextureFormat, wgpu::StorageTextureAccess),
 }
 
-/// The state texels' two textures, read (pos_r, cell_status).
-pub const READ_TEXELS: [Binding; 2] = [
-    Binding::Texels(wgpu::TextureSampleType::Float { filterable: false }),
-    Binding::Texels(wgpu::TextureSampleType::Sint),
-];
+pub const FLOAT_TEXELS: Binding =
+    Binding::Texels(wgpu::TextureSampleType::Float { filterable: false });
+pub const SINT_TEXELS: Binding = Binding::Texels(wgpu::TextureSampleType::Sint);
 
-/// The state texels' two textures, written.
-pub const WRITE_TEXELS: [Binding; 2] = [
-    Binding::WriteTexels(wgpu::TextureFormat::Rgba32Float),
-    Binding::WriteTexels(wgpu::TextureFormat::Rgba32Sint),
-];
+/// A storage texture of the state texels' formats.
+pub fn storage_texels(sint: bool, access: wgpu::StorageTextureAccess) -> Binding {
+    let format = match sint {
+        true => wgpu::TextureFormat::Rgba32Sint,
+        false => wgpu::TextureFormat::Rgba32Float,
+    };
+    Binding::StorageTexels(format, access)
+}
+
+/// The sphere state's four texels (pos_r, cell_status, vel_im, omega_ii)
+/// as storage textures.
+pub fn state_storage_texels(access: wgpu::StorageTextureAccess) -> [Binding; 4] {
+    [false, true, false, false].map(|sint| storage_texels(sint, access))
+}
+
+/// The sphere state's four texels, read.
+pub const STATE_TEXELS: [Binding; 4] = [FLOAT_TEXELS, SINT_TEXELS, FLOAT_TEXELS, FLOAT_TEXELS];
 
 /// A compiled kernel family: one layout shared by its entry points.
 pub struct KernelFamily {
@@ -77,8 +87,8 @@ impl KernelFamily {
                         view_dimension: wgpu::TextureViewDimension::D2,
                         multisampled: false,
                     },
-                    Binding::WriteTexels(format) => wgpu::BindingType::StorageTexture {
-                        access: wgpu::StorageTextureAccess::WriteOnly,
+                    Binding::StorageTexels(format, access) => wgpu::BindingType::StorageTexture {
+                        access,
                         format,
                         view_dimension: wgpu::TextureViewDimension::D2,
                     },

@@ -207,8 +207,10 @@ impl GpuEngine {
         self.ctx.describe()
     }
 
-    /// Bytes on the device per sphere (all buffers that scale with N).
-    pub fn bytes_per_sphere(scenario: &Scenario) -> u64 {
+    /// Bytes on the device per sphere (all buffers that scale with N), on
+    /// a device that keeps state texels (a CPU adapter: buffers.rs
+    /// StateTexels) or not.
+    pub fn bytes_per_sphere(scenario: &Scenario, texels: bool) -> u64 {
         let (slots, walls) = (scenario.run.max_contacts_per_particle, scenario.walls.len());
         let relaxation = scenario.run.model.is_relaxation();
         let copies = match scenario.run.grid {
@@ -219,7 +221,16 @@ impl GpuEngine {
             true => buffers::verlet_list_bytes_per_sphere(slots),
             false => 0,
         };
-        buffers::bytes_per_sphere(slots, walls, relaxation).1 + list + copies
+        let texels = match texels {
+            true => buffers::STATE_TEXEL_BYTES_PER_SPHERE,
+            false => 0,
+        };
+        buffers::bytes_per_sphere(slots, walls, relaxation).1 + list + copies + texels
+    }
+
+    /// Whether this engine keeps state texels (buffers.rs StateTexels).
+    pub fn keeps_state_texels(&self) -> bool {
+        self.data.texels.enabled
     }
 
     /// Bytes of the engine's buffers on the device (for tests of the
@@ -383,21 +394,34 @@ impl GpuEngine {
     }
 
     /// Spheres whose state texels (buffers.rs StateTexels) differ from
-    /// their pos_r or cell_status, bit for bit (for tests: the kernels that
-    /// gather positions read the texels).
+    /// their buffers, bit for bit, in any of the arrays mirrored (the list's
+    /// build positions only where the engine keeps a list); for tests.
     pub fn texel_mismatches(&mut self) -> Result<usize> {
+        if !self.data.texels.enabled {
+            return Ok(0);
+        }
+        self.settle();
         let n = self.n as usize;
-        let pos_r: Vec<[u32; 4]> = self.read(&self.data.spheres.pos_r.clone(), n)?;
-        let cell_status: Vec<[u32; 4]> = self.read(&self.data.spheres.cell_status.clone(), n)?;
-        let texels = &self.data.texels;
-        let extent = texels.pos_r.size();
+        let (d, t) = (&self.data, &self.data.texels);
+        let mut pairs = vec![
+            (d.spheres.pos_r.clone(), &t.pos_r.texture),
+            (d.spheres.cell_status.clone(), &t.cell_status.texture),
+            (d.spheres.vel_im.clone(), &t.vel_im.texture),
+            (d.spheres.omega_ii.clone(), &t.omega_ii.texture),
+            (d.loads.force_e.clone(), &t.force_e.texture),
+            (d.loads.torque_o.clone(), &t.torque_o.texture),
+        ];
+        if self.neighbours.is_some() {
+            pairs.push((d.neighbours.built_at.clone(), &t.built_at.texture));
+        }
+        let extent = t.pos_r.texture.size();
         let row_bytes = (16 * extent.width).next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
         let size = row_bytes as u64 * extent.height as u64;
         let device = &self.ctx.device;
         let mut encoder = device.create_command_encoder(&Default::default());
-        let copies: Vec<wgpu::Buffer> = [&texels.pos_r, &texels.cell_status]
-            .into_iter()
-            .map(|texture| {
+        let copies: Vec<wgpu::Buffer> = pairs
+            .iter()
+            .map(|(_, texture)| {
                 let copy = device.create_buffer(&wgpu::BufferDescriptor {
                     label: Some("texels read back"),
                     size,
@@ -420,14 +444,24 @@ impl GpuEngine {
             })
             .collect();
         self.ctx.queue.submit([encoder.finish()]);
-        let bytes = self.ctx.read(&[(&copies[0], size), (&copies[1], size)])?;
+        let texels = self
+            .ctx
+            .read(&copies.iter().map(|c| (c, size)).collect::<Vec<_>>())?;
+        let buffers = self.ctx.read(
+            &pairs
+                .iter()
+                .map(|(b, _)| (b, 16 * n as u64))
+                .collect::<Vec<_>>(),
+        )?;
         let row = buffers::STATE_TEXEL_ROW as usize;
-        let texel = |bytes: &[u8], i: usize| -> [u32; 4] {
-            let at = (i / row) * row_bytes as usize + 16 * (i % row);
-            bytemuck::pod_read_unaligned(&bytes[at..at + 16])
-        };
+        let texel_at = |i: usize| (i / row) * row_bytes as usize + 16 * (i % row);
         Ok((0..n)
-            .filter(|&i| texel(&bytes[0], i) != pos_r[i] || texel(&bytes[1], i) != cell_status[i])
+            .filter(|&i| {
+                texels
+                    .iter()
+                    .zip(&buffers)
+                    .any(|(t, b)| t[texel_at(i)..texel_at(i) + 16] != b[16 * i..16 * i + 16])
+            })
             .count())
     }
 
@@ -713,6 +747,7 @@ impl Engine for GpuEngine {
         self.fastest_m_s = None;
         self.record(|e, pass| {
             e.integrate.mirror_state(pass, e.n);
+            e.contacts.mirror_loads(pass, e.n);
             if let Some(list) = &e.neighbours {
                 list.note_near_walls(pass, e.n);
             }

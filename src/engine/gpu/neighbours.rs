@@ -5,7 +5,9 @@
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
-use super::kernel::{dispatch, dispatch_indirect, Binding, KernelFamily, READ_TEXELS};
+use super::kernel::{
+    dispatch, dispatch_indirect, storage_texels, Binding, KernelFamily, FLOAT_TEXELS, SINT_TEXELS,
+};
 
 pub struct WgNeighbours {
     /// [c]: the build over row chunk c (buffers.rs `RowChunk`), with its
@@ -23,7 +25,8 @@ impl WgNeighbours {
             Read, Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite,
             Read, ReadWrite,
         ];
-        bindings.extend(READ_TEXELS);
+        bindings.extend([FLOAT_TEXELS, SINT_TEXELS]);
+        bindings.push(storage_texels(false, wgpu::StorageTextureAccess::WriteOnly));
         let family = KernelFamily::new(
             &ctx.device,
             "neighbours",
@@ -31,6 +34,9 @@ impl WgNeighbours {
             &bindings,
         )?;
         let l = &data.neighbours;
+        let t = &data.texels;
+        let texels = ("STATE_TEXELS", t.enabled as u8 as f64);
+        let views = [&t.pos_r.view, &t.cell_status.view, &t.built_at.view];
         let bind = |c: usize| {
             family.bind_with_texels(
                 &ctx.device,
@@ -44,7 +50,7 @@ impl WgNeighbours {
                     &data.walls,
                     &l.near_walls,
                 ]),
-                &data.texels.views(),
+                &views,
             )
         };
         Ok(WgNeighbours {
@@ -56,11 +62,12 @@ impl WgNeighbours {
                     let range = [
                         ("CHUNK_FIRST", c.first as f64),
                         ("CHUNK_COUNT", c.count as f64),
+                        texels,
                     ];
                     Ok((family.pipeline(&ctx.device, "build_list", &range)?, bind(k)))
                 })
                 .collect::<Result<_, GpuError>>()?,
-            note_near_walls: family.pipeline(&ctx.device, "note_near_walls", &[])?,
+            note_near_walls: family.pipeline(&ctx.device, "note_near_walls", &[texels])?,
             rebuild_dispatch: l.rebuild_dispatch.clone(),
         })
     }

@@ -3,7 +3,7 @@
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
-use super::kernel::{dispatch, Binding, KernelFamily, WRITE_TEXELS};
+use super::kernel::{dispatch, state_storage_texels, Binding, KernelFamily};
 
 pub struct WgReorder {
     permute_state: wgpu::ComputePipeline,
@@ -18,7 +18,7 @@ impl WgReorder {
         use Binding::*;
         let mut bindings = vec![Read, Read];
         bindings.extend([ReadWrite; 13]);
-        bindings.extend(WRITE_TEXELS);
+        bindings.extend(state_storage_texels(wgpu::StorageTextureAccess::WriteOnly));
         let family = KernelFamily::new(
             &ctx.device,
             "reorder",
@@ -31,7 +31,10 @@ impl WgReorder {
             .as_ref()
             .expect("sorted grid has reorder copies");
         let s = &data.spheres;
-        let constants = [("RELAXATION", relaxation as u32 as f64)];
+        let constants = [
+            ("RELAXATION", relaxation as u32 as f64),
+            ("STATE_TEXELS", data.texels.enabled as u8 as f64),
+        ];
         Ok(WgReorder {
             permute_state: family.pipeline(&ctx.device, "permute_state", &constants)?,
             copy_back_state: family.pipeline(&ctx.device, "copy_back_state", &constants)?,
@@ -54,7 +57,7 @@ impl WgReorder {
                     &c.previous,
                     &c.id_of,
                 ],
-                &data.texels.views(),
+                &data.texels.state_views(),
             ),
         })
     }
