@@ -757,7 +757,10 @@ fn device_buffers_grow_by_the_estimated_bytes_per_sphere() {
 /// engine whose texels hold the scenario's start.
 #[test]
 fn state_texels_follow_the_sphere_state() {
-    let s = common::load(&common::reference_scenario("packing-small"));
+    // Thousands of contacts from the first step: the loads are not only
+    // the weights.
+    let dir = tempfile::tempdir().unwrap();
+    let s = common::overlapping_cloud(dir.path());
     for grid in [GridKind::LinkedList, GridKind::Sorted] {
         let s = with_grid(&s, grid);
         let Some(mut engine) = common::gpu_engine_with_texels(&s, true) else {
@@ -765,22 +768,20 @@ fn state_texels_follow_the_sphere_state() {
             return;
         };
         assert!(engine.keeps_state_texels());
-        assert_eq!(
-            engine.texel_mismatches().unwrap(),
-            0,
-            "{grid:?} at the start"
-        );
-        for _ in 0..200 {
+        let agree = |found: Vec<(&str, usize)>, when: &str| {
+            assert!(found.len() >= 6, "{found:?}");
+            let differing: Vec<_> = found.into_iter().filter(|(_, k)| *k > 0).collect();
+            assert!(differing.is_empty(), "{grid:?} {when}: {differing:?}");
+        };
+        agree(engine.texel_mismatches().unwrap(), "at the start");
+        for _ in 0..50 {
             engine.step().unwrap();
         }
-        assert_eq!(
-            engine.texel_mismatches().unwrap(),
-            0,
-            "{grid:?} after 200 steps"
-        );
+        assert!(engine.contact_pairs().unwrap().len() > 1000);
+        agree(engine.texel_mismatches().unwrap(), "after 50 steps");
         let state = engine.save_state().unwrap();
         let mut restored = common::gpu_engine_with_texels(&s, true).unwrap();
         restored.restore_state(&state).unwrap();
-        assert_eq!(restored.texel_mismatches().unwrap(), 0, "{grid:?} restored");
+        agree(restored.texel_mismatches().unwrap(), "restored");
     }
 }

@@ -393,35 +393,44 @@ impl GpuEngine {
         Ok(flag[3] as u64)
     }
 
-    /// Spheres whose state texels (buffers.rs StateTexels) differ from
-    /// their buffers, bit for bit, in any of the arrays mirrored (the list's
-    /// build positions only where the engine keeps a list); for tests.
-    pub fn texel_mismatches(&mut self) -> Result<usize> {
+    /// For each array the state texels mirror (buffers.rs StateTexels),
+    /// how many spheres' elements differ from the buffers, bit for bit
+    /// (the list's build positions only where the engine keeps a list);
+    /// for tests.
+    pub fn texel_mismatches(&mut self) -> Result<Vec<(&'static str, usize)>> {
         if !self.data.texels.enabled {
-            return Ok(0);
+            return Ok(Vec::new());
         }
         self.settle();
         let n = self.n as usize;
         let (d, t) = (&self.data, &self.data.texels);
-        let mut pairs = vec![
-            (d.spheres.pos_r.clone(), &t.pos_r.texture),
-            (d.spheres.cell_status.clone(), &t.cell_status.texture),
-            (d.spheres.vel_im.clone(), &t.vel_im.texture),
-            (d.spheres.omega_ii.clone(), &t.omega_ii.texture),
-            (d.loads.force_e.clone(), &t.force_e.texture),
-            (d.loads.torque_o.clone(), &t.torque_o.texture),
+        let mut arrays = vec![
+            ("pos_r", d.spheres.pos_r.clone(), &t.pos_r.texture),
+            (
+                "cell_status",
+                d.spheres.cell_status.clone(),
+                &t.cell_status.texture,
+            ),
+            ("vel_im", d.spheres.vel_im.clone(), &t.vel_im.texture),
+            ("omega_ii", d.spheres.omega_ii.clone(), &t.omega_ii.texture),
+            ("force_e", d.loads.force_e.clone(), &t.force_e.texture),
+            ("torque_o", d.loads.torque_o.clone(), &t.torque_o.texture),
         ];
         if self.neighbours.is_some() {
-            pairs.push((d.neighbours.built_at.clone(), &t.built_at.texture));
+            arrays.push((
+                "built_at",
+                d.neighbours.built_at.clone(),
+                &t.built_at.texture,
+            ));
         }
         let extent = t.pos_r.texture.size();
         let row_bytes = (16 * extent.width).next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
         let size = row_bytes as u64 * extent.height as u64;
         let device = &self.ctx.device;
         let mut encoder = device.create_command_encoder(&Default::default());
-        let copies: Vec<wgpu::Buffer> = pairs
+        let copies: Vec<wgpu::Buffer> = arrays
             .iter()
-            .map(|(_, texture)| {
+            .map(|(_, _, texture)| {
                 let copy = device.create_buffer(&wgpu::BufferDescriptor {
                     label: Some("texels read back"),
                     size,
@@ -448,21 +457,23 @@ impl GpuEngine {
             .ctx
             .read(&copies.iter().map(|c| (c, size)).collect::<Vec<_>>())?;
         let buffers = self.ctx.read(
-            &pairs
+            &arrays
                 .iter()
-                .map(|(b, _)| (b, 16 * n as u64))
+                .map(|(_, b, _)| (b, 16 * n as u64))
                 .collect::<Vec<_>>(),
         )?;
         let row = buffers::STATE_TEXEL_ROW as usize;
-        let texel_at = |i: usize| (i / row) * row_bytes as usize + 16 * (i % row);
-        Ok((0..n)
-            .filter(|&i| {
-                texels
-                    .iter()
-                    .zip(&buffers)
-                    .any(|(t, b)| t[texel_at(i)..texel_at(i) + 16] != b[16 * i..16 * i + 16])
+        let at = |i: usize| (i / row) * row_bytes as usize + 16 * (i % row);
+        Ok(arrays
+            .iter()
+            .zip(texels.iter().zip(&buffers))
+            .map(|((name, _, _), (t, b))| {
+                let differing = (0..n)
+                    .filter(|&i| t[at(i)..at(i) + 16] != b[16 * i..16 * i + 16])
+                    .count();
+                (*name, differing)
             })
-            .count())
+            .collect())
     }
 
     /// Submits what is recorded and reads `count` elements of type `T`
