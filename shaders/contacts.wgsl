@@ -36,53 +36,9 @@ var<private> params: Params;
 @group(0) @binding(15) var<storage, read> near_walls: array<vec2<u32>>;
 // The history and the Verlet list above hold the rows of this pipeline's
 // row chunk only (CHUNK_FIRST, CHUNK_COUNT: common.wgsl).
-// The state texels (buffers.rs StateTexels), when STATE_TEXELS: the
-// spheres' state is read from them, the loads written to them too.
-@group(0) @binding(16) var pos_r_texels: texture_2d<f32>;
-@group(0) @binding(17) var cell_status_texels: texture_2d<i32>;
-@group(0) @binding(18) var vel_im_texels: texture_2d<f32>;
-@group(0) @binding(19) var omega_ii_texels: texture_2d<f32>;
-@group(0) @binding(20) var force_e_texels: texture_storage_2d<rgba32float, write>;
-@group(0) @binding(21) var torque_o_texels: texture_storage_2d<rgba32float, write>;
-
-override STATE_TEXELS: bool = false;
-
-fn pos_r_of(j: u32) -> vec4<f32> {
-    if (STATE_TEXELS) {
-        return textureLoad(pos_r_texels, state_texel(j), 0);
-    }
-    return pos_r[j];
-}
-
-fn cell_status_of(j: u32) -> vec4<i32> {
-    if (STATE_TEXELS) {
-        return textureLoad(cell_status_texels, state_texel(j), 0);
-    }
-    return cell_status[j];
-}
-
-fn vel_im_of(j: u32) -> vec4<f32> {
-    if (STATE_TEXELS) {
-        return textureLoad(vel_im_texels, state_texel(j), 0);
-    }
-    return vel_im[j];
-}
-
-fn omega_ii_of(j: u32) -> vec4<f32> {
-    if (STATE_TEXELS) {
-        return textureLoad(omega_ii_texels, state_texel(j), 0);
-    }
-    return omega_ii[j];
-}
-
-fn set_loads(i: u32, force: vec4<f32>, torque: vec4<f32>) {
-    force_e[i] = force;
-    torque_o[i] = torque;
-    if (STATE_TEXELS) {
-        textureStore(force_e_texels, state_texel(i), force);
-        textureStore(torque_o_texels, state_texel(i), torque);
-    }
-}
+// The state accessors (pos_r_of, cell_status_of, vel_im_of, omega_ii_of,
+// set_loads, mirror_loads_of) come from contacts_texels.wgsl or
+// contacts_buffers.wgsl, appended by the host.
 
 // The first slot of sphere i's history row.
 fn history_row(i: u32) -> u32 {
@@ -358,7 +314,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
 fn mirror_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     params = params_buffer;
     let i = thread_index(gid, groups);
-    if (STATE_TEXELS && i < params.sizes.x) {
-        set_loads(i, force_e[i], torque_o[i]);
+    if (i < params.sizes.x) {
+        mirror_loads_of(i);
     }
 }

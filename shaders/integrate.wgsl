@@ -25,84 +25,11 @@ var<private> params: Params;
 @group(0) @binding(7) var<storage, read> built_at: array<vec4<f32>>;
 @group(0) @binding(8) var<storage, read_write> neighbour_flag: array<atomic<u32>, 4>;
 @group(0) @binding(9) var<storage, read_write> rebuild_dispatch: array<u32>;
-// The state texels (buffers.rs StateTexels), when STATE_TEXELS: the state
-// is read from them and written to the buffers and to them.
-@group(0) @binding(10) var pos_r_texels: texture_storage_2d<rgba32float, read_write>;
-@group(0) @binding(11) var cell_status_texels: texture_storage_2d<rgba32sint, read_write>;
-@group(0) @binding(12) var vel_im_texels: texture_storage_2d<rgba32float, read_write>;
-@group(0) @binding(13) var omega_ii_texels: texture_storage_2d<rgba32float, read_write>;
-@group(0) @binding(14) var force_e_texels: texture_2d<f32>;
-@group(0) @binding(15) var torque_o_texels: texture_2d<f32>;
-@group(0) @binding(16) var built_at_texels: texture_2d<f32>;
-
-override STATE_TEXELS: bool = false;
-
-fn pos_r_of(i: u32) -> vec4<f32> {
-    if (STATE_TEXELS) {
-        return textureLoad(pos_r_texels, state_texel(i));
-    }
-    return pos_r[i];
-}
-
-fn cell_status_of(i: u32) -> vec4<i32> {
-    if (STATE_TEXELS) {
-        return textureLoad(cell_status_texels, state_texel(i));
-    }
-    return cell_status[i];
-}
-
-fn vel_im_of(i: u32) -> vec4<f32> {
-    if (STATE_TEXELS) {
-        return textureLoad(vel_im_texels, state_texel(i));
-    }
-    return vel_im[i];
-}
-
-fn omega_ii_of(i: u32) -> vec4<f32> {
-    if (STATE_TEXELS) {
-        return textureLoad(omega_ii_texels, state_texel(i));
-    }
-    return omega_ii[i];
-}
-
-fn force_e_of(i: u32) -> vec4<f32> {
-    if (STATE_TEXELS) {
-        return textureLoad(force_e_texels, state_texel(i), 0);
-    }
-    return force_e[i];
-}
-
-fn torque_o_of(i: u32) -> vec4<f32> {
-    if (STATE_TEXELS) {
-        return textureLoad(torque_o_texels, state_texel(i), 0);
-    }
-    return torque_o[i];
-}
-
-fn built_at_of(i: u32) -> vec4<f32> {
-    if (STATE_TEXELS) {
-        return textureLoad(built_at_texels, state_texel(i), 0);
-    }
-    return built_at[i];
-}
-
-fn set_position(i: u32, offset_r: vec4<f32>, status: vec4<i32>) {
-    pos_r[i] = offset_r;
-    cell_status[i] = status;
-    if (STATE_TEXELS) {
-        textureStore(pos_r_texels, state_texel(i), offset_r);
-        textureStore(cell_status_texels, state_texel(i), status);
-    }
-}
-
-fn set_velocities(i: u32, v: vec4<f32>, w: vec4<f32>) {
-    vel_im[i] = v;
-    omega_ii[i] = w;
-    if (STATE_TEXELS) {
-        textureStore(vel_im_texels, state_texel(i), v);
-        textureStore(omega_ii_texels, state_texel(i), w);
-    }
-}
+// The state accessors (pos_r_of, ..., set_position, set_velocities,
+// mirror_texels) come from integrate_texels.wgsl or integrate_buffers.wgsl,
+// appended by the host: a device that keeps no state texels (buffers.rs
+// StateTexels) may not allow the read-write storage textures the first
+// declares.
 
 // With a Verlet list (a pipeline constant): plan the rebuild.
 override PLAN_REBUILD: bool = false;
@@ -209,9 +136,8 @@ fn plan_rebuild(lane: u32, workgroups: u32) {
 fn mirror_state(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     params = params_buffer;
     let i = thread_index(gid, groups);
-    if (STATE_TEXELS && i < params.sizes.x) {
-        set_position(i, pos_r[i], cell_status[i]);
-        set_velocities(i, vel_im[i], omega_ii[i]);
+    if (i < params.sizes.x) {
+        mirror_texels(i);
     }
 }
 

@@ -31,21 +31,8 @@ var<private> params: Params;
 @group(0) @binding(10) var<storage, read_write> flag: array<atomic<u32>, 4>;
 @group(0) @binding(11) var<storage, read> walls: array<Wall>;
 @group(0) @binding(12) var<storage, read_write> near_walls: array<vec2<u32>>;
-// The state texels (buffers.rs StateTexels), when STATE_TEXELS: the
-// partners' positions are read from them, the build positions written to
-// them too.
-@group(0) @binding(13) var pos_r_texels: texture_2d<f32>;
-@group(0) @binding(14) var cell_status_texels: texture_2d<i32>;
-@group(0) @binding(15) var built_at_texels: texture_storage_2d<rgba32float, write>;
-
-override STATE_TEXELS: bool = false;
-
-fn set_built_at(i: u32, x: vec4<f32>) {
-    built_at[i] = x;
-    if (STATE_TEXELS) {
-        textureStore(built_at_texels, state_texel(i), x);
-    }
-}
+// The state accessors (pos_r_of, cell_status_of, set_built_at) come from
+// neighbours_texels.wgsl or neighbours_buffers.wgsl, appended by the host.
 // `list` holds the rows of a build_list pipeline's row chunk only
 // (CHUNK_FIRST, CHUNK_COUNT: common.wgsl); the other kernels here do not
 // touch it.
@@ -85,16 +72,8 @@ fn consider(i: u32, a: vec4<f32>, cell_i: vec3<i32>, row: u32, j: u32, n: ptr<fu
     if (j == i) {
         return;
     }
-    var b: vec4<f32>;
-    var cell_j: vec3<i32>;
-    if (STATE_TEXELS) {
-        b = textureLoad(pos_r_texels, state_texel(j), 0);
-        cell_j = textureLoad(cell_status_texels, state_texel(j), 0).xyz;
-    } else {
-        b = pos_r[j];
-        cell_j = cell_status[j].xyz;
-    }
-    let delta = separation(params, cell_i, a.xyz, cell_j, b.xyz);
+    let b = pos_r_of(j);
+    let delta = separation(params, cell_i, a.xyz, cell_status_of(j).xyz, b.xyz);
     let reach = a.w + b.w + params.domain_max.w;
     if (dot(delta, delta) < reach * reach) {
         if (*n < params.sizes.w) {

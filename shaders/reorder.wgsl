@@ -25,14 +25,9 @@ var<private> params: Params;
 @group(0) @binding(12) var<storage, read_write> b3: array<vec4<i32>>;
 @group(0) @binding(13) var<storage, read_write> b4: array<vec4<f32>>;
 @group(0) @binding(14) var<storage, read_write> b5: array<u32>;
-// The state texels (buffers.rs StateTexels), when STATE_TEXELS, follow
-// a0..a3.
-@group(0) @binding(15) var pos_r_texels: texture_storage_2d<rgba32float, write>;
-@group(0) @binding(16) var cell_status_texels: texture_storage_2d<rgba32sint, write>;
-@group(0) @binding(17) var vel_im_texels: texture_storage_2d<rgba32float, write>;
-@group(0) @binding(18) var omega_ii_texels: texture_storage_2d<rgba32float, write>;
-
-override STATE_TEXELS: bool = false;
+// set_texels, which keeps the state texels (buffers.rs StateTexels) equal
+// to a0..a3, comes from reorder_texels.wgsl or reorder_buffers.wgsl,
+// appended by the host.
 
 // a0..a5: offset + radius, velocity + inverse mass, angular velocity +
 // inverse inertia, home cell + status, previous offset, id; b*: their copies.
@@ -73,12 +68,7 @@ fn copy_back_state(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_w
     a1[k] = v;
     a2[k] = w;
     a3[k] = status;
-    if (STATE_TEXELS) {
-        textureStore(pos_r_texels, state_texel(k), offset_r);
-        textureStore(cell_status_texels, state_texel(k), status);
-        textureStore(vel_im_texels, state_texel(k), v);
-        textureStore(omega_ii_texels, state_texel(k), w);
-    }
+    set_texels(k, offset_r, v, w, status);
     if (RELAXATION) {
         a4[k] = b4[k];
     }

@@ -217,10 +217,16 @@ fn time_engine(scenario: &Scenario, engine: BenchEngine) -> Result<(f64, u64, St
                         .iter()
                         .map(|(name, s)| format!("{name} {:.3} ms", s * 1e3))
                         .collect();
+                    // The timestamps' own check: their sum against a timed
+                    // step (on lavapipe with state texels the force pass's
+                    // read near zero, for reasons not found).
+                    let staged_s: f64 = p.stages.iter().map(|(_, s)| s).sum();
+                    let step_s = wall / scenario.run.steps.max(1) as f64;
                     format!(
-                        "; device time per step over {} more steps, each stage its own pass: {}",
+                        "; device time per step over {} more steps, each stage its own pass: {} (together {:.0} % of a timed step)",
                         p.steps,
-                        stages.join(", ")
+                        stages.join(", "),
+                        100.0 * staged_s / step_s
                     )
                 }
                 None => "; no device timestamps".to_string(),

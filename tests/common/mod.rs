@@ -120,11 +120,12 @@ pub fn gpu_engine_with_texels(
     scenario: &Scenario,
     texels: bool,
 ) -> Option<talus::engine::gpu::GpuEngine> {
-    let mut ctx = gpu()?;
-    if texels && !ctx.state_texels {
+    gpu()?;
+    let ctx = talus::engine::gpu::context::GpuContext::new_with_state_texels(texels)
+        .unwrap_or_else(|e| panic!("{e}"));
+    if ctx.state_texels != texels {
         return None;
     }
-    ctx.state_texels = texels;
     Some(talus::engine::gpu::GpuEngine::new(ctx, scenario).unwrap_or_else(|e| panic!("{e}")))
 }
 

@@ -138,7 +138,8 @@ pub struct GpuData {
     pub history: GpuHistory,
     pub grid: GpuGrid,
     pub neighbours: GpuNeighbours,
-    pub texels: StateTexels,
+    /// On CPU adapters only (see StateTexels).
+    pub texels: Option<StateTexels>,
     pub chunks: Vec<RowChunk>,
 }
 
@@ -172,11 +173,12 @@ pub struct Texels {
 /// threads: four vec4 storage-buffer loads and a store 54 ns a thread, the
 /// same from textures 7.8 ns; eight random vec4 loads 126 ns from a buffer,
 /// 13 from a read-write storage texture. On GPUs both go through the same
-/// caches, so there the engine keeps no texels (1x1 placeholders, which
-/// the kernels never touch: STATE_TEXELS in the shaders).
+/// caches, so there the engine keeps no texels, and its kernels bind no
+/// textures: each kernel file that reads the state has two versions of its
+/// accessors, `*_texels.wgsl` and `*_buffers.wgsl` (kernel.rs
+/// `with_accessors`). (With 1x1 placeholder textures bound and not read,
+/// lavapipe's steps took 25 % longer.)
 pub struct StateTexels {
-    /// Whether the kernels use the texels (else the textures are 1x1).
-    pub enabled: bool,
     pub pos_r: Texels,
     pub cell_status: Texels,
     pub vel_im: Texels,
@@ -197,8 +199,8 @@ impl StateTexels {
         }
     }
 
-    fn new(ctx: &GpuContext, n: u64, enabled: bool) -> Result<Self, GpuError> {
-        let extent = Self::extent(if enabled { n } else { 1 });
+    fn new(ctx: &GpuContext, n: u64) -> Result<Self, GpuError> {
+        let extent = Self::extent(n);
         let most = ctx.limits.max_texture_dimension_2d;
         if extent.height > most {
             return Err(GpuError::TooManyTexelRows {
@@ -228,7 +230,6 @@ impl StateTexels {
         };
         let float = wgpu::TextureFormat::Rgba32Float;
         Ok(StateTexels {
-            enabled,
             pos_r: make("pos_r texels", float),
             cell_status: make("cell_status texels", wgpu::TextureFormat::Rgba32Sint),
             vel_im: make("vel_im texels", float),
@@ -249,7 +250,7 @@ impl StateTexels {
         ]
     }
 
-    fn bytes(&self) -> u64 {
+    pub fn bytes(&self) -> u64 {
         let all = [
             &self.pos_r,
             &self.cell_status,
@@ -387,7 +388,8 @@ impl GpuData {
             &v.flag,
             &v.rebuild_dispatch,
         ]);
-        buffers.iter().map(|b| b.size()).sum::<u64>() + self.texels.bytes()
+        let texels = self.texels.as_ref().map_or(0, StateTexels::bytes);
+        buffers.iter().map(|b| b.size()).sum::<u64>() + texels
     }
 
     /// Bindings 0–4 of every kernel that reads sphere state: parameters,
@@ -607,7 +609,10 @@ impl GpuData {
                     },
                 }
             },
-            texels: StateTexels::new(ctx, n64, ctx.state_texels)?,
+            texels: match ctx.state_texels {
+                true => Some(StateTexels::new(ctx, n64)?),
+                false => None,
+            },
             chunks,
         })
     }

@@ -4,7 +4,9 @@
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
-use super::kernel::{dispatch, storage_texels, Binding, KernelFamily, STATE_TEXELS};
+use super::kernel::{
+    dispatch, storage_texels, with_accessors, Binding, KernelFamily, READ_STATE_TEXELS,
+};
 use crate::scenario::GridKind;
 
 pub struct WgContacts {
@@ -23,19 +25,21 @@ impl WgContacts {
             Read, Read, Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite,
             ReadWrite, ReadWrite, Read, Read, Read,
         ];
-        bindings.extend(STATE_TEXELS);
-        bindings.extend([storage_texels(false, wgpu::StorageTextureAccess::WriteOnly); 2]);
-        let family = KernelFamily::new(
-            &ctx.device,
-            "contacts",
+        let mut views = Vec::new();
+        if let Some(t) = &data.texels {
+            bindings.extend(READ_STATE_TEXELS);
+            bindings.extend([storage_texels(false, wgpu::StorageTextureAccess::WriteOnly); 2]);
+            views = t.state_views().to_vec();
+            views.extend([&t.force_e.view, &t.torque_o.view]);
+        }
+        let source = with_accessors(
             include_str!("../../../shaders/contacts.wgsl"),
-            &bindings,
-        )?;
+            include_str!("../../../shaders/contacts_texels.wgsl"),
+            include_str!("../../../shaders/contacts_buffers.wgsl"),
+            data.texels.is_some(),
+        );
+        let family = KernelFamily::new(&ctx.device, "contacts", &source, &bindings)?;
         let sorted = (data.grid.kind == GridKind::Sorted) as u32 as f64;
-        let t = &data.texels;
-        let texels = ("STATE_TEXELS", t.enabled as u8 as f64);
-        let mut views = t.state_views().to_vec();
-        views.extend([&t.force_e.view, &t.torque_o.view]);
         let (l, h, g) = (&data.loads, &data.history, &data.grid);
         let bind_groups = (0..data.chunks.len())
             .map(|c| {
@@ -68,14 +72,13 @@ impl WgContacts {
                         ("CONTACT_LAW", law as f64),
                         ("CHUNK_FIRST", c.first as f64),
                         ("CHUNK_COUNT", c.count as f64),
-                        texels,
                     ];
                     let pipeline = family.pipeline(&ctx.device, "compute_loads", &constants)?;
                     Ok((pipeline, c.count))
                 })
                 .collect::<Result<_, GpuError>>()?,
             bind_groups,
-            mirror_loads: family.pipeline(&ctx.device, "mirror_loads", &[texels])?,
+            mirror_loads: family.pipeline(&ctx.device, "mirror_loads", &[])?,
         })
     }
 

@@ -31,6 +31,12 @@ pub enum GpuError {
         limit: u64,
         largest_spheres: u64,
     },
+    #[error("{variable}={value} is not understood (fix: {fix})")]
+    BadSetting {
+        variable: &'static str,
+        value: String,
+        fix: &'static str,
+    },
     #[error("GPU {what}: {message}")]
     Failed { what: String, message: String },
     #[error("the GPU device was lost: {0}")]
@@ -38,6 +44,10 @@ pub enum GpuError {
     #[error("the GPU did not finish its work within {seconds} s: the device is hung or lost (fix: check the GPU and its driver; on a very slow device raise {TIMEOUT_VARIABLE})")]
     Timeout { seconds: f64 },
 }
+
+/// Environment variable: 0 or 1, the state texels (buffers.rs StateTexels)
+/// off or on, whatever the adapter.
+pub const STATE_TEXELS_VARIABLE: &str = "TALUS_GPU_STATE_TEXELS";
 
 /// Environment variable: seconds a wait for the GPU may take before the
 /// device counts as hung (default `DEFAULT_TIMEOUT_S`).
@@ -64,7 +74,7 @@ pub struct GpuContext {
     pub timestamps: bool,
     /// Whether engines on this device keep their state texels
     /// (buffers.rs StateTexels): on a CPU adapter that can read and write
-    /// rgba32 storage textures. Public so that tests can run either way.
+    /// rgba32 storage textures (a feature the device is then opened with).
     pub state_texels: bool,
     lost: Arc<Mutex<Option<String>>>,
 }
@@ -72,11 +82,33 @@ pub struct GpuContext {
 impl GpuContext {
     /// The adapter named by `WGPU_ADAPTER_NAME` (a substring, any case) or
     /// the default high-performance one, on the backends of `WGPU_BACKEND`.
+    /// `TALUS_GPU_STATE_TEXELS` (0 or 1) turns the state texels off or on
+    /// (on only where the adapter can keep them); unset, a CPU adapter
+    /// keeps them.
     pub fn new() -> Result<Self, GpuError> {
-        pollster::block_on(Self::new_async())
+        let texels = match std::env::var(STATE_TEXELS_VARIABLE).as_deref() {
+            Err(_) => None,
+            Ok("0") => Some(false),
+            Ok("1") => Some(true),
+            Ok(other) => {
+                return Err(GpuError::BadSetting {
+                    variable: STATE_TEXELS_VARIABLE,
+                    value: other.to_string(),
+                    fix: "set it to 0 (state in buffers) or 1 (state texels), or unset it",
+                })
+            }
+        };
+        pollster::block_on(Self::new_async(texels))
     }
 
-    async fn new_async() -> Result<Self, GpuError> {
+    /// As `new`, with the state texels on or off whatever the adapter
+    /// (on only where it can keep them), for tests of both paths: off, the
+    /// device is opened without the texels' feature, as on a GPU.
+    pub fn new_with_state_texels(on: bool) -> Result<Self, GpuError> {
+        pollster::block_on(Self::new_async(Some(on)))
+    }
+
+    async fn new_async(texels: Option<bool>) -> Result<Self, GpuError> {
         let instance =
             wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let adapter = match std::env::var("WGPU_ADAPTER_NAME") {
@@ -110,10 +142,10 @@ impl GpuContext {
                     detail: format!(" ({e})"),
                 })?,
         };
-        Self::from_adapter(&adapter).await
+        Self::from_adapter(&adapter, texels).await
     }
 
-    async fn from_adapter(adapter: &wgpu::Adapter) -> Result<Self, GpuError> {
+    async fn from_adapter(adapter: &wgpu::Adapter, texels: Option<bool>) -> Result<Self, GpuError> {
         let info = adapter.get_info();
         let available = adapter.limits();
         if available.max_storage_buffers_per_shader_stage < STORAGE_BUFFERS_PER_STAGE {
@@ -145,7 +177,7 @@ impl GpuContext {
                 .flags
                 .contains(wgpu::TextureFormatFeatureFlags::STORAGE_READ_WRITE)
         };
-        let state_texels = info.device_type == wgpu::DeviceType::Cpu
+        let state_texels = texels.unwrap_or(info.device_type == wgpu::DeviceType::Cpu)
             && adapter.features().contains(format_features)
             && read_write(wgpu::TextureFormat::Rgba32Float)
             && read_write(wgpu::TextureFormat::Rgba32Sint);

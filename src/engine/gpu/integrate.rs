@@ -3,7 +3,9 @@
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
-use super::kernel::{dispatch, state_storage_texels, Binding, KernelFamily, FLOAT_TEXELS};
+use super::kernel::{
+    dispatch, state_storage_texels, with_accessors, Binding, KernelFamily, FLOAT_TEXELS,
+};
 
 pub struct WgIntegrate {
     /// Indexed by whether the last step's second half kick is pending.
@@ -21,30 +23,31 @@ impl WgIntegrate {
             Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite, Read, Read, Read, ReadWrite,
             ReadWrite,
         ];
-        bindings.extend(state_storage_texels(wgpu::StorageTextureAccess::ReadWrite));
-        bindings.extend([FLOAT_TEXELS; 3]);
-        let family = KernelFamily::new(
-            &ctx.device,
-            "integrate",
+        let mut views = Vec::new();
+        if let Some(t) = &data.texels {
+            bindings.extend(state_storage_texels(wgpu::StorageTextureAccess::ReadWrite));
+            bindings.extend([FLOAT_TEXELS; 3]);
+            views = t.state_views().to_vec();
+            views.extend([&t.force_e.view, &t.torque_o.view, &t.built_at.view]);
+        }
+        let source = with_accessors(
             include_str!("../../../shaders/integrate.wgsl"),
-            &bindings,
-        )?;
-        let t = &data.texels;
-        let texels = ("STATE_TEXELS", t.enabled as u8 as f64);
+            include_str!("../../../shaders/integrate_texels.wgsl"),
+            include_str!("../../../shaders/integrate_buffers.wgsl"),
+            data.texels.is_some(),
+        );
+        let family = KernelFamily::new(&ctx.device, "integrate", &source, &bindings)?;
         let variant = |pending: bool| {
             let constants = [
                 ("SECOND_HALF_PENDING", pending as u8 as f64),
                 ("PLAN_REBUILD", verlet as u8 as f64),
-                texels,
             ];
             family.pipeline(&ctx.device, "kick_and_drift", &constants)
         };
-        let mut views = t.state_views().to_vec();
-        views.extend([&t.force_e.view, &t.torque_o.view, &t.built_at.view]);
         Ok(WgIntegrate {
             kick_and_drift: [variant(false)?, variant(true)?],
-            second_half: family.pipeline(&ctx.device, "second_half", &[texels])?,
-            mirror_state: family.pipeline(&ctx.device, "mirror_state", &[texels])?,
+            second_half: family.pipeline(&ctx.device, "second_half", &[])?,
+            mirror_state: family.pipeline(&ctx.device, "mirror_state", &[])?,
             bind_group: family.bind_with_texels(
                 &ctx.device,
                 &data.bindings(&[

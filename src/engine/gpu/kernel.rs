@@ -44,8 +44,16 @@ pub fn state_storage_texels(access: wgpu::StorageTextureAccess) -> [Binding; 4] 
     [false, true, false, false].map(|sint| storage_texels(sint, access))
 }
 
+/// A kernel file followed by its state accessors: those that read the
+/// state texels where the engine keeps them (buffers.rs StateTexels), else
+/// those that read the buffers.
+pub fn with_accessors(body: &str, texels: &str, buffers: &str, keeps_texels: bool) -> String {
+    let accessors = if keeps_texels { texels } else { buffers };
+    format!("{body}\n{accessors}")
+}
+
 /// The sphere state's four texels, read.
-pub const STATE_TEXELS: [Binding; 4] = [FLOAT_TEXELS, SINT_TEXELS, FLOAT_TEXELS, FLOAT_TEXELS];
+pub const READ_STATE_TEXELS: [Binding; 4] = [FLOAT_TEXELS, SINT_TEXELS, FLOAT_TEXELS, FLOAT_TEXELS];
 
 /// A compiled kernel family: one layout shared by its entry points.
 pub struct KernelFamily {

@@ -230,7 +230,7 @@ impl GpuEngine {
 
     /// Whether this engine keeps state texels (buffers.rs StateTexels).
     pub fn keeps_state_texels(&self) -> bool {
-        self.data.texels.enabled
+        self.data.texels.is_some()
     }
 
     /// Bytes of the engine's buffers on the device (for tests of the
@@ -398,12 +398,12 @@ impl GpuEngine {
     /// (the list's build positions only where the engine keeps a list);
     /// for tests.
     pub fn texel_mismatches(&mut self) -> Result<Vec<(&'static str, usize)>> {
-        if !self.data.texels.enabled {
-            return Ok(Vec::new());
-        }
         self.settle();
+        let Some(t) = &self.data.texels else {
+            return Ok(Vec::new());
+        };
         let n = self.n as usize;
-        let (d, t) = (&self.data, &self.data.texels);
+        let d = &self.data;
         let mut arrays = vec![
             ("pos_r", d.spheres.pos_r.clone(), &t.pos_r.texture),
             (

@@ -6,7 +6,8 @@
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
 use super::kernel::{
-    dispatch, dispatch_indirect, storage_texels, Binding, KernelFamily, FLOAT_TEXELS, SINT_TEXELS,
+    dispatch, dispatch_indirect, storage_texels, with_accessors, Binding, KernelFamily,
+    FLOAT_TEXELS, SINT_TEXELS,
 };
 
 pub struct WgNeighbours {
@@ -25,18 +26,20 @@ impl WgNeighbours {
             Read, Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite,
             Read, ReadWrite,
         ];
-        bindings.extend([FLOAT_TEXELS, SINT_TEXELS]);
-        bindings.push(storage_texels(false, wgpu::StorageTextureAccess::WriteOnly));
-        let family = KernelFamily::new(
-            &ctx.device,
-            "neighbours",
+        let mut views = Vec::new();
+        if let Some(t) = &data.texels {
+            bindings.extend([FLOAT_TEXELS, SINT_TEXELS]);
+            bindings.push(storage_texels(false, wgpu::StorageTextureAccess::WriteOnly));
+            views = vec![&t.pos_r.view, &t.cell_status.view, &t.built_at.view];
+        }
+        let source = with_accessors(
             include_str!("../../../shaders/neighbours.wgsl"),
-            &bindings,
-        )?;
+            include_str!("../../../shaders/neighbours_texels.wgsl"),
+            include_str!("../../../shaders/neighbours_buffers.wgsl"),
+            data.texels.is_some(),
+        );
+        let family = KernelFamily::new(&ctx.device, "neighbours", &source, &bindings)?;
         let l = &data.neighbours;
-        let t = &data.texels;
-        let texels = ("STATE_TEXELS", t.enabled as u8 as f64);
-        let views = [&t.pos_r.view, &t.cell_status.view, &t.built_at.view];
         let bind = |c: usize| {
             family.bind_with_texels(
                 &ctx.device,
@@ -62,12 +65,11 @@ impl WgNeighbours {
                     let range = [
                         ("CHUNK_FIRST", c.first as f64),
                         ("CHUNK_COUNT", c.count as f64),
-                        texels,
                     ];
                     Ok((family.pipeline(&ctx.device, "build_list", &range)?, bind(k)))
                 })
                 .collect::<Result<_, GpuError>>()?,
-            note_near_walls: family.pipeline(&ctx.device, "note_near_walls", &[texels])?,
+            note_near_walls: family.pipeline(&ctx.device, "note_near_walls", &[])?,
             rebuild_dispatch: l.rebuild_dispatch.clone(),
         })
     }

@@ -3,7 +3,7 @@
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
-use super::kernel::{dispatch, state_storage_texels, Binding, KernelFamily};
+use super::kernel::{dispatch, state_storage_texels, with_accessors, Binding, KernelFamily};
 
 pub struct WgReorder {
     permute_state: wgpu::ComputePipeline,
@@ -18,23 +18,25 @@ impl WgReorder {
         use Binding::*;
         let mut bindings = vec![Read, Read];
         bindings.extend([ReadWrite; 13]);
-        bindings.extend(state_storage_texels(wgpu::StorageTextureAccess::WriteOnly));
-        let family = KernelFamily::new(
-            &ctx.device,
-            "reorder",
+        let mut views = Vec::new();
+        if let Some(t) = &data.texels {
+            bindings.extend(state_storage_texels(wgpu::StorageTextureAccess::WriteOnly));
+            views = t.state_views().to_vec();
+        }
+        let source = with_accessors(
             include_str!("../../../shaders/reorder.wgsl"),
-            &bindings,
-        )?;
+            include_str!("../../../shaders/reorder_texels.wgsl"),
+            include_str!("../../../shaders/reorder_buffers.wgsl"),
+            data.texels.is_some(),
+        );
+        let family = KernelFamily::new(&ctx.device, "reorder", &source, &bindings)?;
         let c = data
             .grid
             .copies
             .as_ref()
             .expect("sorted grid has reorder copies");
         let s = &data.spheres;
-        let constants = [
-            ("RELAXATION", relaxation as u32 as f64),
-            ("STATE_TEXELS", data.texels.enabled as u8 as f64),
-        ];
+        let constants = [("RELAXATION", relaxation as u32 as f64)];
         Ok(WgReorder {
             permute_state: family.pipeline(&ctx.device, "permute_state", &constants)?,
             copy_back_state: family.pipeline(&ctx.device, "copy_back_state", &constants)?,
@@ -57,7 +59,7 @@ impl WgReorder {
                     &c.previous,
                     &c.id_of,
                 ],
-                &data.texels.state_views(),
+                &views,
             ),
         })
     }

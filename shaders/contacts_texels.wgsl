@@ -1,0 +1,37 @@
+// contacts.wgsl's state accessors with state texels (buffers.rs
+// StateTexels, on CPU adapters): the spheres' state is read from them, the
+// loads written to them too.
+@group(0) @binding(16) var pos_r_texels: texture_2d<f32>;
+@group(0) @binding(17) var cell_status_texels: texture_2d<i32>;
+@group(0) @binding(18) var vel_im_texels: texture_2d<f32>;
+@group(0) @binding(19) var omega_ii_texels: texture_2d<f32>;
+@group(0) @binding(20) var force_e_texels: texture_storage_2d<rgba32float, write>;
+@group(0) @binding(21) var torque_o_texels: texture_storage_2d<rgba32float, write>;
+
+fn pos_r_of(j: u32) -> vec4<f32> {
+    return textureLoad(pos_r_texels, state_texel(j), 0);
+}
+
+fn cell_status_of(j: u32) -> vec4<i32> {
+    return textureLoad(cell_status_texels, state_texel(j), 0);
+}
+
+fn vel_im_of(j: u32) -> vec4<f32> {
+    return textureLoad(vel_im_texels, state_texel(j), 0);
+}
+
+fn omega_ii_of(j: u32) -> vec4<f32> {
+    return textureLoad(omega_ii_texels, state_texel(j), 0);
+}
+
+fn set_loads(i: u32, force: vec4<f32>, torque: vec4<f32>) {
+    force_e[i] = force;
+    torque_o[i] = torque;
+    textureStore(force_e_texels, state_texel(i), force);
+    textureStore(torque_o_texels, state_texel(i), torque);
+}
+
+// The loads' texels made equal to their buffers.
+fn mirror_loads_of(i: u32) {
+    set_loads(i, force_e[i], torque_o[i]);
+}

@@ -1,0 +1,58 @@
+// integrate.wgsl's state accessors with state texels (buffers.rs
+// StateTexels): the state is read from them and written to the buffers and
+// to them.
+@group(0) @binding(10) var pos_r_texels: texture_storage_2d<rgba32float, read_write>;
+@group(0) @binding(11) var cell_status_texels: texture_storage_2d<rgba32sint, read_write>;
+@group(0) @binding(12) var vel_im_texels: texture_storage_2d<rgba32float, read_write>;
+@group(0) @binding(13) var omega_ii_texels: texture_storage_2d<rgba32float, read_write>;
+@group(0) @binding(14) var force_e_texels: texture_2d<f32>;
+@group(0) @binding(15) var torque_o_texels: texture_2d<f32>;
+@group(0) @binding(16) var built_at_texels: texture_2d<f32>;
+
+fn pos_r_of(i: u32) -> vec4<f32> {
+    return textureLoad(pos_r_texels, state_texel(i));
+}
+
+fn cell_status_of(i: u32) -> vec4<i32> {
+    return textureLoad(cell_status_texels, state_texel(i));
+}
+
+fn vel_im_of(i: u32) -> vec4<f32> {
+    return textureLoad(vel_im_texels, state_texel(i));
+}
+
+fn omega_ii_of(i: u32) -> vec4<f32> {
+    return textureLoad(omega_ii_texels, state_texel(i));
+}
+
+fn force_e_of(i: u32) -> vec4<f32> {
+    return textureLoad(force_e_texels, state_texel(i), 0);
+}
+
+fn torque_o_of(i: u32) -> vec4<f32> {
+    return textureLoad(torque_o_texels, state_texel(i), 0);
+}
+
+fn built_at_of(i: u32) -> vec4<f32> {
+    return textureLoad(built_at_texels, state_texel(i), 0);
+}
+
+fn set_position(i: u32, offset_r: vec4<f32>, status: vec4<i32>) {
+    pos_r[i] = offset_r;
+    cell_status[i] = status;
+    textureStore(pos_r_texels, state_texel(i), offset_r);
+    textureStore(cell_status_texels, state_texel(i), status);
+}
+
+fn set_velocities(i: u32, v: vec4<f32>, w: vec4<f32>) {
+    vel_im[i] = v;
+    omega_ii[i] = w;
+    textureStore(vel_im_texels, state_texel(i), v);
+    textureStore(omega_ii_texels, state_texel(i), w);
+}
+
+// The sphere's texels made equal to its buffers.
+fn mirror_texels(i: u32) {
+    set_position(i, pos_r[i], cell_status[i]);
+    set_velocities(i, vel_im[i], omega_ii[i]);
+}

@@ -1,0 +1,19 @@
+// neighbours.wgsl's state accessors with state texels (buffers.rs
+// StateTexels, on CPU adapters): the partners' positions are read from
+// them, the build positions written to them too.
+@group(0) @binding(13) var pos_r_texels: texture_2d<f32>;
+@group(0) @binding(14) var cell_status_texels: texture_2d<i32>;
+@group(0) @binding(15) var built_at_texels: texture_storage_2d<rgba32float, write>;
+
+fn pos_r_of(j: u32) -> vec4<f32> {
+    return textureLoad(pos_r_texels, state_texel(j), 0);
+}
+
+fn cell_status_of(j: u32) -> vec4<i32> {
+    return textureLoad(cell_status_texels, state_texel(j), 0);
+}
+
+fn set_built_at(i: u32, x: vec4<f32>) {
+    built_at[i] = x;
+    textureStore(built_at_texels, state_texel(i), x);
+}
