@@ -176,8 +176,8 @@ pub struct Texels {
 /// caches, so there the engine keeps no texels, and its kernels bind no
 /// textures: each kernel file that reads the state has two versions of its
 /// accessors, `*_texels.wgsl` and `*_buffers.wgsl` (kernel.rs
-/// `with_accessors`). (With 1x1 placeholder textures bound and not read,
-/// lavapipe's steps took 25 % longer.)
+/// `with_accessors`), and the device is not asked for read-write storage
+/// textures, which a GPU may not offer for these formats.
 pub struct StateTexels {
     pub pos_r: Texels,
     pub cell_status: Texels,
