@@ -37,8 +37,8 @@ var<private> params: Params;
 // The history and the Verlet list above hold the rows of this pipeline's
 // row chunk only (CHUNK_FIRST, CHUNK_COUNT: common.wgsl).
 // The state accessors (pos_r_of, cell_status_of, vel_im_of, omega_ii_of,
-// set_loads, mirror_loads_of) come from contacts_texels.wgsl or
-// contacts_buffers.wgsl, appended by the host.
+// set_loads) come from contacts_texels.wgsl or contacts_buffers.wgsl,
+// appended by the host.
 
 // The first slot of sphere i's history row.
 fn history_row(i: u32) -> u32 {
@@ -306,15 +306,4 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     }
     set_loads(i, vec4<f32>(acc.force, acc.energy), vec4<f32>(acc.torque, acc.overlap_max));
     counts[i] = vec2<u32>(n_contacts, n_wall_contacts);
-}
-
-// The loads' texels made equal to their buffers, after the host wrote
-// those (GpuEngine::restore_state).
-@compute @workgroup_size(64)
-fn mirror_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    params = params_buffer;
-    let i = thread_index(gid, groups);
-    if (i < params.sizes.x) {
-        mirror_loads_of(i);
-    }
 }

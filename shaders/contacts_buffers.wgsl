@@ -21,7 +21,3 @@ fn set_loads(i: u32, force: vec4<f32>, torque: vec4<f32>) {
     force_e[i] = force;
     torque_o[i] = torque;
 }
-
-// No texels to mirror.
-fn mirror_loads_of(i: u32) {
-}

@@ -30,8 +30,3 @@ fn set_loads(i: u32, force: vec4<f32>, torque: vec4<f32>) {
     textureStore(force_e_texels, state_texel(i), force);
     textureStore(torque_o_texels, state_texel(i), torque);
 }
-
-// The loads' texels made equal to their buffers.
-fn mirror_loads_of(i: u32) {
-    set_loads(i, force_e[i], torque_o[i]);
-}

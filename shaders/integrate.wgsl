@@ -25,8 +25,8 @@ var<private> params: Params;
 @group(0) @binding(7) var<storage, read> built_at: array<vec4<f32>>;
 @group(0) @binding(8) var<storage, read_write> neighbour_flag: array<atomic<u32>, 4>;
 @group(0) @binding(9) var<storage, read_write> rebuild_dispatch: array<u32>;
-// The state accessors (pos_r_of, ..., set_position, set_velocities,
-// mirror_texels) come from integrate_texels.wgsl or integrate_buffers.wgsl,
+// The state accessors (pos_r_of, ..., set_position, set_velocities) come
+// from integrate_texels.wgsl or integrate_buffers.wgsl,
 // appended by the host: a device that keeps no state texels (buffers.rs
 // StateTexels) may not allow the read-write storage textures the first
 // declares.
@@ -127,17 +127,6 @@ fn plan_rebuild(lane: u32, workgroups: u32) {
     atomicStore(&neighbour_flag[0], 0u);
     if (rebuild) {
         atomicAdd(&neighbour_flag[3], 1u);
-    }
-}
-
-// The sphere state's texels made equal to its buffers, after the host
-// wrote those (GpuEngine::new, restore_state).
-@compute @workgroup_size(64)
-fn mirror_state(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    params = params_buffer;
-    let i = thread_index(gid, groups);
-    if (i < params.sizes.x) {
-        mirror_texels(i);
     }
 }
 

@@ -39,7 +39,3 @@ fn set_velocities(i: u32, v: vec4<f32>, w: vec4<f32>) {
     vel_im[i] = v;
     omega_ii[i] = w;
 }
-
-// No texels to mirror.
-fn mirror_texels(i: u32) {
-}

@@ -50,9 +50,3 @@ fn set_velocities(i: u32, v: vec4<f32>, w: vec4<f32>) {
     textureStore(vel_im_texels, state_texel(i), v);
     textureStore(omega_ii_texels, state_texel(i), w);
 }
-
-// The sphere's texels made equal to its buffers.
-fn mirror_texels(i: u32) {
-    set_position(i, pos_r[i], cell_status[i]);
-    set_velocities(i, vel_im[i], omega_ii[i]);
-}

@@ -58,8 +58,6 @@ fn note_near_walls(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_w
     let i = thread_index(gid, groups);
     if (i < params.sizes.x) {
         near_walls[i] = near_wall_bits(i);
-        // After a restore (the only caller), which wrote the buffer.
-        set_built_at(i, built_at[i]);
     }
 }
 

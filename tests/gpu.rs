@@ -784,4 +784,30 @@ fn state_texels_follow_the_sphere_state() {
         restored.restore_state(&state).unwrap();
         agree(restored.texel_mismatches().unwrap(), "restored");
     }
+    // More spheres than a texture row holds (8192): whole rows and a
+    // partial one, copied and written.
+    let path = talus::bench::scaled_packing(
+        9000,
+        talus::bench::Psd::Narrow,
+        GridKind::LinkedList,
+        10,
+        None,
+        dir.path(),
+    )
+    .unwrap();
+    let mut engine = common::gpu_engine_with_texels(&common::load(&path), true).unwrap();
+    // At the start the velocities' texels hold only what the host copied.
+    let found = engine.texel_mismatches().unwrap();
+    assert!(
+        found.iter().all(|(_, k)| *k == 0),
+        "9000 spheres: {found:?}"
+    );
+    for _ in 0..5 {
+        engine.step().unwrap();
+    }
+    let found = engine.texel_mismatches().unwrap();
+    assert!(
+        found.iter().all(|(_, k)| *k == 0),
+        "9000 spheres, 5 steps: {found:?}"
+    );
 }

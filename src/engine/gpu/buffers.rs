@@ -165,8 +165,8 @@ pub struct Texels {
 /// only. The buffers stay the state (the host, the grids, the reductions
 /// and checkpoints use them); every kernel that writes one of them writes
 /// its texels too (integrate.wgsl, contacts.wgsl, neighbours.wgsl,
-/// reorder.wgsl), and the mirror kernels copy them after the host wrote
-/// the buffers (GpuEngine::new, restore_state). Why: lavapipe (Mesa 22.3)
+/// reorder.wgsl), and `copy_from` copies them after the host wrote the
+/// buffers (GpuEngine::new, restore_state). Why: lavapipe (Mesa 22.3)
 /// loads from a storage buffer at a per-lane address one SIMD lane at a
 /// time (a branch and a stack round trip each), where a texel is fetched
 /// with vector code. Measured on this project's 2-core machine, 65536
@@ -220,7 +220,8 @@ impl StateTexels {
                 format,
                 usage: wgpu::TextureUsages::STORAGE_BINDING
                     | wgpu::TextureUsages::TEXTURE_BINDING
-                    | wgpu::TextureUsages::COPY_SRC,
+                    | wgpu::TextureUsages::COPY_SRC
+                    | wgpu::TextureUsages::COPY_DST,
                 view_formats: &[],
             });
             Texels {
@@ -238,6 +239,67 @@ impl StateTexels {
             torque_o: make("torque_o texels", float),
             built_at: make("built_at texels", float),
         })
+    }
+
+    /// Each texture with its name and the buffer it mirrors (the list's
+    /// build positions also where the engine keeps no list: they stay 0).
+    pub fn mirrored<'a>(
+        &'a self,
+        data: &'a GpuData,
+    ) -> [(&'static str, &'a Texels, &'a wgpu::Buffer); 7] {
+        let (s, l) = (&data.spheres, &data.loads);
+        [
+            ("pos_r", &self.pos_r, &s.pos_r),
+            ("cell_status", &self.cell_status, &s.cell_status),
+            ("vel_im", &self.vel_im, &s.vel_im),
+            ("omega_ii", &self.omega_ii, &s.omega_ii),
+            ("force_e", &self.force_e, &l.force_e),
+            ("torque_o", &self.torque_o, &l.torque_o),
+            ("built_at", &self.built_at, &data.neighbours.built_at),
+        ]
+    }
+
+    /// Records copies of every mirrored buffer's n elements into its
+    /// texture: the whole rows, then the last, partial one.
+    pub fn copy_from(&self, encoder: &mut wgpu::CommandEncoder, data: &GpuData, n: u32) {
+        let row = STATE_TEXEL_ROW.min(n.max(1));
+        let (full_rows, rest) = (n / row, n % row);
+        for (_, texels, buffer) in self.mirrored(data) {
+            let mut copy = |first_row: u32, width: u32, height: u32| {
+                encoder.copy_buffer_to_texture(
+                    wgpu::TexelCopyBufferInfo {
+                        buffer,
+                        layout: wgpu::TexelCopyBufferLayout {
+                            offset: 16 * (first_row * row) as u64,
+                            // Required, and 256-aligned, only past one row.
+                            bytes_per_row: (height > 1).then_some(16 * row),
+                            rows_per_image: None,
+                        },
+                    },
+                    wgpu::TexelCopyTextureInfo {
+                        texture: &texels.texture,
+                        mip_level: 0,
+                        origin: wgpu::Origin3d {
+                            x: 0,
+                            y: first_row,
+                            z: 0,
+                        },
+                        aspect: wgpu::TextureAspect::All,
+                    },
+                    wgpu::Extent3d {
+                        width,
+                        height,
+                        depth_or_array_layers: 1,
+                    },
+                );
+            };
+            if full_rows > 0 {
+                copy(0, row, full_rows);
+            }
+            if rest > 0 {
+                copy(full_rows, rest, 1);
+            }
+        }
     }
 
     /// The sphere state's four: pos_r, cell_status, vel_im, omega_ii.

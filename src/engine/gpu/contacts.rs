@@ -14,7 +14,6 @@ pub struct WgContacts {
     compute_loads: Vec<(wgpu::ComputePipeline, u32)>,
     /// [c]: the history and Verlet-list rows of chunk c.
     bind_groups: Vec<wgpu::BindGroup>,
-    mirror_loads: wgpu::ComputePipeline,
 }
 
 impl WgContacts {
@@ -78,14 +77,7 @@ impl WgContacts {
                 })
                 .collect::<Result<_, GpuError>>()?,
             bind_groups,
-            mirror_loads: family.pipeline(&ctx.device, "mirror_loads", &[])?,
         })
-    }
-
-    /// The loads' texels made equal to the buffers the host wrote.
-    pub fn mirror_loads(&self, pass: &mut wgpu::ComputePass, n: u32) {
-        // Any chunk's bind group: this kernel reads no rows.
-        dispatch(pass, &self.mirror_loads, &self.bind_groups[0], n, 64);
     }
 
     /// Forces, the history advanced in place.

@@ -11,7 +11,6 @@ pub struct WgIntegrate {
     /// Indexed by whether the last step's second half kick is pending.
     kick_and_drift: [wgpu::ComputePipeline; 2],
     second_half: wgpu::ComputePipeline,
-    mirror_state: wgpu::ComputePipeline,
     bind_group: wgpu::BindGroup,
 }
 
@@ -47,7 +46,6 @@ impl WgIntegrate {
         Ok(WgIntegrate {
             kick_and_drift: [variant(false)?, variant(true)?],
             second_half: family.pipeline(&ctx.device, "second_half", &[])?,
-            mirror_state: family.pipeline(&ctx.device, "mirror_state", &[])?,
             bind_group: family.bind_with_texels(
                 &ctx.device,
                 &data.bindings(&[
@@ -68,11 +66,6 @@ impl WgIntegrate {
     pub fn kick_and_drift(&self, pass: &mut wgpu::ComputePass, n: u32, pending: bool) {
         let pipeline = &self.kick_and_drift[pending as usize];
         dispatch(pass, pipeline, &self.bind_group, n, 64);
-    }
-
-    /// The sphere state's texels made equal to the buffers the host wrote.
-    pub fn mirror_state(&self, pass: &mut wgpu::ComputePass, n: u32) {
-        dispatch(pass, &self.mirror_state, &self.bind_group, n, 64);
     }
 
     /// The second half kick alone, with the new forces.

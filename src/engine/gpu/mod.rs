@@ -184,8 +184,8 @@ impl GpuEngine {
             fastest_m_s: None,
             dt_s: scenario.run.dt_s,
         };
+        engine.mirror_texels();
         engine.record(|e, pass| {
-            e.integrate.mirror_state(pass, e.n);
             e.build_grid(pass);
             match e.model {
                 Model::Dem(_) => e.contacts.compute_loads(pass),
@@ -237,6 +237,18 @@ impl GpuEngine {
     /// estimate above).
     pub fn device_bytes(&self) -> u64 {
         self.data.device_bytes()
+    }
+
+    /// Records copies of the mirrored buffers into the state texels, after
+    /// the host wrote the buffers (new, restore_state); nothing without
+    /// texels.
+    fn mirror_texels(&mut self) {
+        let Some(t) = &self.data.texels else {
+            return;
+        };
+        let mut encoder = self.ctx.device.create_command_encoder(&Default::default());
+        t.copy_from(&mut encoder, &self.data, self.n);
+        self.pending.push(encoder.finish());
     }
 
     fn record(&mut self, work: impl FnOnce(&Self, &mut wgpu::ComputePass)) {
@@ -394,35 +406,15 @@ impl GpuEngine {
     }
 
     /// For each array the state texels mirror (buffers.rs StateTexels),
-    /// how many spheres' elements differ from the buffers, bit for bit
-    /// (the list's build positions only where the engine keeps a list);
-    /// for tests.
+    /// how many spheres' elements differ from the buffers, bit for bit; for
+    /// tests.
     pub fn texel_mismatches(&mut self) -> Result<Vec<(&'static str, usize)>> {
         self.settle();
         let Some(t) = &self.data.texels else {
             return Ok(Vec::new());
         };
         let n = self.n as usize;
-        let d = &self.data;
-        let mut arrays = vec![
-            ("pos_r", d.spheres.pos_r.clone(), &t.pos_r.texture),
-            (
-                "cell_status",
-                d.spheres.cell_status.clone(),
-                &t.cell_status.texture,
-            ),
-            ("vel_im", d.spheres.vel_im.clone(), &t.vel_im.texture),
-            ("omega_ii", d.spheres.omega_ii.clone(), &t.omega_ii.texture),
-            ("force_e", d.loads.force_e.clone(), &t.force_e.texture),
-            ("torque_o", d.loads.torque_o.clone(), &t.torque_o.texture),
-        ];
-        if self.neighbours.is_some() {
-            arrays.push((
-                "built_at",
-                d.neighbours.built_at.clone(),
-                &t.built_at.texture,
-            ));
-        }
+        let arrays = t.mirrored(&self.data);
         let extent = t.pos_r.texture.size();
         let row_bytes = (16 * extent.width).next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
         let size = row_bytes as u64 * extent.height as u64;
@@ -430,7 +422,7 @@ impl GpuEngine {
         let mut encoder = device.create_command_encoder(&Default::default());
         let copies: Vec<wgpu::Buffer> = arrays
             .iter()
-            .map(|(_, _, texture)| {
+            .map(|(_, texels, _)| {
                 let copy = device.create_buffer(&wgpu::BufferDescriptor {
                     label: Some("texels read back"),
                     size,
@@ -438,7 +430,7 @@ impl GpuEngine {
                     mapped_at_creation: false,
                 });
                 encoder.copy_texture_to_buffer(
-                    texture.as_image_copy(),
+                    texels.texture.as_image_copy(),
                     wgpu::TexelCopyBufferInfo {
                         buffer: &copy,
                         layout: wgpu::TexelCopyBufferLayout {
@@ -459,7 +451,7 @@ impl GpuEngine {
         let buffers = self.ctx.read(
             &arrays
                 .iter()
-                .map(|(_, b, _)| (b, 16 * n as u64))
+                .map(|(_, _, b)| (*b, 16 * n as u64))
                 .collect::<Vec<_>>(),
         )?;
         let row = buffers::STATE_TEXEL_ROW as usize;
@@ -756,13 +748,14 @@ impl Engine for GpuEngine {
         // A checkpoint holds a settled state.
         self.half_kick_pending = false;
         self.fastest_m_s = None;
-        self.record(|e, pass| {
-            e.integrate.mirror_state(pass, e.n);
-            e.contacts.mirror_loads(pass, e.n);
-            if let Some(list) = &e.neighbours {
-                list.note_near_walls(pass, e.n);
-            }
-        });
+        self.mirror_texels();
+        if self.neighbours.is_some() {
+            self.record(|e, pass| {
+                if let Some(list) = &e.neighbours {
+                    list.note_near_walls(pass, e.n);
+                }
+            });
+        }
         self.submit();
         self.ctx.wait()?;
         Ok(())
