@@ -302,16 +302,6 @@ impl StateTexels {
         }
     }
 
-    /// The sphere state's four: pos_r, cell_status, vel_im, omega_ii.
-    pub fn state_views(&self) -> [&wgpu::TextureView; 4] {
-        [
-            &self.pos_r.view,
-            &self.cell_status.view,
-            &self.vel_im.view,
-            &self.omega_ii.view,
-        ]
-    }
-
     pub fn bytes(&self) -> u64 {
         let all = [
             &self.pos_r,

@@ -4,9 +4,7 @@
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
-use super::kernel::{
-    dispatch, storage_texels, with_accessors, Binding, KernelFamily, READ_STATE_TEXELS,
-};
+use super::kernel::{dispatch, texel_bindings, with_accessors, Binding, KernelFamily, TexelUse};
 use crate::scenario::GridKind;
 
 pub struct WgContacts {
@@ -24,13 +22,19 @@ impl WgContacts {
             Read, Read, Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite,
             ReadWrite, ReadWrite, Read, Read, Read,
         ];
-        let mut views = Vec::new();
-        if let Some(t) = &data.texels {
-            bindings.extend(READ_STATE_TEXELS);
-            bindings.extend([storage_texels(false, wgpu::StorageTextureAccess::WriteOnly); 2]);
-            views = t.state_views().to_vec();
-            views.extend([&t.force_e.view, &t.torque_o.view]);
-        }
+        let uses = data.texels.as_ref().map_or(vec![], |t| {
+            use TexelUse::{Read, Write};
+            vec![
+                (&t.pos_r, Read),
+                (&t.cell_status, Read),
+                (&t.vel_im, Read),
+                (&t.omega_ii, Read),
+                (&t.force_e, Write),
+                (&t.torque_o, Write),
+            ]
+        });
+        let (texels, views) = texel_bindings(&uses);
+        bindings.extend(texels);
         let source = with_accessors(
             include_str!("../../../shaders/contacts.wgsl"),
             include_str!("../../../shaders/contacts_texels.wgsl"),

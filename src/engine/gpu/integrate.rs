@@ -3,9 +3,7 @@
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
-use super::kernel::{
-    dispatch, state_storage_texels, with_accessors, Binding, KernelFamily, FLOAT_TEXELS,
-};
+use super::kernel::{dispatch, texel_bindings, with_accessors, Binding, KernelFamily, TexelUse};
 
 pub struct WgIntegrate {
     /// Indexed by whether the last step's second half kick is pending.
@@ -22,13 +20,20 @@ impl WgIntegrate {
             Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite, Read, Read, Read, ReadWrite,
             ReadWrite,
         ];
-        let mut views = Vec::new();
-        if let Some(t) = &data.texels {
-            bindings.extend(state_storage_texels(wgpu::StorageTextureAccess::ReadWrite));
-            bindings.extend([FLOAT_TEXELS; 3]);
-            views = t.state_views().to_vec();
-            views.extend([&t.force_e.view, &t.torque_o.view, &t.built_at.view]);
-        }
+        let uses = data.texels.as_ref().map_or(vec![], |t| {
+            use TexelUse::{Read, ReadWrite};
+            vec![
+                (&t.pos_r, ReadWrite),
+                (&t.cell_status, ReadWrite),
+                (&t.vel_im, ReadWrite),
+                (&t.omega_ii, ReadWrite),
+                (&t.force_e, Read),
+                (&t.torque_o, Read),
+                (&t.built_at, Read),
+            ]
+        });
+        let (texels, views) = texel_bindings(&uses);
+        bindings.extend(texels);
         let source = with_accessors(
             include_str!("../../../shaders/integrate.wgsl"),
             include_str!("../../../shaders/integrate_texels.wgsl"),

@@ -2,6 +2,7 @@
 //! file), explicit bind-group layouts, pipelines, and 2D dispatch so no
 //! dimension exceeds 65,535 workgroups.
 
+use super::buffers::Texels;
 use super::context::GpuError;
 
 pub const COMMON_WGSL: &str = include_str!("../../../shaders/common.wgsl");
@@ -25,23 +26,36 @@ pub enum Binding {
     StorageTexels(wgpu::TextureFormat, wgpu::StorageTextureAccess),
 }
 
-pub const FLOAT_TEXELS: Binding =
-    Binding::Texels(wgpu::TextureSampleType::Float { filterable: false });
-pub const SINT_TEXELS: Binding = Binding::Texels(wgpu::TextureSampleType::Sint);
-
-/// A storage texture of the state texels' formats.
-pub fn storage_texels(sint: bool, access: wgpu::StorageTextureAccess) -> Binding {
-    let format = match sint {
-        true => wgpu::TextureFormat::Rgba32Sint,
-        false => wgpu::TextureFormat::Rgba32Float,
-    };
-    Binding::StorageTexels(format, access)
+/// How a kernel family uses one of the state textures.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TexelUse {
+    Read,
+    Write,
+    ReadWrite,
 }
 
-/// The sphere state's four texels (pos_r, cell_status, vel_im, omega_ii)
-/// as storage textures.
-pub fn state_storage_texels(access: wgpu::StorageTextureAccess) -> [Binding; 4] {
-    [false, true, false, false].map(|sint| storage_texels(sint, access))
+/// The bindings and views of a family's state textures (buffers.rs
+/// StateTexels), in binding order after its buffers; each binding follows
+/// from its texture's format and its use.
+pub fn texel_bindings<'a>(
+    uses: &[(&'a Texels, TexelUse)],
+) -> (Vec<Binding>, Vec<&'a wgpu::TextureView>) {
+    let binding = |(texels, used): &(&Texels, TexelUse)| {
+        let format = texels.texture.format();
+        let storage = |access| Binding::StorageTexels(format, access);
+        match used {
+            TexelUse::Read => Binding::Texels(match format {
+                wgpu::TextureFormat::Rgba32Sint => wgpu::TextureSampleType::Sint,
+                _ => wgpu::TextureSampleType::Float { filterable: false },
+            }),
+            TexelUse::Write => storage(wgpu::StorageTextureAccess::WriteOnly),
+            TexelUse::ReadWrite => storage(wgpu::StorageTextureAccess::ReadWrite),
+        }
+    };
+    (
+        uses.iter().map(binding).collect(),
+        uses.iter().map(|(t, _)| &t.view).collect(),
+    )
 }
 
 /// A kernel file followed by its state accessors: those that read the
@@ -51,9 +65,6 @@ pub fn with_accessors(body: &str, texels: &str, buffers: &str, keeps_texels: boo
     let accessors = if keeps_texels { texels } else { buffers };
     format!("{body}\n{accessors}")
 }
-
-/// The sphere state's four texels, read.
-pub const READ_STATE_TEXELS: [Binding; 4] = [FLOAT_TEXELS, SINT_TEXELS, FLOAT_TEXELS, FLOAT_TEXELS];
 
 /// A compiled kernel family: one layout shared by its entry points.
 pub struct KernelFamily {

@@ -6,8 +6,7 @@
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
 use super::kernel::{
-    dispatch, dispatch_indirect, storage_texels, with_accessors, Binding, KernelFamily,
-    FLOAT_TEXELS, SINT_TEXELS,
+    dispatch, dispatch_indirect, texel_bindings, with_accessors, Binding, KernelFamily, TexelUse,
 };
 
 pub struct WgNeighbours {
@@ -26,12 +25,16 @@ impl WgNeighbours {
             Read, Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite,
             Read, ReadWrite,
         ];
-        let mut views = Vec::new();
-        if let Some(t) = &data.texels {
-            bindings.extend([FLOAT_TEXELS, SINT_TEXELS]);
-            bindings.push(storage_texels(false, wgpu::StorageTextureAccess::WriteOnly));
-            views = vec![&t.pos_r.view, &t.cell_status.view, &t.built_at.view];
-        }
+        let uses = data.texels.as_ref().map_or(vec![], |t| {
+            use TexelUse::{Read, Write};
+            vec![
+                (&t.pos_r, Read),
+                (&t.cell_status, Read),
+                (&t.built_at, Write),
+            ]
+        });
+        let (texels, views) = texel_bindings(&uses);
+        bindings.extend(texels);
         let source = with_accessors(
             include_str!("../../../shaders/neighbours.wgsl"),
             include_str!("../../../shaders/neighbours_texels.wgsl"),

@@ -3,7 +3,7 @@
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
-use super::kernel::{dispatch, state_storage_texels, with_accessors, Binding, KernelFamily};
+use super::kernel::{dispatch, texel_bindings, with_accessors, Binding, KernelFamily, TexelUse};
 
 pub struct WgReorder {
     permute_state: wgpu::ComputePipeline,
@@ -18,11 +18,17 @@ impl WgReorder {
         use Binding::*;
         let mut bindings = vec![Read, Read];
         bindings.extend([ReadWrite; 13]);
-        let mut views = Vec::new();
-        if let Some(t) = &data.texels {
-            bindings.extend(state_storage_texels(wgpu::StorageTextureAccess::WriteOnly));
-            views = t.state_views().to_vec();
-        }
+        let uses = data.texels.as_ref().map_or(vec![], |t| {
+            let write = TexelUse::Write;
+            vec![
+                (&t.pos_r, write),
+                (&t.cell_status, write),
+                (&t.vel_im, write),
+                (&t.omega_ii, write),
+            ]
+        });
+        let (texels, views) = texel_bindings(&uses);
+        bindings.extend(texels);
         let source = with_accessors(
             include_str!("../../../shaders/reorder.wgsl"),
             include_str!("../../../shaders/reorder_texels.wgsl"),
