@@ -768,11 +768,7 @@ fn state_texels_follow_the_sphere_state() {
             return;
         };
         assert!(engine.keeps_state_texels());
-        let agree = |found: Vec<(&str, usize)>, when: &str| {
-            assert!(found.len() >= 6, "{found:?}");
-            let differing: Vec<_> = found.into_iter().filter(|(_, k)| *k > 0).collect();
-            assert!(differing.is_empty(), "{grid:?} {when}: {differing:?}");
-        };
+        let agree = |found, when: &str| texels_agree(found, &format!("{grid:?} {when}"));
         agree(engine.texel_mismatches().unwrap(), "at the start");
         for _ in 0..50 {
             engine.step().unwrap();
@@ -797,17 +793,16 @@ fn state_texels_follow_the_sphere_state() {
     .unwrap();
     let mut engine = common::gpu_engine_with_texels(&common::load(&path), true).unwrap();
     // At the start the velocities' texels hold only what the host copied.
-    let found = engine.texel_mismatches().unwrap();
-    assert!(
-        found.iter().all(|(_, k)| *k == 0),
-        "9000 spheres: {found:?}"
-    );
+    texels_agree(engine.texel_mismatches().unwrap(), "9000 spheres");
     for _ in 0..5 {
         engine.step().unwrap();
     }
-    let found = engine.texel_mismatches().unwrap();
-    assert!(
-        found.iter().all(|(_, k)| *k == 0),
-        "9000 spheres, 5 steps: {found:?}"
-    );
+    texels_agree(engine.texel_mismatches().unwrap(), "9000 spheres, 5 steps");
+}
+
+/// Every mirrored array (seven: StateTexels::mirrored) equals its buffer.
+fn texels_agree(found: Vec<(&str, usize)>, when: &str) {
+    assert!(found.len() >= 6, "{when}: {found:?}");
+    let differing: Vec<_> = found.into_iter().filter(|(_, k)| *k > 0).collect();
+    assert!(differing.is_empty(), "{when}: {differing:?}");
 }
