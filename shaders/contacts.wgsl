@@ -29,7 +29,7 @@ var<private> params: Params;
 @group(0) @binding(11) var<storage, read_write> counts: array<vec2<u32>>;
 // [0]: most contacts any sphere needed beyond its slots, [1]: that sphere.
 @group(0) @binding(12) var<storage, read_write> overflow: array<atomic<u32>, 2>;
-// The Verlet list (neighbours.wgsl), when params.sizes.w > 0.
+// The Verlet list (neighbours.wgsl), with VERLET_LIST.
 @group(0) @binding(13) var<storage, read> neighbour_list: array<u32>;
 @group(0) @binding(14) var<storage, read> neighbour_count: array<u32>;
 // Walls within reach since the list's build (neighbours.wgsl), with a list.
@@ -55,6 +55,12 @@ fn set_slot(slot: u32, spring: vec3<f32>, partner: u32) {
 }
 
 override GRID_SORTED: bool = false;
+// Whether the engine keeps a Verlet list (params.sizes.w > 0), fixed when
+// the pipeline is made: lavapipe runs the body of every `if` whatever its
+// condition (its compute code is predicated, lanes masked off), and a loop
+// at least once, so a branch on a buffer value cost the force pass the
+// grid search as well as the list's.
+override VERLET_LIST: bool = false;
 // The contact law (params.switches.x), fixed when the pipeline is made: a
 // branch on a value read from a buffer runs both laws on lavapipe (measured:
 // Hooke's pow() made Hertz-Mindlin pours 20 % slower).
@@ -185,22 +191,21 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     let slots = params.sizes.y;
     let n_walls = params.sizes.z;
     let home = cell_status_of(i);
-    if (home.w != ACTIVE) {
-        set_loads(i, vec4<f32>(0.0), vec4<f32>(0.0));
-        counts[i] = vec2<u32>(0u);
-        // Slots past the last contact are never read: readers stop at the
-        // first NO_PARTNER.
-        history[history_row(i)].w = NO_PARTNER;
-        return;
-    }
+    // A sphere that left (discharged, lost) takes the same path with
+    // nothing to visit: no last contacts, partners or walls, no gravity.
+    // Its loads and counts come out 0 and its row ends at slot 0. (An
+    // early return would cost lavapipe its stores at every step: it runs
+    // every `if` body, see VERLET_LIST.)
+    let in_play = home.w == ACTIVE;
     let me = Me(i, pos_r_of(i), home.xyz, history_row(i));
     let x = absolute_position(params, home.xyz, me.offset_r.xyz);
     let r_i = me.offset_r.w;
-    var acc = Accumulator(params.gravity_dt.xyz / vel_im_of(i).w, vec3<f32>(0.0), 0.0, 0.0);
+    let gravity_n = select(vec3<f32>(0.0), params.gravity_dt.xyz / vel_im_of(i).w, in_play);
+    var acc = Accumulator(gravity_n, vec3<f32>(0.0), 0.0, 0.0);
     // The last step's contact counts (sphere, wall): the row holds that
     // many sphere contacts (capped at the slots), then NO_PARTNER. Most
     // spheres of a pour have none, and their row is then not read at all.
-    let before = counts[i];
+    let before = select(vec2<u32>(0u), counts[i], in_play);
     // The last step's contacts that still overlap, moved to the front in
     // their order (slot `lasting` <= slot k: a write never passes a read).
     var lasting = 0u;
@@ -221,13 +226,14 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     var n_contacts = lasting;
     let c = clamp(home.xyz, vec3<i32>(0), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));
     let lo = max(c - vec3<i32>(1), vec3<i32>(0));
-    let hi = min(c + vec3<i32>(1), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));
-    if (params.sizes.w != 0u) {
+    let hi = select(lo - vec3<i32>(1),
+                    min(c + vec3<i32>(1), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1)), in_play);
+    if (VERLET_LIST) {
         // Listed partners, in build order; some may have left since.
         let base = local * params.sizes.w;
         // The count loaded once: a loop bound is evaluated at every
         // iteration, and after the history stores a load again.
-        let listed = neighbour_count[i];
+        let listed = select(0u, neighbour_count[i], in_play);
         for (var k = 0u; k < listed; k++) {
             let j = neighbour_list[base + k];
             if (cell_status_of(j).w == ACTIVE) {
@@ -259,9 +265,9 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     let clear = before.y != 0u;
     var wall_bits = vec2<u32>(0u);
     var n_wall_contacts = 0u;
-    var near = vec2<u32>(0xffffffffu);
-    if (params.sizes.w != 0u) {
-        near = near_walls[i];
+    var near = select(vec2<u32>(0u), vec2<u32>(0xffffffffu), in_play);
+    if (VERLET_LIST) {
+        near = select(vec2<u32>(0u), near_walls[i], in_play);
     }
     for (var w = 0u; w < n_walls; w++) {
         var touching = false;

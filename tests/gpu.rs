@@ -297,6 +297,43 @@ fn two_hundred_steps_of_the_pour_match_within_1e4_of_the_mean_radius() {
     }
 }
 
+/// Spheres that fall through an orifice and are removed below it (the tiny
+/// orifice case of the reference-code tests, 500 steps): on the GPU, with
+/// the state in buffers and in texels, the same two leave as on the CPU, the
+/// others end where the CPU puts them, and a removed sphere carries no load
+/// (the force pass gives it none, not even its weight).
+#[test]
+fn spheres_removed_below_an_orifice_leave_as_on_the_cpu_and_carry_no_load() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = common::load(&common::orifice_tiny(dir.path()));
+    let mut cpu = CpuEngine::new(&s).unwrap();
+    for _ in 0..s.run.steps {
+        cpu.step().unwrap();
+    }
+    let expected = cpu.spheres().unwrap();
+    assert_eq!(expected.len(), 18, "two of 20 fall through on the CPU");
+    for texels in [false, true] {
+        let Some(mut gpu) = common::gpu_engine_with_texels(&s, texels) else {
+            continue;
+        };
+        for _ in 0..s.run.steps {
+            gpu.step().unwrap();
+        }
+        let left = gpu.spheres().unwrap();
+        let d = largest_position_difference(&left, &expected);
+        eprintln!("orifice, texels {texels}: largest position difference {d:e} m");
+        assert!(d <= 1e-3 * mean_radius(&s), "texels {texels}: {d:e} m");
+        let forces = gpu.forces_n().unwrap();
+        let removed: Vec<usize> = (0..forces.len())
+            .filter(|id| left.iter().all(|(i, _)| i != id))
+            .collect();
+        assert_eq!(removed.len(), 2, "texels {texels}");
+        for id in removed {
+            assert_eq!(forces[id], Vec3::zeros(), "texels {texels}: sphere {id}");
+        }
+    }
+}
+
 #[test]
 fn impacts_match_hertz_on_the_gpu() {
     let elastic = common::load(&common::reference_scenario("collision-pair-elastic"));

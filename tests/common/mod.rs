@@ -173,3 +173,62 @@ pub fn bed_forming(dir: &Path) -> Scenario {
         ],
     ))
 }
+
+/// 20 spheres (r = 1.5 mm) on a 5 × 4 grid 5 mm above a floor with a
+/// circular orifice (r = 6 mm) inside a box, thrown down at 2 m/s: the two
+/// over the orifice fall through and are removed 12 mm below it, the others
+/// bounce on the plate. 500 steps of 2e-5 s, sampled every 25.
+const ORIFICE_TINY: &str = r#"
+name = "orifice-tiny"
+gravity_m_s2 = [0.0, 0.0, -9.81]
+[domain]
+min_m = [-0.02, -0.015, -0.015]
+max_m = [0.02, 0.015, 0.03]
+[materials.standard]
+density_kg_m3 = 2500.0
+youngs_modulus_pa = 5.0e6
+poisson_ratio = 0.3
+restitution = 0.5
+friction = 0.5
+[particles]
+material = "standard"
+file = "spheres.csv"
+[[walls]]
+name = "sides"
+[walls.shape]
+kind = "box"
+min_m = [-0.02, -0.015, -0.015]
+max_m = [0.02, 0.015, 0.03]
+open_faces = ["-z", "+z"]
+[[walls]]
+name = "floor"
+[walls.shape]
+kind = "plane"
+point_m = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+hole = { kind = "circle", radius_m = 0.006 }
+[discharge]
+count_below_z_m = 0.0
+remove_below_z_m = -0.012
+[run]
+dt_s = 2.0e-5
+duration_s = 0.01
+[run.model]
+kind = "hertz-mindlin"
+[output]
+sample_interval_s = 5.0e-4
+"#;
+
+pub fn orifice_tiny(dir: &Path) -> PathBuf {
+    let mut spheres = String::from("id,x_m,y_m,z_m,r_m,vx_m_s,vy_m_s,vz_m_s\n");
+    let mut id = 0;
+    for x in [-0.014, -0.007, 0.0, 0.007, 0.014] {
+        for y in [-0.0105, -0.0035, 0.0035, 0.0105] {
+            spheres.push_str(&format!("{id},{x},{y},0.005,0.0015,0.0,0.0,-2.0\n"));
+            id += 1;
+        }
+    }
+    std::fs::write(dir.join("spheres.csv"), spheres).unwrap();
+    std::fs::write(dir.join("scenario.toml"), ORIFICE_TINY).unwrap();
+    dir.join("scenario.toml")
+}

@@ -15,8 +15,9 @@ pub struct WgContacts {
 }
 
 impl WgContacts {
-    /// `law`: the contact law's code (GpuParams::switches[0]).
-    pub fn new(ctx: &GpuContext, data: &GpuData, law: u32) -> Result<Self, GpuError> {
+    /// `law`: the contact law's code (GpuParams::switches[0]); `verlet`:
+    /// whether the engine keeps a Verlet list (GpuParams::sizes[3] > 0).
+    pub fn new(ctx: &GpuContext, data: &GpuData, law: u32, verlet: bool) -> Result<Self, GpuError> {
         use Binding::*;
         let mut bindings = vec![
             Read, Read, Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite,
@@ -43,6 +44,7 @@ impl WgContacts {
         );
         let family = KernelFamily::new(&ctx.device, "contacts", &source, &bindings)?;
         let sorted = (data.grid.kind == GridKind::Sorted) as u32 as f64;
+        let verlet = verlet as u32 as f64;
         let (l, h, g) = (&data.loads, &data.history, &data.grid);
         let bind_groups = (0..data.chunks.len())
             .map(|c| {
@@ -73,6 +75,7 @@ impl WgContacts {
                     let constants = [
                         ("GRID_SORTED", sorted),
                         ("CONTACT_LAW", law as f64),
+                        ("VERLET_LIST", verlet),
                         ("CHUNK_FIRST", c.first as f64),
                         ("CHUNK_COUNT", c.count as f64),
                     ];

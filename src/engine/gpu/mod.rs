@@ -161,7 +161,7 @@ impl GpuEngine {
         };
         let mut engine = GpuEngine {
             integrate: integrate::WgIntegrate::new(&ctx, &data, verlet)?,
-            contacts: contacts::WgContacts::new(&ctx, &data, params.switches[0])?,
+            contacts: contacts::WgContacts::new(&ctx, &data, params.switches[0], verlet)?,
             neighbours: if verlet {
                 Some(neighbours::WgNeighbours::new(&ctx, &data)?)
             } else {
