@@ -247,19 +247,35 @@ fn respond(law: u32, pair: vec4<f32>, c: Kinematics, shear_old: vec3<f32>, dt: f
     );
 }
 
+// The walls, as pipeline constants of the kernels that loop over them
+// (GpuData::wall_constants): how many (params.sizes.z), and the kinds the
+// scenario has (bit k: kind k). Lavapipe runs the code of every branch
+// whatever its condition (its compute code is predicated), so a box of
+// half-spaces paid for holes and cones at every wall test, and a loop
+// over a count it only knows at run time is not unrolled (measured: the
+// kinds took 10 % of the force pass's instructions, the count 8 %). The
+// default kinds, all of them, are right for any walls.
+override N_WALLS: u32 = 0u;
+override WALL_KINDS: u32 = 0xfu;
+
+fn has_wall_kind(kind: u32) -> bool {
+    return (WALL_KINDS & (1u << kind)) != 0u;
+}
+
 // physics/walls.rs: WallGeometry::proximity. Returns (normal, distance);
-// distance >= reach means no contact.
+// distance >= reach means no contact. The kinds the scenario lacks are
+// compiled out (WALL_KINDS).
 fn wall_proximity(wall: Wall, x: vec3<f32>, reach: f32) -> vec4<f32> {
     let kind = wall.kind_enabled.x;
     let none = vec4<f32>(0.0, 0.0, 0.0, reach);
-    if (kind == 0u) {
+    if (has_wall_kind(0u) && kind == 0u) {
         let n = wall.b.xyz;
         return vec4<f32>(n, dot(x - wall.a.xyz, n));
     }
-    if (kind == 1u || kind == 2u) {
+    if ((has_wall_kind(1u) || has_wall_kind(2u)) && (kind == 1u || kind == 2u)) {
         let offset = x - wall.a.xyz;
         var nearest = vec3<f32>(offset.xy, 0.0);
-        if (kind == 1u) {
+        if (has_wall_kind(1u) && kind == 1u) {
             let radius = wall.b.x;
             let rho = length(offset.xy);
             if (rho < radius) {
@@ -269,7 +285,7 @@ fn wall_proximity(wall: Wall, x: vec3<f32>, reach: f32) -> vec4<f32> {
                     nearest = vec3<f32>(radius, 0.0, 0.0);
                 }
             }
-        } else {
+        } else if (has_wall_kind(2u)) {
             let gap = wall.b.xy - abs(offset.xy);
             if (gap.x > 0.0 && gap.y > 0.0) {
                 if (gap.x < gap.y) {
@@ -287,6 +303,9 @@ fn wall_proximity(wall: Wall, x: vec3<f32>, reach: f32) -> vec4<f32> {
         return vec4<f32>(d / distance, distance);
     }
     // Surface of revolution.
+    if (!has_wall_kind(3u)) {
+        return none;
+    }
     let dxy = x.xy - wall.a.xy;
     let rho = length(dxy);
     var radial = vec3<f32>(1.0, 0.0, 0.0);

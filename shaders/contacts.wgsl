@@ -189,7 +189,6 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     }
     let i = CHUNK_FIRST + local;
     let slots = params.sizes.y;
-    let n_walls = params.sizes.z;
     let home = cell_status_of(i);
     // A sphere that left (discharged, lost) takes the same path with
     // nothing to visit: no last contacts, partners or walls, no gravity.
@@ -269,7 +268,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     if (VERLET_LIST) {
         near = select(vec2<u32>(0u), near_walls[i], in_play);
     }
-    for (var w = 0u; w < n_walls; w++) {
+    for (var w = 0u; w < N_WALLS; w++) {
         var touching = false;
         if ((near[w / 32u] & (1u << (w % 32u))) != 0u) {
             let wall = walls[w];

@@ -44,7 +44,7 @@ fn near_wall_bits(i: u32) -> vec2<u32> {
     var bits = vec2<u32>(0u);
     let x = params.domain_min_cell.xyz + built_at[i].xyz;
     let reach = pos_r[i].w + params.domain_max.w;
-    for (var w = 0u; w < params.sizes.z; w++) {
+    for (var w = 0u; w < N_WALLS; w++) {
         if (wall_proximity(walls[w], x, reach).w < reach) {
             bits[w / 32u] |= 1u << (w % 32u);
         }

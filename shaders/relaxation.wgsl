@@ -112,7 +112,7 @@ fn overlaps(i: u32) {
         }
     }
     var n_wall = 0u;
-    for (var w = 0u; w < params.sizes.z; w++) {
+    for (var w = 0u; w < N_WALLS; w++) {
         let wall = walls[w];
         if (wall.kind_enabled.y == 0u) {
             continue;

@@ -334,6 +334,79 @@ fn spheres_removed_below_an_orifice_leave_as_on_the_cpu_and_carry_no_load() {
     }
 }
 
+/// Walls of every kind, each pressed on by spheres at rest (the holed
+/// plates also at the hole's rim), alone and all together: the initial
+/// forces on the GPU match the CPU's within f32 round-off. The kernels are
+/// compiled for the wall kinds a scenario has (WALL_KINDS, common.wgsl):
+/// a kind compiled out by mistake leaves its spheres with their weight only.
+#[test]
+fn every_wall_kind_presses_on_spheres_as_on_the_cpu() {
+    const WALLS: [(&str, &str); 5] = [
+        ("floor", "kind = \"plane\"\npoint_m = [0.0, 0.0, -0.01]\nnormal = [0.0, 0.0, 1.0]"),
+        (
+            "rectangle",
+            "kind = \"plane\"\npoint_m = [0.0, 0.0, 0.02]\nnormal = [0.0, 0.0, 1.0]\nhole = { kind = \"rectangle\", size_x_m = 0.01, size_y_m = 0.01 }",
+        ),
+        (
+            "circle",
+            "kind = \"plane\"\npoint_m = [0.0, 0.0, 0.05]\nnormal = [0.0, 0.0, 1.0]\nhole = { kind = \"circle\", radius_m = 0.006 }",
+        ),
+        (
+            "cone",
+            "kind = \"cone\"\ncenter_xy_m = [0.0, 0.0]\nz_bottom_m = 0.07\nradius_bottom_m = 0.01\nz_top_m = 0.09\nradius_top_m = 0.03",
+        ),
+        (
+            "cylinder",
+            "kind = \"cylinder\"\ncenter_xy_m = [0.0, 0.0]\nradius_m = 0.04\nz_min_m = 0.0\nz_max_m = 0.1",
+        ),
+    ];
+    // Two spheres on each plate (on the solid part, and in the hole
+    // against its rim), one on each other wall; r = 2 mm, none touching
+    // another.
+    let spheres = "x_m,y_m,z_m,r_m\n0.0,0.02,-0.0085,0.002\n0.008,0.0,0.0215,0.002\n-0.0045,0.0,0.02,0.002\n0.0075,0.0,0.0515,0.002\n-0.0055,0.0,0.05,0.002\n0.0185,0.0,0.08,0.002\n0.0385,0.0,0.01,0.002\n";
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("spheres.csv"), spheres).unwrap();
+    let subsets: Vec<Vec<usize>> = (0..WALLS.len())
+        .map(|w| vec![w])
+        .chain([(0..WALLS.len()).collect()])
+        .collect();
+    for subset in subsets {
+        let mut text = String::from(
+            "name = \"walls\"\ngravity_m_s2 = [0.0, 0.0, -9.81]\n[domain]\nmin_m = [-0.05, -0.05, -0.02]\nmax_m = [0.05, 0.05, 0.11]\n[materials.standard]\ndensity_kg_m3 = 2500.0\nyoungs_modulus_pa = 5.0e6\npoisson_ratio = 0.3\nrestitution = 0.5\nfriction = 0.5\n[particles]\nmaterial = \"standard\"\nfile = \"spheres.csv\"\nmax_initial_overlap = 10.0\n",
+        );
+        for &w in &subset {
+            let (name, shape) = WALLS[w];
+            text += &format!("[[walls]]\nname = \"{name}\"\n[walls.shape]\n{shape}\n");
+        }
+        text += "[run]\ndt_s = 2.0e-5\nduration_s = 2.0e-5\n[run.model]\nkind = \"hertz-mindlin\"\n[output]\nsample_interval_s = 2.0e-5\n";
+        let path = dir.path().join("walls.toml");
+        std::fs::write(&path, text).unwrap();
+        let s = common::load(&path);
+        let Some(mut gpu) = common::gpu_engine(&s) else {
+            return;
+        };
+        let cpu = CpuEngine::new(&s).unwrap();
+        let (gpu_forces, cpu_forces) = (gpu.forces_n().unwrap(), cpu.forces_n());
+        let names: Vec<&str> = subset.iter().map(|&w| WALLS[w].0).collect();
+        let weight_n = sphere_mass_kg(0.002, 2500.0) * 9.81;
+        let mut pressed = 0;
+        for (i, (g, c)) in gpu_forces.iter().zip(&cpu_forces).enumerate() {
+            let error = (g - c).norm();
+            assert!(
+                error <= 1e-4 * c.norm(),
+                "walls {names:?}, sphere {i}: GPU {g:?}, CPU {c:?}"
+            );
+            pressed += (c.norm() > 10.0 * weight_n) as usize;
+        }
+        // Each wall presses on its spheres (a plate on two).
+        let expected: usize = subset
+            .iter()
+            .map(|&w| if w == 1 || w == 2 { 2 } else { 1 })
+            .sum();
+        assert_eq!(pressed, expected, "walls {names:?}");
+    }
+}
+
 #[test]
 fn impacts_match_hertz_on_the_gpu() {
     let elastic = common::load(&common::reference_scenario("collision-pair-elastic"));

@@ -133,6 +133,10 @@ pub struct GpuNeighbours {
 pub struct GpuData {
     pub params: wgpu::Buffer,
     pub walls: wgpu::Buffer,
+    /// How many walls, and their kinds as bits (bit k: some wall of kind
+    /// k): see `wall_constants`.
+    pub n_walls: u32,
+    pub wall_kinds: u32,
     pub spheres: GpuSpheres,
     pub loads: GpuLoads,
     pub history: GpuHistory,
@@ -447,6 +451,15 @@ impl GpuData {
     /// Bindings 0–4 of every kernel that reads sphere state: parameters,
     /// offset + radius, velocity + inverse mass, angular velocity + inverse
     /// inertia, home cell + status.
+    /// The pipeline constants of a kernel that loops over the walls
+    /// (N_WALLS, WALL_KINDS: common.wgsl).
+    pub fn wall_constants(&self) -> [(&'static str, f64); 2] {
+        [
+            ("N_WALLS", self.n_walls as f64),
+            ("WALL_KINDS", self.wall_kinds as f64),
+        ]
+    }
+
     pub fn sphere_bindings(&self) -> Vec<&wgpu::Buffer> {
         let s = &self.spheres;
         vec![
@@ -598,6 +611,10 @@ impl GpuData {
             },
         };
         Ok(GpuData {
+            n_walls: walls.len() as u32,
+            wall_kinds: walls
+                .iter()
+                .fold(0, |kinds, w| kinds | 1 << w.kind_enabled[0]),
             params: ctx
                 .device
                 .create_buffer_init(&wgpu::util::BufferInitDescriptor {

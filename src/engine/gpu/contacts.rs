@@ -72,13 +72,14 @@ impl WgContacts {
                 .chunks
                 .iter()
                 .map(|c| {
-                    let constants = [
+                    let mut constants = vec![
                         ("GRID_SORTED", sorted),
                         ("CONTACT_LAW", law as f64),
                         ("VERLET_LIST", verlet),
                         ("CHUNK_FIRST", c.first as f64),
                         ("CHUNK_COUNT", c.count as f64),
                     ];
+                    constants.extend(data.wall_constants());
                     let pipeline = family.pipeline(&ctx.device, "compute_loads", &constants)?;
                     Ok((pipeline, c.count))
                 })

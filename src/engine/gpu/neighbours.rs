@@ -65,14 +65,19 @@ impl WgNeighbours {
                 .iter()
                 .enumerate()
                 .map(|(k, c)| {
-                    let range = [
+                    let mut range = vec![
                         ("CHUNK_FIRST", c.first as f64),
                         ("CHUNK_COUNT", c.count as f64),
                     ];
+                    range.extend(data.wall_constants());
                     Ok((family.pipeline(&ctx.device, "build_list", &range)?, bind(k)))
                 })
                 .collect::<Result<_, GpuError>>()?,
-            note_near_walls: family.pipeline(&ctx.device, "note_near_walls", &[])?,
+            note_near_walls: family.pipeline(
+                &ctx.device,
+                "note_near_walls",
+                &data.wall_constants(),
+            )?,
             rebuild_dispatch: l.rebuild_dispatch.clone(),
         })
     }

@@ -26,10 +26,9 @@ impl WgRelaxation {
                 ReadWrite, ReadWrite, ReadWrite,
             ],
         )?;
-        let constants = [(
-            "GRID_SORTED",
-            (data.grid.kind == GridKind::Sorted) as u32 as f64,
-        )];
+        let sorted = (data.grid.kind == GridKind::Sorted) as u32 as f64;
+        let mut constants = vec![("GRID_SORTED", sorted)];
+        constants.extend(data.wall_constants());
         let s = &data.spheres;
         let pipeline = |entry| family.pipeline(&ctx.device, entry, &constants);
         Ok(WgRelaxation {
