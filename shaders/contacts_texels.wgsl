@@ -1,6 +1,6 @@
 // contacts.wgsl's state accessors with state texels (buffers.rs
 // StateTexels, on CPU adapters): the spheres' state is read from them, the
-// loads written to them too.
+// loads written to them.
 @group(0) @binding(16) var pos_r_texels: texture_2d<f32>;
 @group(0) @binding(17) var cell_status_texels: texture_2d<i32>;
 @group(0) @binding(18) var vel_im_texels: texture_2d<f32>;
@@ -24,9 +24,11 @@ fn omega_ii_of(j: u32) -> vec4<f32> {
     return textureLoad(omega_ii_texels, state_texel(j), 0);
 }
 
+// The loads go to their texels only: their buffers are filled from them
+// when something reads them (GpuEngine::settle, StateTexels::copy_loads_to),
+// which saved lavapipe the stores (a word and a lane at a time) of 8 words
+// per sphere and step.
 fn set_loads(i: u32, force: vec4<f32>, torque: vec4<f32>) {
-    force_e[i] = force;
-    torque_o[i] = torque;
     textureStore(force_e_texels, state_texel(i), force);
     textureStore(torque_o_texels, state_texel(i), torque);
 }

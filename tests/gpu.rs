@@ -862,8 +862,9 @@ fn device_buffers_grow_by_the_estimated_bytes_per_sphere() {
 
 /// On a device that keeps state texels (buffers.rs StateTexels: lavapipe)
 /// the kernels read the state from them: every writer of the mirrored
-/// buffers keeps the texels equal, on both grids (the sorted one reorders
-/// the spheres at every step) and after a checkpoint is restored into an
+/// buffers keeps the texels equal (the loads' buffers are filled from
+/// their texels when read), on both grids (the sorted one reorders the
+/// spheres at every step) and after a checkpoint is restored into an
 /// engine whose texels hold the scenario's start.
 #[test]
 fn state_texels_follow_the_sphere_state() {

@@ -147,6 +147,60 @@ pub struct GpuData {
     pub chunks: Vec<RowChunk>,
 }
 
+/// Calls `block(first_row, width, height)` for the blocks of texels that
+/// hold n spheres' elements: the whole rows, then the last, partial one.
+fn for_each_block(n: u32, mut block: impl FnMut(u32, u32, u32)) {
+    let row = STATE_TEXEL_ROW.min(n.max(1));
+    let (full_rows, rest) = (n / row, n % row);
+    if full_rows > 0 {
+        block(0, row, full_rows);
+    }
+    if rest > 0 {
+        block(full_rows, rest, 1);
+    }
+}
+
+/// A mirrored buffer's elements from texel row `first_row` on (`height`
+/// rows of STATE_TEXEL_ROW elements, for n spheres).
+fn buffer_rows(
+    buffer: &wgpu::Buffer,
+    n: u32,
+    first_row: u32,
+    height: u32,
+) -> wgpu::TexelCopyBufferInfo<'_> {
+    let row = STATE_TEXEL_ROW.min(n.max(1));
+    wgpu::TexelCopyBufferInfo {
+        buffer,
+        layout: wgpu::TexelCopyBufferLayout {
+            offset: 16 * (first_row * row) as u64,
+            // Required, and 256-aligned, only past one row.
+            bytes_per_row: (height > 1).then_some(16 * row),
+            rows_per_image: None,
+        },
+    }
+}
+
+fn texture_rows(texels: &Texels, first_row: u32) -> wgpu::TexelCopyTextureInfo<'_> {
+    wgpu::TexelCopyTextureInfo {
+        texture: &texels.texture,
+        mip_level: 0,
+        origin: wgpu::Origin3d {
+            x: 0,
+            y: first_row,
+            z: 0,
+        },
+        aspect: wgpu::TextureAspect::All,
+    }
+}
+
+fn extent(width: u32, height: u32) -> wgpu::Extent3d {
+    wgpu::Extent3d {
+        width,
+        height,
+        depth_or_array_layers: 1,
+    }
+}
+
 /// Spheres per row of the state textures (`STATE_TEXEL_ROW` in
 /// common.wgsl): sphere i is texel (i % row, i / row). 8192 is the width
 /// every WebGPU device supports; the rows then cap N at 8192 times the
@@ -168,9 +222,12 @@ pub struct Texels {
 /// `torque_o`, the list's `built_at`), kept on CPU adapters (lavapipe)
 /// only. The buffers stay the state (the host, the grids, the reductions
 /// and checkpoints use them); every kernel that writes one of them writes
-/// its texels too (integrate.wgsl, contacts.wgsl, neighbours.wgsl,
-/// reorder.wgsl), and `copy_from` copies them after the host wrote the
-/// buffers (GpuEngine::new, restore_state). Why: lavapipe (Mesa 22.3)
+/// its texels too (integrate.wgsl, neighbours.wgsl, reorder.wgsl), and
+/// `copy_from` copies them after the host wrote the buffers
+/// (GpuEngine::new, restore_state). The loads (`force_e`, `torque_o`) are
+/// the exception: only the kick reads them between steps, so the force
+/// pass writes their texels alone and `copy_loads_to` fills the buffers
+/// before anything else reads them (GpuEngine::settle). Why: lavapipe (Mesa 22.3)
 /// loads from a storage buffer at a per-lane address one SIMD lane at a
 /// time (a branch and a stack round trip each), where a texel is fetched
 /// with vector code. Measured on this project's 2-core machine, 65536
@@ -266,43 +323,31 @@ impl StateTexels {
     /// Records copies of every mirrored buffer's n elements into its
     /// texture: the whole rows, then the last, partial one.
     pub fn copy_from(&self, encoder: &mut wgpu::CommandEncoder, data: &GpuData, n: u32) {
-        let row = STATE_TEXEL_ROW.min(n.max(1));
-        let (full_rows, rest) = (n / row, n % row);
         for (_, texels, buffer) in self.mirrored(data) {
-            let mut copy = |first_row: u32, width: u32, height: u32| {
+            for_each_block(n, |first_row, width, height| {
                 encoder.copy_buffer_to_texture(
-                    wgpu::TexelCopyBufferInfo {
-                        buffer,
-                        layout: wgpu::TexelCopyBufferLayout {
-                            offset: 16 * (first_row * row) as u64,
-                            // Required, and 256-aligned, only past one row.
-                            bytes_per_row: (height > 1).then_some(16 * row),
-                            rows_per_image: None,
-                        },
-                    },
-                    wgpu::TexelCopyTextureInfo {
-                        texture: &texels.texture,
-                        mip_level: 0,
-                        origin: wgpu::Origin3d {
-                            x: 0,
-                            y: first_row,
-                            z: 0,
-                        },
-                        aspect: wgpu::TextureAspect::All,
-                    },
-                    wgpu::Extent3d {
-                        width,
-                        height,
-                        depth_or_array_layers: 1,
-                    },
+                    buffer_rows(buffer, n, first_row, height),
+                    texture_rows(texels, first_row),
+                    extent(width, height),
                 );
-            };
-            if full_rows > 0 {
-                copy(0, row, full_rows);
-            }
-            if rest > 0 {
-                copy(full_rows, rest, 1);
-            }
+            });
+        }
+    }
+
+    /// Records copies of the loads' texels into their buffers (the force
+    /// pass writes the loads to its texels only: see `set_loads` in
+    /// contacts_texels.wgsl; GpuEngine::settle calls this before anything
+    /// reads them).
+    pub fn copy_loads_to(&self, encoder: &mut wgpu::CommandEncoder, data: &GpuData, n: u32) {
+        let l = &data.loads;
+        for (texels, buffer) in [(&self.force_e, &l.force_e), (&self.torque_o, &l.torque_o)] {
+            for_each_block(n, |first_row, width, height| {
+                encoder.copy_texture_to_buffer(
+                    texture_rows(texels, first_row),
+                    buffer_rows(buffer, n, first_row, height),
+                    extent(width, height),
+                );
+            });
         }
     }
 

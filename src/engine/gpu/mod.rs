@@ -281,11 +281,18 @@ impl GpuEngine {
     /// the velocities are then those of the step's end. Everything that
     /// reads them calls this first (a kick stage of its own in every step
     /// cost lavapipe 0.15 ms of a 2.4 ms step at N = 8000).
+    /// With state texels, the loads' buffers are filled from their texels
+    /// here too (the DEM force pass writes the texels only).
     fn settle(&mut self) {
         self.submit();
         if std::mem::take(&mut self.half_kick_pending) {
             self.record(|e, pass| e.integrate.second_half(pass, e.n));
             self.submit();
+        }
+        if let (Some(t), Model::Dem(_)) = (&self.data.texels, self.model) {
+            let mut encoder = self.ctx.device.create_command_encoder(&Default::default());
+            t.copy_loads_to(&mut encoder, &self.data, self.n);
+            self.ctx.queue.submit([encoder.finish()]);
         }
     }
 
@@ -507,6 +514,7 @@ impl GpuEngine {
 
     /// Forces on every sphere, in id order (for tests against the CPU engine).
     pub fn forces_n(&mut self) -> Result<Vec<Vec3>> {
+        self.settle();
         let ids = self.ids()?;
         let f: Vec<[f32; 4]> = self.read(&self.data.loads.force_e.clone(), self.n as usize)?;
         let mut forces = vec![Vec3::zeros(); f.len()];
