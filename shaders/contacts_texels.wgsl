@@ -25,7 +25,7 @@ fn omega_ii_of(j: u32) -> vec4<f32> {
 }
 
 // The loads go to their texels only: their buffers are filled from them
-// when something reads them (GpuEngine::settle, StateTexels::copy_loads_to),
+// when something reads them (GpuEngine::settle, StateTexels::copy_dynamics_to),
 // which saved lavapipe the stores (a word and a lane at a time) of 8 words
 // per sphere and step.
 fn set_loads(i: u32, force: vec4<f32>, torque: vec4<f32>) {

@@ -1,6 +1,6 @@
 // integrate.wgsl's state accessors with state texels (buffers.rs
-// StateTexels): the state is read from them and written to the buffers and
-// to them.
+// StateTexels): the state is read from them and written to them and to the
+// buffers (the velocities' buffers only with VELOCITY_BUFFERS).
 @group(0) @binding(10) var pos_r_texels: texture_storage_2d<rgba32float, read_write>;
 @group(0) @binding(11) var cell_status_texels: texture_storage_2d<rgba32sint, read_write>;
 @group(0) @binding(12) var vel_im_texels: texture_storage_2d<rgba32float, read_write>;
@@ -45,8 +45,10 @@ fn set_position(i: u32, offset_r: vec4<f32>, status: vec4<i32>) {
 }
 
 fn set_velocities(i: u32, v: vec4<f32>, w: vec4<f32>) {
-    vel_im[i] = v;
-    omega_ii[i] = w;
+    if (VELOCITY_BUFFERS) {
+        vel_im[i] = v;
+        omega_ii[i] = w;
+    }
     textureStore(vel_im_texels, state_texel(i), v);
     textureStore(omega_ii_texels, state_texel(i), w);
 }

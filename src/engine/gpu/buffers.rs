@@ -224,10 +224,11 @@ pub struct Texels {
 /// and checkpoints use them); every kernel that writes one of them writes
 /// its texels too (integrate.wgsl, neighbours.wgsl, reorder.wgsl), and
 /// `copy_from` copies them after the host wrote the buffers
-/// (GpuEngine::new, restore_state). The loads (`force_e`, `torque_o`) are
-/// the exception: only the kick reads them between steps, so the force
-/// pass writes their texels alone and `copy_loads_to` fills the buffers
-/// before anything else reads them (GpuEngine::settle). Why: lavapipe (Mesa 22.3)
+/// (GpuEngine::new, restore_state). The loads (`force_e`, `torque_o`) and,
+/// without the sorted grid, the velocities are the exception: between
+/// steps only kernels that read the texels use them, so they are written
+/// to their texels alone and `copy_dynamics_to` fills the buffers before
+/// anything else reads them (GpuEngine::settle). Why: lavapipe (Mesa 22.3)
 /// loads from a storage buffer at a per-lane address one SIMD lane at a
 /// time (a branch and a stack round trip each), where a texel is fetched
 /// with vector code. Measured on this project's 2-core machine, 65536
@@ -334,13 +335,20 @@ impl StateTexels {
         }
     }
 
-    /// Records copies of the loads' texels into their buffers (the force
-    /// pass writes the loads to its texels only: see `set_loads` in
-    /// contacts_texels.wgsl; GpuEngine::settle calls this before anything
-    /// reads them).
-    pub fn copy_loads_to(&self, encoder: &mut wgpu::CommandEncoder, data: &GpuData, n: u32) {
-        let l = &data.loads;
-        for (texels, buffer) in [(&self.force_e, &l.force_e), (&self.torque_o, &l.torque_o)] {
+    /// Records copies of the loads' and the velocities' texels into their
+    /// buffers: the force pass writes the loads to their texels only (see
+    /// `set_loads` in contacts_texels.wgsl), and kick and drift the
+    /// velocities without the sorted grid (VELOCITY_BUFFERS in
+    /// integrate.wgsl). GpuEngine::settle calls this before anything reads
+    /// them.
+    pub fn copy_dynamics_to(&self, encoder: &mut wgpu::CommandEncoder, data: &GpuData, n: u32) {
+        let (l, s) = (&data.loads, &data.spheres);
+        for (texels, buffer) in [
+            (&self.force_e, &l.force_e),
+            (&self.torque_o, &l.torque_o),
+            (&self.vel_im, &s.vel_im),
+            (&self.omega_ii, &s.omega_ii),
+        ] {
             for_each_block(n, |first_row, width, height| {
                 encoder.copy_texture_to_buffer(
                     texture_rows(texels, first_row),

@@ -41,16 +41,19 @@ impl WgIntegrate {
             data.texels.is_some(),
         );
         let family = KernelFamily::new(&ctx.device, "integrate", &source, &bindings)?;
+        // The sorted grid's reorder reads the velocities' buffers.
+        let velocity_buffers = ("VELOCITY_BUFFERS", sorted_grid(data) as u8 as f64);
         let variant = |pending: bool| {
             let constants = [
                 ("SECOND_HALF_PENDING", pending as u8 as f64),
                 ("PLAN_REBUILD", verlet as u8 as f64),
+                velocity_buffers,
             ];
             family.pipeline(&ctx.device, "kick_and_drift", &constants)
         };
         Ok(WgIntegrate {
             kick_and_drift: [variant(false)?, variant(true)?],
-            second_half: family.pipeline(&ctx.device, "second_half", &[])?,
+            second_half: family.pipeline(&ctx.device, "second_half", &[velocity_buffers])?,
             bind_group: family.bind_with_texels(
                 &ctx.device,
                 &data.bindings(&[
@@ -77,4 +80,8 @@ impl WgIntegrate {
     pub fn second_half(&self, pass: &mut wgpu::ComputePass, n: u32) {
         dispatch(pass, &self.second_half, &self.bind_group, n, 64);
     }
+}
+
+fn sorted_grid(data: &GpuData) -> bool {
+    data.grid.kind == crate::scenario::GridKind::Sorted
 }

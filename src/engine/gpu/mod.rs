@@ -281,8 +281,9 @@ impl GpuEngine {
     /// the velocities are then those of the step's end. Everything that
     /// reads them calls this first (a kick stage of its own in every step
     /// cost lavapipe 0.15 ms of a 2.4 ms step at N = 8000).
-    /// With state texels, the loads' buffers are filled from their texels
-    /// here too (the DEM force pass writes the texels only).
+    /// With state texels, the buffers of the loads and the velocities are
+    /// filled from their texels here too (between steps, the DEM kernels
+    /// write those to the texels only: StateTexels::copy_dynamics_to).
     fn settle(&mut self) {
         self.submit();
         if std::mem::take(&mut self.half_kick_pending) {
@@ -291,7 +292,7 @@ impl GpuEngine {
         }
         if let (Some(t), Model::Dem(_)) = (&self.data.texels, self.model) {
             let mut encoder = self.ctx.device.create_command_encoder(&Default::default());
-            t.copy_loads_to(&mut encoder, &self.data, self.n);
+            t.copy_dynamics_to(&mut encoder, &self.data, self.n);
             self.ctx.queue.submit([encoder.finish()]);
         }
     }
