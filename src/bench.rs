@@ -218,8 +218,8 @@ fn time_engine(scenario: &Scenario, engine: BenchEngine) -> Result<(f64, u64, St
                         .map(|(name, s)| format!("{name} {:.3} ms", s * 1e3))
                         .collect();
                     // The timestamps' own check: their sum against a timed
-                    // step (on lavapipe with state texels the force pass's
-                    // read near zero, for reasons not found).
+                    // step (on lavapipe it has read from 36 to 124 %: see
+                    // the README).
                     let staged_s: f64 = p.stages.iter().map(|(_, s)| s).sum();
                     let step_s = wall / scenario.run.steps.max(1) as f64;
                     format!(

@@ -320,6 +320,10 @@ fn spheres_removed_below_an_orifice_leave_as_on_the_cpu_and_carry_no_load() {
             gpu.step().unwrap();
         }
         let left = gpu.spheres().unwrap();
+        // f32 round-off (offsets resolve about 1e-10 m here) grows through
+        // the impacts on the plate (1.2e-7 m seen), so the bound is 1e-3 of the radius
+        // (1.5 µm); a sphere that left on one engine only, or a wrong load
+        // on it, is off by millimetres.
         let d = largest_position_difference(&left, &expected);
         eprintln!("orifice, texels {texels}: largest position difference {d:e} m");
         assert!(d <= 1e-3 * mean_radius(&s), "texels {texels}: {d:e} m");

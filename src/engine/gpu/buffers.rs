@@ -501,9 +501,6 @@ impl GpuData {
         buffers.iter().map(|b| b.size()).sum::<u64>() + texels
     }
 
-    /// Bindings 0–4 of every kernel that reads sphere state: parameters,
-    /// offset + radius, velocity + inverse mass, angular velocity + inverse
-    /// inertia, home cell + status.
     /// The pipeline constants of a kernel that loops over the walls
     /// (N_WALLS, WALL_KINDS: common.wgsl).
     pub fn wall_constants(&self) -> [(&'static str, f64); 2] {
@@ -513,6 +510,9 @@ impl GpuData {
         ]
     }
 
+    /// Bindings 0–4 of every kernel that reads sphere state: parameters,
+    /// offset + radius, velocity + inverse mass, angular velocity + inverse
+    /// inertia, home cell + status.
     pub fn sphere_bindings(&self) -> Vec<&wgpu::Buffer> {
         let s = &self.spheres;
         vec![

@@ -4,6 +4,7 @@
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
 use super::kernel::{dispatch, texel_bindings, with_accessors, Binding, KernelFamily, TexelUse};
+use crate::scenario::GridKind;
 
 pub struct WgIntegrate {
     /// Indexed by whether the last step's second half kick is pending.
@@ -42,7 +43,8 @@ impl WgIntegrate {
         );
         let family = KernelFamily::new(&ctx.device, "integrate", &source, &bindings)?;
         // The sorted grid's reorder reads the velocities' buffers.
-        let velocity_buffers = ("VELOCITY_BUFFERS", sorted_grid(data) as u8 as f64);
+        let sorted = data.grid.kind == GridKind::Sorted;
+        let velocity_buffers = ("VELOCITY_BUFFERS", sorted as u8 as f64);
         let variant = |pending: bool| {
             let constants = [
                 ("SECOND_HALF_PENDING", pending as u8 as f64),
@@ -80,8 +82,4 @@ impl WgIntegrate {
     pub fn second_half(&self, pass: &mut wgpu::ComputePass, n: u32) {
         dispatch(pass, &self.second_half, &self.bind_group, n, 64);
     }
-}
-
-fn sorted_grid(data: &GpuData) -> bool {
-    data.grid.kind == crate::scenario::GridKind::Sorted
 }
