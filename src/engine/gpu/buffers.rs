@@ -238,7 +238,7 @@ pub struct Texels {
 /// caches, so there the engine keeps no texels, and its kernels bind no
 /// textures: each kernel file that reads the state has two versions of its
 /// accessors, `*_texels.wgsl` and `*_buffers.wgsl` (kernel.rs
-/// `with_accessors`), and the device is not asked for read-write storage
+/// `KernelFamily::over_state`), and the device is not asked for read-write storage
 /// textures, which a GPU may not offer for these formats.
 pub struct StateTexels {
     pub pos_r: Texels,

@@ -4,7 +4,7 @@
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
-use super::kernel::{dispatch, texel_bindings, with_accessors, Binding, KernelFamily, TexelUse};
+use super::kernel::{dispatch, state_kernel_source, Binding, KernelFamily, TexelUse};
 use crate::scenario::GridKind;
 
 pub struct WgContacts {
@@ -19,30 +19,27 @@ impl WgContacts {
     /// whether the engine keeps a Verlet list (GpuParams::sizes[3] > 0).
     pub fn new(ctx: &GpuContext, data: &GpuData, law: u32, verlet: bool) -> Result<Self, GpuError> {
         use Binding::*;
-        let mut bindings = vec![
+        let bindings = vec![
             Read, Read, Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite,
             ReadWrite, ReadWrite, Read, Read, Read,
         ];
-        let uses = data.texels.as_ref().map_or(vec![], |t| {
-            use TexelUse::{Read, Write};
-            vec![
-                (&t.pos_r, Read),
-                (&t.cell_status, Read),
-                (&t.vel_im, Read),
-                (&t.omega_ii, Read),
-                (&t.force_e, Write),
-                (&t.torque_o, Write),
-            ]
-        });
-        let (texels, views) = texel_bindings(&uses);
-        bindings.extend(texels);
-        let source = with_accessors(
-            include_str!("../../../shaders/contacts.wgsl"),
-            include_str!("../../../shaders/contacts_texels.wgsl"),
-            include_str!("../../../shaders/contacts_buffers.wgsl"),
-            data.texels.is_some(),
-        );
-        let family = KernelFamily::new(&ctx.device, "contacts", &source, &bindings)?;
+        let (family, views) = KernelFamily::over_state(
+            &ctx.device,
+            state_kernel_source!("contacts"),
+            bindings,
+            data.texels.as_ref(),
+            |t| {
+                use TexelUse::{Read, Write};
+                vec![
+                    (&t.pos_r, Read),
+                    (&t.cell_status, Read),
+                    (&t.vel_im, Read),
+                    (&t.omega_ii, Read),
+                    (&t.force_e, Write),
+                    (&t.torque_o, Write),
+                ]
+            },
+        )?;
         let sorted = (data.grid.kind == GridKind::Sorted) as u32 as f64;
         let verlet = verlet as u32 as f64;
         let (l, h, g) = (&data.loads, &data.history, &data.grid);

@@ -3,7 +3,7 @@
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
-use super::kernel::{dispatch, texel_bindings, with_accessors, Binding, KernelFamily, TexelUse};
+use super::kernel::{dispatch, state_kernel_source, Binding, KernelFamily, TexelUse};
 use crate::scenario::GridKind;
 
 pub struct WgIntegrate {
@@ -17,31 +17,28 @@ impl WgIntegrate {
     /// `verlet`: DEM with a Verlet list, whose rebuild the drift plans.
     pub fn new(ctx: &GpuContext, data: &GpuData, verlet: bool) -> Result<Self, GpuError> {
         use Binding::*;
-        let mut bindings = vec![
+        let bindings = vec![
             Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite, Read, Read, Read, ReadWrite,
             ReadWrite,
         ];
-        let uses = data.texels.as_ref().map_or(vec![], |t| {
-            use TexelUse::{Read, ReadWrite};
-            vec![
-                (&t.pos_r, ReadWrite),
-                (&t.cell_status, ReadWrite),
-                (&t.vel_im, ReadWrite),
-                (&t.omega_ii, ReadWrite),
-                (&t.force_e, Read),
-                (&t.torque_o, Read),
-                (&t.built_at, Read),
-            ]
-        });
-        let (texels, views) = texel_bindings(&uses);
-        bindings.extend(texels);
-        let source = with_accessors(
-            include_str!("../../../shaders/integrate.wgsl"),
-            include_str!("../../../shaders/integrate_texels.wgsl"),
-            include_str!("../../../shaders/integrate_buffers.wgsl"),
-            data.texels.is_some(),
-        );
-        let family = KernelFamily::new(&ctx.device, "integrate", &source, &bindings)?;
+        let (family, views) = KernelFamily::over_state(
+            &ctx.device,
+            state_kernel_source!("integrate"),
+            bindings,
+            data.texels.as_ref(),
+            |t| {
+                use TexelUse::{Read, ReadWrite};
+                vec![
+                    (&t.pos_r, ReadWrite),
+                    (&t.cell_status, ReadWrite),
+                    (&t.vel_im, ReadWrite),
+                    (&t.omega_ii, ReadWrite),
+                    (&t.force_e, Read),
+                    (&t.torque_o, Read),
+                    (&t.built_at, Read),
+                ]
+            },
+        )?;
         // The sorted grid's reorder reads the velocities' buffers.
         let sorted = data.grid.kind == GridKind::Sorted;
         let velocity_buffers = ("VELOCITY_BUFFERS", sorted as u8 as f64);

@@ -2,7 +2,7 @@
 //! file), explicit bind-group layouts, pipelines, and 2D dispatch so no
 //! dimension exceeds 65,535 workgroups.
 
-use super::buffers::Texels;
+use super::buffers::{StateTexels, Texels};
 use super::context::GpuError;
 
 pub const COMMON_WGSL: &str = include_str!("../../../shaders/common.wgsl");
@@ -37,7 +37,7 @@ pub enum TexelUse {
 /// The bindings and views of a family's state textures (buffers.rs
 /// StateTexels), in binding order after its buffers; each binding follows
 /// from its texture's format and its use.
-pub fn texel_bindings<'a>(
+fn texel_bindings<'a>(
     uses: &[(&'a Texels, TexelUse)],
 ) -> (Vec<Binding>, Vec<&'a wgpu::TextureView>) {
     let binding = |(texels, used): &(&Texels, TexelUse)| {
@@ -58,13 +58,29 @@ pub fn texel_bindings<'a>(
     )
 }
 
-/// A kernel file followed by its state accessors: those that read the
-/// state texels where the engine keeps them (buffers.rs StateTexels), else
-/// those that read the buffers.
-pub fn with_accessors(body: &str, texels: &str, buffers: &str, keeps_texels: bool) -> String {
-    let accessors = if keeps_texels { texels } else { buffers };
-    format!("{body}\n{accessors}")
+/// A kernel file that reads the sphere state through accessors, and its
+/// two sets of them: `*_texels.wgsl` reads the state texels (buffers.rs
+/// StateTexels), `*_buffers.wgsl` the buffers.
+pub struct StateKernelSource {
+    /// The file's name, the family's label.
+    pub name: &'static str,
+    pub body: &'static str,
+    pub texels: &'static str,
+    pub buffers: &'static str,
 }
+
+/// The StateKernelSource of shaders/NAME.wgsl.
+macro_rules! state_kernel_source {
+    ($name:literal) => {
+        $crate::engine::gpu::kernel::StateKernelSource {
+            name: $name,
+            body: include_str!(concat!("../../../shaders/", $name, ".wgsl")),
+            texels: include_str!(concat!("../../../shaders/", $name, "_texels.wgsl")),
+            buffers: include_str!(concat!("../../../shaders/", $name, "_buffers.wgsl")),
+        }
+    };
+}
+pub(crate) use state_kernel_source;
 
 /// A compiled kernel family: one layout shared by its entry points.
 pub struct KernelFamily {
@@ -131,6 +147,28 @@ impl KernelFamily {
             pipeline_layout,
             label,
         })
+    }
+
+    /// A family over the sphere state: `bindings` (its buffers) and, where
+    /// the engine keeps state texels, the textures `uses` picks from them,
+    /// with the accessors that read them (else those that read the
+    /// buffers, and no textures). Returns the family and the views for
+    /// `bind_with_texels`.
+    pub fn over_state<'a>(
+        device: &wgpu::Device,
+        source: StateKernelSource,
+        mut bindings: Vec<Binding>,
+        texels: Option<&'a StateTexels>,
+        uses: impl FnOnce(&'a StateTexels) -> Vec<(&'a Texels, TexelUse)>,
+    ) -> Result<(Self, Vec<&'a wgpu::TextureView>), GpuError> {
+        let (texel_bindings, views) = texel_bindings(&texels.map_or(vec![], uses));
+        bindings.extend(texel_bindings);
+        let accessors = match texels {
+            Some(_) => source.texels,
+            None => source.buffers,
+        };
+        let code = format!("{}\n{accessors}", source.body);
+        Ok((Self::new(device, source.name, &code, &bindings)?, views))
     }
 
     pub fn pipeline(

@@ -6,7 +6,7 @@
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
 use super::kernel::{
-    dispatch, dispatch_indirect, texel_bindings, with_accessors, Binding, KernelFamily, TexelUse,
+    dispatch, dispatch_indirect, state_kernel_source, Binding, KernelFamily, TexelUse,
 };
 
 pub struct WgNeighbours {
@@ -21,27 +21,24 @@ pub struct WgNeighbours {
 impl WgNeighbours {
     pub fn new(ctx: &GpuContext, data: &GpuData) -> Result<Self, GpuError> {
         use Binding::*;
-        let mut bindings = vec![
+        let bindings = vec![
             Read, Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite,
             Read, ReadWrite,
         ];
-        let uses = data.texels.as_ref().map_or(vec![], |t| {
-            use TexelUse::{Read, Write};
-            vec![
-                (&t.pos_r, Read),
-                (&t.cell_status, Read),
-                (&t.built_at, Write),
-            ]
-        });
-        let (texels, views) = texel_bindings(&uses);
-        bindings.extend(texels);
-        let source = with_accessors(
-            include_str!("../../../shaders/neighbours.wgsl"),
-            include_str!("../../../shaders/neighbours_texels.wgsl"),
-            include_str!("../../../shaders/neighbours_buffers.wgsl"),
-            data.texels.is_some(),
-        );
-        let family = KernelFamily::new(&ctx.device, "neighbours", &source, &bindings)?;
+        let (family, views) = KernelFamily::over_state(
+            &ctx.device,
+            state_kernel_source!("neighbours"),
+            bindings,
+            data.texels.as_ref(),
+            |t| {
+                use TexelUse::{Read, Write};
+                vec![
+                    (&t.pos_r, Read),
+                    (&t.cell_status, Read),
+                    (&t.built_at, Write),
+                ]
+            },
+        )?;
         let l = &data.neighbours;
         let bind = |c: usize| {
             family.bind_with_texels(

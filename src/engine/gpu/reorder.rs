@@ -3,7 +3,7 @@
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
-use super::kernel::{dispatch, texel_bindings, with_accessors, Binding, KernelFamily, TexelUse};
+use super::kernel::{dispatch, state_kernel_source, Binding, KernelFamily, TexelUse};
 
 pub struct WgReorder {
     permute_state: wgpu::ComputePipeline,
@@ -18,24 +18,21 @@ impl WgReorder {
         use Binding::*;
         let mut bindings = vec![Read, Read];
         bindings.extend([ReadWrite; 13]);
-        let uses = data.texels.as_ref().map_or(vec![], |t| {
-            let write = TexelUse::Write;
-            vec![
-                (&t.pos_r, write),
-                (&t.cell_status, write),
-                (&t.vel_im, write),
-                (&t.omega_ii, write),
-            ]
-        });
-        let (texels, views) = texel_bindings(&uses);
-        bindings.extend(texels);
-        let source = with_accessors(
-            include_str!("../../../shaders/reorder.wgsl"),
-            include_str!("../../../shaders/reorder_texels.wgsl"),
-            include_str!("../../../shaders/reorder_buffers.wgsl"),
-            data.texels.is_some(),
-        );
-        let family = KernelFamily::new(&ctx.device, "reorder", &source, &bindings)?;
+        let (family, views) = KernelFamily::over_state(
+            &ctx.device,
+            state_kernel_source!("reorder"),
+            bindings,
+            data.texels.as_ref(),
+            |t| {
+                let write = TexelUse::Write;
+                vec![
+                    (&t.pos_r, write),
+                    (&t.cell_status, write),
+                    (&t.vel_im, write),
+                    (&t.omega_ii, write),
+                ]
+            },
+        )?;
         let c = data
             .grid
             .copies
