@@ -98,6 +98,9 @@ pub struct GpuEngine {
     /// The recorded state's last DEM step still owes its second half kick
     /// (see `settle`).
     half_kick_pending: bool,
+    /// The step whose loads and velocities the buffers hold, with state
+    /// texels (see `settle`); None: not yet copied.
+    dynamics_copied_at: Option<u64>,
     /// The largest speed the last sample's reduce found, and its step.
     fastest_m_s: Option<(u64, f64)>,
     dt_s: f64,
@@ -181,6 +184,7 @@ impl GpuEngine {
             unrecorded_steps: 0,
             step_index: 0,
             half_kick_pending: false,
+            dynamics_copied_at: None,
             fastest_m_s: None,
             dt_s: scenario.run.dt_s,
         };
@@ -283,17 +287,20 @@ impl GpuEngine {
     /// cost lavapipe 0.15 ms of a 2.4 ms step at N = 8000).
     /// With state texels, the buffers of the loads and the velocities are
     /// filled from their texels here too (between steps, the DEM kernels
-    /// write those to the texels only: StateTexels::copy_dynamics_to).
+    /// write those to the texels only: StateTexels::copy_dynamics_to), once
+    /// per step reached.
     fn settle(&mut self) {
         self.submit();
         if std::mem::take(&mut self.half_kick_pending) {
             self.record(|e, pass| e.integrate.second_half(pass, e.n));
             self.submit();
         }
-        if let (Some(t), Model::Dem(_)) = (&self.data.texels, self.model) {
+        let copied = self.dynamics_copied_at == Some(self.step_index);
+        if let (Some(t), Model::Dem(_), false) = (&self.data.texels, self.model, copied) {
             let mut encoder = self.ctx.device.create_command_encoder(&Default::default());
             t.copy_dynamics_to(&mut encoder, &self.data, self.n);
             self.ctx.queue.submit([encoder.finish()]);
+            self.dynamics_copied_at = Some(self.step_index);
         }
     }
 
@@ -756,6 +763,8 @@ impl Engine for GpuEngine {
         self.step_index = step_index;
         // A checkpoint holds a settled state.
         self.half_kick_pending = false;
+        // The buffers hold the checkpoint's state, and the texels a copy.
+        self.dynamics_copied_at = Some(step_index);
         self.fastest_m_s = None;
         self.mirror_texels();
         if self.neighbours.is_some() {
