@@ -1,6 +1,6 @@
 // integrate.wgsl's state accessors without state texels (buffers.rs
-// StateTexels: GPUs): the state is read from its buffers and written there.
-// Bindings 10 to 16 (the placeholder textures) are not declared.
+// StateTexels: GPUs): the state is read from its buffers and written there;
+// the family binds no textures.
 
 fn pos_r_of(i: u32) -> vec4<f32> {
     return pos_r[i];
