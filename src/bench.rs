@@ -206,6 +206,14 @@ fn time_engine(scenario: &Scenario, engine: BenchEngine) -> Result<(f64, u64, St
         _ => {
             let ctx = GpuContext::new().map_err(|e| Error::Gpu(e.to_string()))?;
             let mut e = GpuEngine::new(ctx, scenario)?;
+            // One step before the timed ones: a driver may compile a
+            // pipeline at its first dispatch rather than at its creation
+            // (lavapipe from Mesa 25 does: on a cold shader cache that was
+            // 5 of the 5.8 s a 500-step run at N = 8000 took), and the
+            // timed steps are to measure the steps. LIGGGHTS' loop time
+            // likewise leaves out its setup.
+            e.step()?;
+            e.sample()?;
             let wall = steps(&mut e, scenario.run.steps)?;
             let builds = e.neighbour_builds()?;
             // After the timed steps: where a step's device time goes.

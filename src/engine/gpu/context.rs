@@ -217,12 +217,17 @@ impl GpuContext {
         })
     }
 
-    /// "name (backend, device type)", for logs and run metadata.
+    /// "name (backend, device type; driver)", for logs, run metadata and
+    /// bench tables: lavapipe's name is its LLVM's, and how fast it runs
+    /// depends on its Mesa release (the driver info).
     pub fn describe(&self) -> String {
-        format!(
-            "{} ({:?}, {:?})",
-            self.adapter.name, self.adapter.backend, self.adapter.device_type
-        )
+        let a = &self.adapter;
+        let driver = if a.driver_info.is_empty() {
+            String::new()
+        } else {
+            format!("; {}", a.driver_info)
+        };
+        format!("{} ({:?}, {:?}{driver})", a.name, a.backend, a.device_type)
     }
 
     /// Waits for the queue; an error if the device was lost meanwhile or

@@ -206,7 +206,8 @@ impl GpuEngine {
         Ok(engine)
     }
 
-    /// The adapter, e.g. "llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan, Cpu)".
+    /// The adapter, e.g. "llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan, Cpu;
+    /// Mesa 22.3.6 (LLVM 15.0.6))".
     pub fn adapter(&self) -> String {
         self.ctx.describe()
     }
