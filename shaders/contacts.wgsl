@@ -204,7 +204,10 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     // The last step's contact counts (sphere, wall): the row holds that
     // many sphere contacts (capped at the slots), then NO_PARTNER. Most
     // spheres of a pour have none, and their row is then not read at all.
-    let before = select(vec2<u32>(0u), counts[i], in_play);
+    // The last step's counts as stored (COUNTS_UNEVALUATED before the
+    // first pass).
+    let stored = counts[i];
+    let before = select(vec2<u32>(0u), stored, in_play);
     // The last step's contacts that still overlap, moved to the front in
     // their order (slot `lasting` <= slot k: a write never passes a read).
     var lasting = 0u;
@@ -252,7 +255,12 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         atomicMax(&overflow[0], n_contacts);
         atomicStore(&overflow[1], i);
     }
-    if (n_contacts < slots) {
+    // The row's end, unless it is where it was: the last step wrote its
+    // end at slot stored.x, and this step wrote only slots before
+    // n_contacts. (Lavapipe stores a word and a lane at a time, for the
+    // lanes whose condition holds only; a leaver's first step out ends its
+    // row at slot 0, and its count, stored as 0, keeps it there.)
+    if (n_contacts < slots && n_contacts != stored.x) {
         history[me.row + n_contacts].w = NO_PARTNER;
     }
     // Walls touched, as bits (at most 64 walls: scenario::MAX_WALL_SURFACES);
@@ -309,6 +317,20 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         acc.overlap_max = max(acc.overlap_max, p.c.overlap / p.c.effective_radius);
         set_slot(p.slot, r.shear, p.partner);
     }
-    set_loads(i, vec4<f32>(acc.force, acc.energy), vec4<f32>(acc.torque, acc.overlap_max));
-    counts[i] = vec2<u32>(n_contacts, n_wall_contacts);
+    let counted = vec2<u32>(n_contacts, n_wall_contacts);
+    // A sphere in play that touched nothing at the last step and touches
+    // nothing now has the loads it was last given: its weight (gravity and
+    // mass are fixed for a run), no torque, energy or overlap. Those stay
+    // (most spheres of a pour: lavapipe stores a word and a lane at a
+    // time, for the lanes whose condition holds only). The counts start as
+    // COUNTS_UNEVALUATED, so the first pass gives every sphere its loads;
+    // on the sorted grid a slot's loads are those of its last occupant.
+    let unchanged = !GRID_SORTED && in_play && all(stored == vec2<u32>(0u))
+        && all(counted == vec2<u32>(0u));
+    if (!unchanged) {
+        set_loads(i, vec4<f32>(acc.force, acc.energy), vec4<f32>(acc.torque, acc.overlap_max));
+    }
+    if (any(counted != stored)) {
+        counts[i] = counted;
+    }
 }

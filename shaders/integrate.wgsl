@@ -25,7 +25,8 @@ var<private> params: Params;
 @group(0) @binding(7) var<storage, read> built_at: array<vec4<f32>>;
 @group(0) @binding(8) var<storage, read_write> neighbour_flag: array<atomic<u32>, 4>;
 @group(0) @binding(9) var<storage, read_write> rebuild_dispatch: array<u32>;
-// The state accessors (pos_r_of, ..., set_position, set_velocities) come
+// The state accessors (pos_r_of, ..., set_offset_r, set_cell_status,
+// set_velocities) come
 // from integrate_texels.wgsl or integrate_buffers.wgsl,
 // appended by the host: a device that keeps no state texels (buffers.rs
 // StateTexels) may not allow the read-write storage textures the first
@@ -90,7 +91,14 @@ fn advance(i: u32) -> bool {
     let p = pos_r_of(i);
     let homed = rehome(params, status.xyz, p.xyz + params.gravity_dt.w * v.xyz);
     let removed = escape_status(params, absolute_position(params, homed.cell, homed.offset));
-    set_position(i, vec4<f32>(homed.offset, p.w), vec4<i32>(homed.cell, removed));
+    set_offset_r(i, vec4<f32>(homed.offset, p.w));
+    // The cell and status only where they changed (a sphere crossed into
+    // another cell or left), a few spheres a step: lavapipe stores a word
+    // and a lane at a time, for the lanes whose condition holds only.
+    let status_now = vec4<i32>(homed.cell, removed);
+    if (any(status_now != status)) {
+        set_cell_status(i, status_now);
+    }
     var outgrown = false;
     if (removed != ACTIVE) {
         v = vec4<f32>(0.0, 0.0, 0.0, v.w);

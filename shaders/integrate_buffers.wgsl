@@ -30,8 +30,11 @@ fn built_at_of(i: u32) -> vec4<f32> {
     return built_at[i];
 }
 
-fn set_position(i: u32, offset_r: vec4<f32>, status: vec4<i32>) {
+fn set_offset_r(i: u32, offset_r: vec4<f32>) {
     pos_r[i] = offset_r;
+}
+
+fn set_cell_status(i: u32, status: vec4<i32>) {
     cell_status[i] = status;
 }
 

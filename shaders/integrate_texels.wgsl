@@ -37,10 +37,13 @@ fn built_at_of(i: u32) -> vec4<f32> {
     return textureLoad(built_at_texels, state_texel(i), 0);
 }
 
-fn set_position(i: u32, offset_r: vec4<f32>, status: vec4<i32>) {
+fn set_offset_r(i: u32, offset_r: vec4<f32>) {
     pos_r[i] = offset_r;
-    cell_status[i] = status;
     textureStore(pos_r_texels, state_texel(i), offset_r);
+}
+
+fn set_cell_status(i: u32, status: vec4<i32>) {
+    cell_status[i] = status;
     textureStore(cell_status_texels, state_texel(i), status);
 }
 

@@ -338,6 +338,52 @@ fn spheres_removed_below_an_orifice_leave_as_on_the_cpu_and_carry_no_load() {
     }
 }
 
+/// A sphere that leaves while it touches another ends its history row, as
+/// on the CPU: the force pass writes a row's end only where the contact
+/// count changed, and a leaver's count (its contacts at its last step in
+/// play) is what tells it to. Sphere 0 starts 10 µm above the removal
+/// height, touching sphere 1, and leaves at the first step.
+#[test]
+fn a_sphere_that_leaves_in_contact_keeps_no_partner() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = common::orifice_tiny(dir.path());
+    let (r, z) = (0.0015, -0.012 + 1e-5);
+    std::fs::write(
+        dir.path().join("spheres.csv"),
+        format!(
+            "id,x_m,y_m,z_m,r_m,vx_m_s,vy_m_s,vz_m_s\n0,0.0,0.0,{z},{r},0.0,0.0,-2.0\n1,0.0,0.0,{},{r},0.0,0.0,-2.0\n",
+            z + 2.0 * r - 1e-5
+        ),
+    )
+    .unwrap();
+    let s = common::load(&scenario);
+    let mut cpu = CpuEngine::new(&s).unwrap();
+    assert_eq!(cpu.contact_pairs(), vec![(0, 1)], "touching at the start");
+    cpu.step().unwrap();
+    assert_eq!(cpu.spheres().unwrap().len(), 1, "sphere 0 left on the CPU");
+    let expected = cpu.history_by_id();
+    assert!(expected.iter().all(|row| row.is_empty()), "{expected:?}");
+    for texels in [false, true] {
+        let Some(mut gpu) = common::gpu_engine_with_texels(&s, texels) else {
+            continue;
+        };
+        assert_eq!(
+            gpu.contact_pairs().unwrap(),
+            vec![(0, 1)],
+            "texels {texels}"
+        );
+        gpu.step().unwrap();
+        assert_eq!(gpu.spheres().unwrap().len(), 1, "texels {texels}");
+        let partners: Vec<Vec<u32>> = gpu
+            .history_by_id()
+            .unwrap()
+            .iter()
+            .map(|row| row.iter().map(|(p, _)| *p).collect())
+            .collect();
+        assert_eq!(partners, vec![Vec::<u32>::new(); 2], "texels {texels}");
+    }
+}
+
 /// Walls of every kind, each pressed on by spheres at rest (the holed
 /// plates also at the hole's rim), alone and all together: the initial
 /// forces on the GPU match the CPU's within f32 round-off. The kernels are

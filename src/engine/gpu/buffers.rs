@@ -64,7 +64,9 @@ pub struct SortedCopies {
 }
 
 /// Per-sphere force (+ elastic energy share), torque (+ largest overlap
-/// ratio), and contact counts (sphere–sphere, wall).
+/// ratio), and contact counts (sphere–sphere, wall; COUNTS_UNEVALUATED in
+/// common.wgsl before the first force pass, which keeps the loads of a
+/// sphere that touched nothing and touches nothing).
 pub struct GpuLoads {
     pub force_e: wgpu::Buffer,
     pub torque_o: wgpu::Buffer,
@@ -692,7 +694,8 @@ impl GpuData {
             loads: GpuLoads {
                 force_e: zeroed(ctx, "force_e", 16 * n64),
                 torque_o: zeroed(ctx, "torque_o", 16 * n64),
-                counts: zeroed(ctx, "counts", 8 * n64),
+                // COUNTS_UNEVALUATED (common.wgsl) until the first pass.
+                counts: storage(ctx, "counts", &vec![[0u32, u32::MAX]; n]),
                 overflow: zeroed(ctx, "overflow", 8),
             },
             history,
