@@ -274,7 +274,14 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     var n_wall_contacts = 0u;
     var near = select(vec2<u32>(0u), vec2<u32>(0xffffffffu), in_play);
     if (VERLET_LIST) {
-        near = select(vec2<u32>(0u), near_walls[i], in_play);
+        // The second word only where there are more than 32 walls (a
+        // load a word and a lane at a time on lavapipe: this vec2 was a
+        // tenth of the force pass's time there).
+        var listed_walls = vec2<u32>(near_walls[i].x, 0u);
+        if (N_WALLS > 32u) {
+            listed_walls.y = near_walls[i].y;
+        }
+        near = select(vec2<u32>(0u), listed_walls, in_play);
     }
     for (var w = 0u; w < N_WALLS; w++) {
         var touching = false;

@@ -420,10 +420,20 @@ fn every_wall_kind_presses_on_spheres_as_on_the_cpu() {
         .map(|w| vec![w])
         .chain([(0..WALLS.len()).collect()])
         .collect();
-    for subset in subsets {
+    // All of them also behind 30 planes a metre away, which put the last
+    // three past the first word of each sphere's near-wall bits (32 walls).
+    let far_planes = (0..30)
+        .map(|k| format!("[[walls]]\nname = \"far {k}\"\n[walls.shape]\nkind = \"plane\"\npoint_m = [0.0, 0.0, -1.0]\nnormal = [0.0, 0.0, 1.0]\n"))
+        .collect::<String>();
+    let cases = subsets
+        .into_iter()
+        .map(|subset| (subset, String::new()))
+        .chain([((0..WALLS.len()).collect(), far_planes)]);
+    for (subset, before) in cases {
         let mut text = String::from(
             "name = \"walls\"\ngravity_m_s2 = [0.0, 0.0, -9.81]\n[domain]\nmin_m = [-0.05, -0.05, -0.02]\nmax_m = [0.05, 0.05, 0.11]\n[materials.standard]\ndensity_kg_m3 = 2500.0\nyoungs_modulus_pa = 5.0e6\npoisson_ratio = 0.3\nrestitution = 0.5\nfriction = 0.5\n[particles]\nmaterial = \"standard\"\nfile = \"spheres.csv\"\nmax_initial_overlap = 10.0\n",
         );
+        text += &before;
         for &w in &subset {
             let (name, shape) = WALLS[w];
             text += &format!("[[walls]]\nname = \"{name}\"\n[walls.shape]\n{shape}\n");
@@ -437,7 +447,10 @@ fn every_wall_kind_presses_on_spheres_as_on_the_cpu() {
         };
         let cpu = CpuEngine::new(&s).unwrap();
         let (gpu_forces, cpu_forces) = (gpu.forces_n().unwrap(), cpu.forces_n());
-        let names: Vec<&str> = subset.iter().map(|&w| WALLS[w].0).collect();
+        let mut names: Vec<&str> = subset.iter().map(|&w| WALLS[w].0).collect();
+        if !before.is_empty() {
+            names.insert(0, "30 far planes");
+        }
         let weight_n = sphere_mass_kg(0.002, 2500.0) * 9.81;
         let mut pressed = 0;
         for (i, (g, c)) in gpu_forces.iter().zip(&cpu_forces).enumerate() {
