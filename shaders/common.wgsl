@@ -35,9 +35,6 @@ struct Wall {
 }
 
 const NO_PARTNER: u32 = 0xffffffffu;
-// The contact counts (sphere, wall) of a sphere no force pass has seen yet
-// (buffers.rs GpuLoads::counts), unlike any count of contacts.
-const COUNTS_UNEVALUATED: vec2<u32> = vec2<u32>(0u, 0xffffffffu);
 // Sphere status, in cell_status.w.
 const ACTIVE: i32 = 0;
 const DISCHARGED: i32 = 1;

@@ -204,8 +204,8 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     // The last step's contact counts (sphere, wall): the row holds that
     // many sphere contacts (capped at the slots), then NO_PARTNER. Most
     // spheres of a pour have none, and their row is then not read at all.
-    // The last step's counts as stored (COUNTS_UNEVALUATED before the
-    // first pass).
+    // The last step's counts as stored (buffers.rs COUNTS_UNEVALUATED before
+    // the first pass).
     let stored = counts[i];
     let before = select(vec2<u32>(0u), stored, in_play);
     // The last step's contacts that still overlap, moved to the front in
@@ -330,8 +330,8 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     // mass are fixed for a run), no torque, energy or overlap. Those stay
     // (most spheres of a pour: lavapipe stores a word and a lane at a
     // time, for the lanes whose condition holds only). The counts start as
-    // COUNTS_UNEVALUATED, so the first pass gives every sphere its loads;
-    // on the sorted grid a slot's loads are those of its last occupant.
+    // buffers.rs COUNTS_UNEVALUATED, so the first pass gives every sphere
+    // its loads; on the sorted grid a slot's loads are its last occupant's.
     let unchanged = !GRID_SORTED && in_play && all(stored == vec2<u32>(0u))
         && all(counted == vec2<u32>(0u));
     if (!unchanged) {

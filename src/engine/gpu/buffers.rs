@@ -63,10 +63,15 @@ pub struct SortedCopies {
     pub rank: wgpu::Buffer,
 }
 
+/// The contact counts (sphere, wall) of a sphere no force pass has seen
+/// yet, unlike any count of contacts: the force pass keeps the loads of a
+/// sphere that touched nothing and touches nothing (contacts.wgsl), so its
+/// first pass must not take a sphere for one.
+pub const COUNTS_UNEVALUATED: [u32; 2] = [0, u32::MAX];
+
 /// Per-sphere force (+ elastic energy share), torque (+ largest overlap
-/// ratio), and contact counts (sphere–sphere, wall; COUNTS_UNEVALUATED in
-/// common.wgsl before the first force pass, which keeps the loads of a
-/// sphere that touched nothing and touches nothing).
+/// ratio), and contact counts (sphere–sphere, wall; COUNTS_UNEVALUATED
+/// before the first force pass).
 pub struct GpuLoads {
     pub force_e: wgpu::Buffer,
     pub torque_o: wgpu::Buffer,
@@ -694,8 +699,7 @@ impl GpuData {
             loads: GpuLoads {
                 force_e: zeroed(ctx, "force_e", 16 * n64),
                 torque_o: zeroed(ctx, "torque_o", 16 * n64),
-                // COUNTS_UNEVALUATED (common.wgsl) until the first pass.
-                counts: storage(ctx, "counts", &vec![[0u32, u32::MAX]; n]),
+                counts: storage(ctx, "counts", &vec![COUNTS_UNEVALUATED; n]),
                 overflow: zeroed(ctx, "overflow", 8),
             },
             history,
