@@ -55,6 +55,28 @@ pub const TIMEOUT_VARIABLE: &str = "TALUS_GPU_TIMEOUT_S";
 /// Ten minutes: 256 steps of 1e6 spheres on lavapipe take about five.
 pub const DEFAULT_TIMEOUT_S: f64 = 600.0;
 
+/// wgpu's instance options from the environment (`WGPU_BACKEND`, ...),
+/// less the validation of indirect dispatch arguments, which wgpu does in
+/// release builds too: a compute dispatch of its own, with barriers, before
+/// each indirect one. The engine's indirect arguments are the Verlet list's
+/// rebuild kernels' (integrate.wgsl plan_rebuild), written on the device as
+/// either no workgroups or the full sizes the host computed with
+/// kernel::groups, never past the per-dimension limit, so there is nothing
+/// to catch; on lavapipe (Mesa 22.3, N = 8000) the three such dispatches of
+/// every step, empty on most, cost a fifth of a step with it. Not on
+/// Windows: without it, D3D12 gives a shader 0 for `num_workgroups`, which
+/// the kernels' thread index reads. `WGPU_VALIDATION_INDIRECT_CALL=1` turns
+/// it back on.
+fn instance_descriptor() -> wgpu::InstanceDescriptor {
+    let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle();
+    if cfg!(not(windows)) {
+        descriptor
+            .flags
+            .remove(wgpu::InstanceFlags::VALIDATION_INDIRECT_CALL);
+    }
+    descriptor.with_env()
+}
+
 fn wait_timeout_s() -> f64 {
     std::env::var(TIMEOUT_VARIABLE)
         .ok()
@@ -109,8 +131,7 @@ impl GpuContext {
     }
 
     async fn new_async(texels: Option<bool>) -> Result<Self, GpuError> {
-        let instance =
-            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let instance = wgpu::Instance::new(instance_descriptor());
         let adapter = match std::env::var("WGPU_ADAPTER_NAME") {
             Ok(wanted) => {
                 let adapters = instance.enumerate_adapters(wgpu::Backends::all()).await;
@@ -351,6 +372,17 @@ fn read_rounds(sizes: &[u64], limit: u64) -> Vec<Vec<(usize, u64, u64)>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    // The environment may ask for the validation back (see
+    // instance_descriptor); where it does not, it must be off.
+    #[test]
+    fn indirect_dispatches_are_not_validated_twice() {
+        let asked = std::env::var_os("WGPU_VALIDATION_INDIRECT_CALL").is_some();
+        let flags = instance_descriptor().flags;
+        if !asked && cfg!(not(windows)) {
+            assert!(!flags.contains(wgpu::InstanceFlags::VALIDATION_INDIRECT_CALL));
+        }
+    }
 
     #[test]
     fn read_rounds_cover_every_byte_once_in_order_within_the_limit() {
