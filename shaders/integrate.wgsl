@@ -50,12 +50,13 @@ fn kicked(v: vec4<f32>, load: vec4<f32>) -> vec4<f32> {
 // pipeline constant (GpuEngine records the variant that matches).
 override SECOND_HALF_PENDING: bool = true;
 
-// With state texels (integrate_texels.wgsl), whether the velocities go to
-// their buffers too: only the sorted grid reads those between steps (its
-// reorder); otherwise GpuEngine::settle fills them from the texels before
-// anything reads them. (Lavapipe stores to a buffer a word and a lane at a
-// time: these 8 words were a fifth of this kernel's instructions.)
-override VELOCITY_BUFFERS: bool = true;
+// With state texels (integrate_texels.wgsl), whether the positions and
+// velocities go to their buffers too: only the sorted grid reads those
+// between steps (its reorder); otherwise GpuEngine::settle fills them from
+// the texels before anything reads them. (Lavapipe stores to a buffer a
+// word and a lane at a time: the velocities' 8 words were a fifth of this
+// kernel's instructions.)
+override MOTION_BUFFERS: bool = true;
 
 @compute @workgroup_size(64)
 fn kick_and_drift(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>,

@@ -1,6 +1,6 @@
 // integrate.wgsl's state accessors with state texels (buffers.rs
 // StateTexels): the state is read from them and written to them and to the
-// buffers (the velocities' buffers only with VELOCITY_BUFFERS).
+// buffers (the positions' and velocities' buffers only with MOTION_BUFFERS).
 @group(0) @binding(10) var pos_r_texels: texture_storage_2d<rgba32float, read_write>;
 @group(0) @binding(11) var cell_status_texels: texture_storage_2d<rgba32sint, read_write>;
 @group(0) @binding(12) var vel_im_texels: texture_storage_2d<rgba32float, read_write>;
@@ -38,7 +38,9 @@ fn built_at_of(i: u32) -> vec4<f32> {
 }
 
 fn set_offset_r(i: u32, offset_r: vec4<f32>) {
-    pos_r[i] = offset_r;
+    if (MOTION_BUFFERS) {
+        pos_r[i] = offset_r;
+    }
     textureStore(pos_r_texels, state_texel(i), offset_r);
 }
 
@@ -48,7 +50,7 @@ fn set_cell_status(i: u32, status: vec4<i32>) {
 }
 
 fn set_velocities(i: u32, v: vec4<f32>, w: vec4<f32>) {
-    if (VELOCITY_BUFFERS) {
+    if (MOTION_BUFFERS) {
         vel_im[i] = v;
         omega_ii[i] = w;
     }

@@ -43,7 +43,7 @@ var<private> params: Params;
 fn near_wall_bits(i: u32) -> vec2<u32> {
     var bits = vec2<u32>(0u);
     let x = params.domain_min_cell.xyz + built_at[i].xyz;
-    let reach = pos_r[i].w + params.domain_max.w;
+    let reach = pos_r_of(i).w + params.domain_max.w;
     for (var w = 0u; w < N_WALLS; w++) {
         if (wall_proximity(walls[w], x, reach).w < reach) {
             bits[w / 32u] |= 1u << (w % 32u);
@@ -91,7 +91,7 @@ fn build_list(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     let i = CHUNK_FIRST + local;
     var n = 0u;
     let home = cell_status[i];
-    let offset_r = pos_r[i];
+    let offset_r = pos_r_of(i);
     let row = row_of(i) * params.sizes.w;
     if (home.w == ACTIVE) {
         let c = clamp(home.xyz, vec3<i32>(0), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));

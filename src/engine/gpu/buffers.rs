@@ -342,17 +342,18 @@ impl StateTexels {
         }
     }
 
-    /// Records copies of the loads' and the velocities' texels into their
-    /// buffers: the force pass writes the loads to their texels only (see
-    /// `set_loads` in contacts_texels.wgsl), and kick and drift the
-    /// velocities without the sorted grid (VELOCITY_BUFFERS in
-    /// integrate.wgsl). GpuEngine::settle calls this before anything reads
-    /// them.
+    /// Records copies of the loads', the positions' and the velocities'
+    /// texels into their buffers: the force pass writes the loads to their
+    /// texels only (see `set_loads` in contacts_texels.wgsl), and kick and
+    /// drift the positions and velocities without the sorted grid
+    /// (MOTION_BUFFERS in integrate.wgsl). GpuEngine::settle calls this
+    /// before anything reads them.
     pub fn copy_dynamics_to(&self, encoder: &mut wgpu::CommandEncoder, data: &GpuData, n: u32) {
         let (l, s) = (&data.loads, &data.spheres);
         for (texels, buffer) in [
             (&self.force_e, &l.force_e),
             (&self.torque_o, &l.torque_o),
+            (&self.pos_r, &s.pos_r),
             (&self.vel_im, &s.vel_im),
             (&self.omega_ii, &s.omega_ii),
         ] {

@@ -39,20 +39,21 @@ impl WgIntegrate {
                 ]
             },
         )?;
-        // The sorted grid's reorder reads the velocities' buffers.
+        // The sorted grid's reorder reads the positions' and velocities'
+        // buffers.
         let sorted = data.grid.kind == GridKind::Sorted;
-        let velocity_buffers = ("VELOCITY_BUFFERS", sorted as u8 as f64);
+        let motion_buffers = ("MOTION_BUFFERS", sorted as u8 as f64);
         let variant = |pending: bool| {
             let constants = [
                 ("SECOND_HALF_PENDING", pending as u8 as f64),
                 ("PLAN_REBUILD", verlet as u8 as f64),
-                velocity_buffers,
+                motion_buffers,
             ];
             family.pipeline(&ctx.device, "kick_and_drift", &constants)
         };
         Ok(WgIntegrate {
             kick_and_drift: [variant(false)?, variant(true)?],
-            second_half: family.pipeline(&ctx.device, "second_half", &[velocity_buffers])?,
+            second_half: family.pipeline(&ctx.device, "second_half", &[motion_buffers])?,
             bind_group: family.bind_with_texels(
                 &ctx.device,
                 &data.bindings(&[
