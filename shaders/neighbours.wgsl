@@ -37,13 +37,14 @@ var<private> params: Params;
 // (CHUNK_FIRST, CHUNK_COUNT: common.wgsl); the other kernels here do not
 // touch it.
 
-// Bit w: wall w (enabled or not: events switch walls) within reach of the
-// build position. Distance to a wall changes no faster than the sphere
-// moves, and it moves less than half the skin before the next build.
-fn near_wall_bits(i: u32) -> vec2<u32> {
+// Bit w: wall w (enabled or not: events switch walls) within reach of a
+// sphere of radius r built at `built` (from the domain's minimum corner).
+// Distance to a wall changes no faster than the sphere moves, and it moves
+// less than half the skin before the next build.
+fn near_wall_bits(built: vec3<f32>, r: f32) -> vec2<u32> {
     var bits = vec2<u32>(0u);
-    let x = params.domain_min_cell.xyz + built_at[i].xyz;
-    let reach = pos_r_of(i).w + params.domain_max.w;
+    let x = params.domain_min_cell.xyz + built;
+    let reach = r + params.domain_max.w;
     for (var w = 0u; w < N_WALLS; w++) {
         if (wall_proximity(walls[w], x, reach).w < reach) {
             bits[w / 32u] |= 1u << (w % 32u);
@@ -57,7 +58,7 @@ fn note_near_walls(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_w
     params = params_buffer;
     let i = thread_index(gid, groups);
     if (i < params.sizes.x) {
-        near_walls[i] = near_wall_bits(i);
+        near_walls[i] = near_wall_bits(built_at[i].xyz, pos_r_of(i).w);
     }
 }
 
@@ -114,6 +115,10 @@ fn build_list(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
         atomicStore(&flag[2], i);
     }
     list_count[i] = min(n, params.sizes.w);
-    set_built_at(i, vec4<f32>(from_domain_min(params, home.xyz, offset_r.xyz), 0.0));
-    near_walls[i] = near_wall_bits(i);
+    // The build position and radius as this thread has them: read back
+    // from their buffers they were a load after a store, and a second
+    // fetch of the sphere's texel.
+    let built = from_domain_min(params, home.xyz, offset_r.xyz);
+    set_built_at(i, vec4<f32>(built, 0.0));
+    near_walls[i] = near_wall_bits(built, offset_r.w);
 }

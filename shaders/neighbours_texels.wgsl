@@ -1,6 +1,7 @@
 // neighbours.wgsl's state accessors with state texels (buffers.rs
-// StateTexels, on CPU adapters): the partners' positions are read from
-// them, the build positions written to them too.
+// StateTexels, on CPU adapters): the spheres' positions are read from
+// them (kick and drift writes the positions to their texels only), the
+// build positions written to them too.
 @group(0) @binding(13) var pos_r_texels: texture_2d<f32>;
 @group(0) @binding(14) var cell_status_texels: texture_2d<i32>;
 @group(0) @binding(15) var built_at_texels: texture_storage_2d<rgba32float, write>;
