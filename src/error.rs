@@ -100,11 +100,12 @@ impl std::error::Error for InputError {}
 pub enum Error {
     #[error(transparent)]
     Input(#[from] InputError),
-    #[error("{path}: {source}")]
+    /// The operating system's error is part of the message, not a
+    /// separate cause, so it is printed once.
+    #[error("{}: {error} (fix: {})", path.display(), io_fix(error.kind()))]
     Io {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        error: std::io::Error,
     },
     #[error("GPU engine: {0}")]
     Gpu(String),
@@ -125,6 +126,9 @@ pub enum Error {
     /// The machine cannot hold the run.
     #[error("{message} (fix: {fix})")]
     Resources { message: String, fix: String },
+    /// Ctrl-C or SIGTERM (`interrupt`): the command stopped at a safe point.
+    #[error("interrupted: {what} (fix: {fix})")]
+    Interrupted { what: String, fix: String },
     #[error("simulation stopped at t = {time_s:.6} s: {message} (fix: {fix})")]
     Simulation {
         time_s: f64,
@@ -134,11 +138,26 @@ pub enum Error {
 }
 
 impl Error {
-    pub fn io(path: &Path, source: std::io::Error) -> Self {
+    pub fn io(path: &Path, error: std::io::Error) -> Self {
         Error::Io {
             path: path.to_path_buf(),
-            source,
+            error,
         }
+    }
+}
+
+/// What to do about a failed file operation, by its kind.
+pub fn io_fix(kind: std::io::ErrorKind) -> &'static str {
+    use std::io::ErrorKind::*;
+    match kind {
+        NotFound => "check the path: the file, or a folder on the way to it, does not exist",
+        AlreadyExists => "a file of that name is in the way: remove it, or choose another path",
+        PermissionDenied => "check the permissions of the file and its folder",
+        NotADirectory => "a part of the path is a file, not a folder: choose another path",
+        IsADirectory => "the path is a folder: give a file path",
+        StorageFull => "free disk space, or write elsewhere",
+        ReadOnlyFilesystem => "write to a writable folder",
+        _ => "check the path and the disk",
     }
 }
 

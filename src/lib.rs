@@ -5,6 +5,7 @@
 pub mod bench;
 pub mod engine;
 pub mod error;
+pub mod interrupt;
 pub mod metrics;
 pub mod output;
 pub mod physics;

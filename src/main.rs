@@ -145,13 +145,44 @@ enum EngineChoice {
 }
 
 fn main() -> ExitCode {
-    match Cli::parse().command.execute() {
+    let cli = Cli::parse();
+    if let Err(e) = talus::interrupt::install() {
+        eprintln!(
+            "error: cannot install the Ctrl-C handler: {e} (fix: run talus in a normal process)"
+        );
+        return ExitCode::from(2);
+    }
+    match cli.command.execute() {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::from(2)
+            eprintln!("error: {}", one_line(&e));
+            let interrupted = matches!(
+                e.downcast_ref::<talus::error::Error>(),
+                Some(talus::error::Error::Interrupted { .. })
+            );
+            ExitCode::from(if interrupted {
+                talus::interrupt::EXIT_INTERRUPTED
+            } else {
+                2
+            })
         }
     }
+}
+
+/// An error and its causes on one line, each said once: a cause whose
+/// text its parent already holds is left out.
+fn one_line(e: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if !line.contains(&text) {
+            if !line.is_empty() {
+                line.push_str(": ");
+            }
+            line.push_str(&text);
+        }
+    }
+    line.replace('\n', " ⏎ ")
 }
 
 impl Command {
@@ -228,16 +259,22 @@ fn load(path: &Path, force: bool) -> Result<Scenario> {
 fn check(path: &Path, force: bool) -> Result<()> {
     let s = load(path, force)?;
     let n = s.spheres.len();
-    let cells = CellGrid::new(&s.domain, 2.0 * s.max_radius_m()).n_cells();
-    let memory = CpuEngine::bytes_per_sphere(&s) * n + 8 * cells;
+    let cells = CellGrid::new(&s.domain, 2.0 * s.max_radius_m() + s.run.neighbour_skin_m).n_cells();
+    let memory = CpuEngine::memory_bytes(&s);
     println!("{}: {} — ok", path.display(), s.name);
     println!("  spheres        {n}");
     println!("  total mass     {:.6e} kg", s.total_mass_kg());
     println!("  Rayleigh time  {:.4e} s", s.rayleigh_time_s);
+    let origin = match s.run.dt_auto_limit_s {
+        Some(limit) => format!(
+            "auto: {limit:.4e} s lowered to divide the sample interval into {} steps",
+            s.output.sample_every_steps
+        ),
+        None => "given".to_string(),
+    };
     println!(
-        "  dt             {:.4e} s ({}, {:.3} × Rayleigh time)",
+        "  dt             {:.4e} s ({origin}, {:.3} × Rayleigh time)",
         s.run.dt_s,
-        if s.run.dt_is_auto { "auto" } else { "given" },
         s.run.dt_s / s.rayleigh_time_s
     );
     println!("  steps          {} ({} s)", s.run.steps, s.duration_s());
@@ -255,7 +292,8 @@ fn check(path: &Path, force: bool) -> Result<()> {
     let cpu_adapter = GpuEngine::bytes_per_sphere(&s, true);
     println!(
         "  memory (gpu)   {:.2} MiB ({gpu} B per sphere; {cpu_adapter} B on a CPU adapter such as lavapipe)",
-        (gpu as usize * n + 8 * cells) as f64 / (1 << 20) as f64
+        (gpu * n as u64 + talus::scenario::cells::BYTES_PER_CELL * cells as u64) as f64
+            / (1 << 20) as f64
     );
     Ok(())
 }
@@ -291,6 +329,7 @@ fn run(start: Start, threads: Option<usize>, checkpoint_every: u64) -> Result<Ex
             if let Some(grid) = grid {
                 s.run.grid = grid;
             }
+            output::refuse_reference_folder(&out)?;
             let gpu = match engine {
                 EngineChoice::Cpu => None,
                 EngineChoice::Gpu => Some(GpuContext::new()?),
@@ -385,6 +424,10 @@ fn run(start: Start, threads: Option<usize>, checkpoint_every: u64) -> Result<Ex
             .progress_chars("=> "),
     );
     let lock = &mut folder_lock;
+    // Set once the engine holds its starting state: an engine error after
+    // it is the run's own (a resume would replay it), one before it may
+    // be a refused checkpoint, which is kept.
+    let stepping = std::sync::atomic::AtomicBool::new(false);
     let outcome = pool.install(|| -> talus::error::Result<_> {
         let mut engine: Box<dyn Engine> = match gpu {
             Some(ctx) => Box::new(GpuEngine::new(ctx, &scenario)?),
@@ -405,12 +448,12 @@ fn run(start: Start, threads: Option<usize>, checkpoint_every: u64) -> Result<Ex
             *lock = Some(output::lock::FolderLock::acquire(&out, "run")?);
         }
         if progress.is_none() {
-            // A previous run's checkpoint or run.toml must not stand beside
-            // this run's files.
-            output::remove_checkpoint(&out)?;
-            output::remove_file_if_present(&out.join("run.toml"))?;
+            // A previous run's outputs, checkpoint and run.toml must not
+            // stand beside this run's files.
+            output::remove_previous_run(&out)?;
             output::write_initial(&out, &scenario)?;
         }
+        stepping.store(true, std::sync::atomic::Ordering::Relaxed);
         let hooks = driver::Hooks {
             progress: &mut |step| bar.set_position(step),
             checkpoint_every_samples: checkpoint_every,
@@ -440,13 +483,28 @@ fn run(start: Start, threads: Option<usize>, checkpoint_every: u64) -> Result<Ex
             );
             Ok(ExitCode::from(EXIT_UNSAFE))
         }
+        Err(talus::error::Error::Interrupted { what, .. }) => {
+            let next = if out.join(checkpoint::FILE_NAME).exists() {
+                format!("`talus run --resume {}` continues it", out.display())
+            } else {
+                "no checkpoint was written (--checkpoint-every 0): run it again".to_string()
+            };
+            eprintln!("talus: interrupted: {what}; {next}");
+            Ok(ExitCode::from(talus::interrupt::EXIT_INTERRUPTED))
+        }
+        Err(e @ talus::error::Error::Simulation { .. })
+            if stepping.load(std::sync::atomic::Ordering::Relaxed) =>
+        {
+            // The same steps from the last checkpoint end in the same error.
+            output::remove_checkpoint(&out)?;
+            Err(e.into())
+        }
         Err(e) => Err(e.into()),
     }
 }
 
 fn export(path: &Path, to: Code, out: &Path) -> Result<()> {
     let scenario = load(path, false)?;
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     match to {
         Code::Liggghts => refcodes::liggghts::export(&scenario, out)?,
         Code::Yade => refcodes::yade::export(&scenario, out)?,
@@ -473,20 +531,30 @@ fn case_scenario(case: &Path) -> Result<PathBuf> {
         case.to_path_buf(),
         case.join("scenario.toml"),
         Path::new("reference").join(case).join("scenario.toml"),
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("reference")
-            .join(case)
-            .join("scenario.toml"),
     ];
     candidates
         .into_iter()
         .find(|p| p.is_file())
         .with_context(|| {
             format!(
-                "no case `{}`: give a case name under reference/, a case folder or a scenario file",
-                case.display()
+                "no case `{}`: neither a scenario file, a folder with scenario.toml, nor a case of ./reference/ (known there: {}) (fix: give a case name under reference/, a case folder or a scenario file)",
+                case.display(),
+                known_cases(Path::new("reference")).join(", ")
             )
         })
+}
+
+/// The case folders (with a scenario.toml) under `dir`, sorted.
+fn known_cases(dir: &Path) -> Vec<String> {
+    let mut cases: Vec<String> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter(|e| e.path().join("scenario.toml").is_file())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    cases.sort();
+    cases
 }
 
 fn reference(case: &Path, choice: CodeChoice, np: usize) -> Result<()> {
@@ -554,7 +622,7 @@ struct ValidateArgs {
     /// A deliberate fault in talus's run, e.g. friction=0.1 or
     /// restitution=0.9, to see the gate fail (the references are untouched).
     #[arg(long)]
-    perturb: Option<Perturbation>,
+    perturb: Option<String>,
     /// The folder of the cases and thresholds.toml (default: reference/).
     #[arg(long)]
     references: Option<PathBuf>,
@@ -563,18 +631,79 @@ struct ValidateArgs {
     threads: Option<usize>,
 }
 
-fn reference_folder(given: Option<PathBuf>) -> PathBuf {
-    given.unwrap_or_else(|| {
-        let here = PathBuf::from("reference");
-        if here.join("thresholds.toml").is_file() {
-            here
-        } else {
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("reference")
+/// The folder of the stored references, looked up in this order:
+/// `--references DIR`, then `$TALUS_REFERENCES`, then `./reference/`
+/// (never a path fixed when talus was built: a binary copied elsewhere
+/// must not compare with its build tree's files).
+fn reference_folder(given: Option<PathBuf>) -> Result<(PathBuf, &'static str)> {
+    let (folder, how) = match given {
+        Some(dir) => (dir, "--references"),
+        None => match std::env::var_os("TALUS_REFERENCES") {
+            Some(dir) => (PathBuf::from(dir), "TALUS_REFERENCES"),
+            None => (
+                PathBuf::from("reference"),
+                "the current folder's reference/",
+            ),
+        },
+    };
+    if !folder.join("thresholds.toml").is_file() {
+        anyhow::bail!(
+            "{}: no thresholds.toml there (the references are looked up from --references, then $TALUS_REFERENCES, then ./reference/; this one came from {how}) (fix: run in the talus checkout, or give --references DIR)",
+            folder.display()
+        );
+    }
+    let folder = std::fs::canonicalize(&folder).map_err(|e| talus::error::Error::io(&folder, e))?;
+    Ok((folder, how))
+}
+
+/// Refuses, before any case runs, outputs that could not be written at
+/// the end: a --junit path that is a folder or in a missing one, a
+/// --history file that is not a talus history.
+fn check_outputs(a: &ValidateArgs) -> Result<()> {
+    if let Some(file) = &a.junit {
+        if file.is_dir() {
+            anyhow::bail!(
+                "--junit {}: is a folder (fix: give a file path, e.g. {})",
+                file.display(),
+                file.join("junit.xml").display()
+            );
         }
-    })
+        let parent = file.parent().filter(|p| !p.as_os_str().is_empty());
+        if parent.is_some_and(|p| !p.is_dir()) {
+            anyhow::bail!(
+                "--junit {}: the folder {} does not exist (fix: create it, or give another path)",
+                file.display(),
+                parent.unwrap_or(Path::new(".")).display()
+            );
+        }
+    }
+    if let Some(file) = &a.history {
+        if file.exists() {
+            validation::history::read(file)?;
+        } else if file
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .is_some_and(|p| !p.is_dir())
+        {
+            anyhow::bail!(
+                "--history {}: its folder does not exist (fix: create it, or give another path)",
+                file.display()
+            );
+        }
+    }
+    if let Some(dir) = &a.report {
+        if dir.exists() && !dir.is_dir() {
+            anyhow::bail!(
+                "--report {}: is a file (fix: give a folder path)",
+                dir.display()
+            );
+        }
+    }
+    Ok(())
 }
 
 fn validate(a: ValidateArgs) -> Result<ExitCode> {
+    check_outputs(&a)?;
     // Held to the end: a second validate into the same report folder is
     // refused instead of interleaving its files with this one's.
     let lock = a
@@ -612,19 +741,27 @@ fn validate_locked(a: ValidateArgs) -> Result<ExitCode> {
             }
         },
     };
-    if let Some(p) = a.perturb {
+    let perturbation = a
+        .perturb
+        .as_deref()
+        .map(|text| {
+            text.parse::<Perturbation>()
+                .map_err(|why| anyhow::anyhow!("--perturb {text}: {why}"))
+        })
+        .transpose()?;
+    if let Some(p) = perturbation {
         eprintln!("talus: talus's runs are perturbed ({p:?}); the references are not: this run should fail");
     }
     let cases = a
         .cases
         .unwrap_or_else(|| a.suite.cases().iter().map(|c| c.to_string()).collect());
-    let references = reference_folder(a.references);
+    let (reference_dir, found_by) = reference_folder(a.references)?;
     let options = validation::Options {
-        reference_dir: std::fs::canonicalize(&references)
-            .with_context(|| format!("no reference folder {}", references.display()))?,
+        reference_dir,
+        found_by,
         cases,
         engine,
-        perturbation: a.perturb,
+        perturbation,
     };
     let bar = ProgressBar::new(1).with_style(
         ProgressStyle::with_template("{msg} {elapsed_precise} [{bar:40}] {pos}/{len} steps")
@@ -662,10 +799,11 @@ fn validate_locked(a: ValidateArgs) -> Result<ExitCode> {
             .filter(|r| r.verdict == validation::Verdict::Fail)
             .count();
         println!(
-            "talus validate: {} on {} [{}], {} cases, {} metrics, {failed} failed, {:.1} s{}",
+            "talus validate: {} on {} [{}] against {}, {} cases, {} metrics, {failed} failed, {:.1} s{}",
             if summary.passed() { "PASS" } else { "FAIL" },
             summary.engine,
             summary.device,
+            summary.references,
             summary.cases.len(),
             summary.results.len(),
             summary.wall_time_s,
@@ -683,6 +821,20 @@ fn validate_locked(a: ValidateArgs) -> Result<ExitCode> {
 }
 
 fn bench(plan: &benchmark::BenchPlan, out: Option<&Path>, threads: Option<usize>) -> Result<()> {
+    if let Some(n) = plan.sizes.iter().find(|&&n| n == 0) {
+        anyhow::bail!("--n {n}: a bench needs at least one sphere (fix: give counts >= 1, e.g. --n 1000,8000)");
+    }
+    if plan.steps == 0 {
+        anyhow::bail!(
+            "--steps 0: nothing would be timed (fix: give at least 1 step, e.g. --steps 2000)"
+        );
+    }
+    if let Some(dir) = out.filter(|d| d.exists() && !d.is_dir()) {
+        anyhow::bail!(
+            "--out {}: is a file (fix: give a folder path)",
+            dir.display()
+        );
+    }
     if let Some(skin) = plan.skin_per_max_radius {
         if !(skin.is_finite() && skin >= 0.0) {
             anyhow::bail!("--skin {skin}: give a fraction of the largest radius >= 0, e.g. 0.25");
@@ -706,7 +858,7 @@ fn bench(plan: &benchmark::BenchPlan, out: Option<&Path>, threads: Option<usize>
     let table = benchmark::markdown(&rows);
     print!("{table}");
     if let Some(dir) = out {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        std::fs::create_dir_all(dir).map_err(|e| talus::error::Error::io(dir, e))?;
         let csv = benchmark::csv(&rows);
         output::write_atomically(&dir.join("bench.csv"), |w| {
             std::io::Write::write_all(w, csv.as_bytes())

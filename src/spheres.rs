@@ -4,8 +4,10 @@
 //! Columns: `id, x_m, y_m, z_m, r_m, vx_m_s, vy_m_s, vz_m_s, wx_rad_s,
 //! wy_rad_s, wz_rad_s`. On input, `x, y, z, r` (or their `_m` forms) are
 //! required; velocities (`vx` or `vx_m_s`, …) and angular velocities (`wx` or
-//! `wx_rad_s`, …) are optional and default to zero; `id` is ignored (the row
-//! order is the id).
+//! `wx_rad_s`, …) are optional and default to zero. An `id` column, if
+//! present, must read 0, 1, 2, … in row order: talus numbers spheres by
+//! row, and a file whose ids say otherwise would be silently renumbered.
+//! Unknown and repeated columns are refused, as unknown TOML keys are.
 
 use std::io::Write;
 use std::path::Path;
@@ -53,8 +55,24 @@ pub fn write_csv<W: Write>(out: W, spheres: &[(usize, Sphere)]) -> std::io::Resu
     w.flush()
 }
 
+/// The accepted names of each input column (short, long), `id` first.
+const INPUT_COLUMNS: [(&str, &str); 11] = [
+    ("id", "id"),
+    ("x", "x_m"),
+    ("y", "y_m"),
+    ("z", "z_m"),
+    ("r", "r_m"),
+    ("vx", "vx_m_s"),
+    ("vy", "vy_m_s"),
+    ("vz", "vz_m_s"),
+    ("wx", "wx_rad_s"),
+    ("wy", "wy_rad_s"),
+    ("wz", "wz_rad_s"),
+];
+
 /// Column of each quantity, found by either of its accepted names.
 struct Columns {
+    id: Option<usize>,
     position: [usize; 3],
     radius: usize,
     velocity: [Option<usize>; 3],
@@ -67,6 +85,38 @@ fn find(header: &csv::StringRecord, names: &[&str]) -> Option<usize> {
 
 impl Columns {
     fn from_header(file: &Path, header: &csv::StringRecord) -> Result<Self, InputError> {
+        let known = || {
+            INPUT_COLUMNS
+                .iter()
+                .map(|(_, long)| *long)
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let mut seen: Vec<&str> = Vec::new();
+        for (k, h) in header.iter().enumerate() {
+            let h = h.trim();
+            let Some(&(short, long)) = INPUT_COLUMNS.iter().find(|(s, l)| h == *s || h == *l)
+            else {
+                return Err(InputError::line(
+                    file,
+                    1,
+                    format!("column {} is named {h:?}, which talus does not read", k + 1),
+                    format!(
+                        "remove the column, or use the known names: {} (or their short forms x, y, z, r, vx, …)",
+                        known()
+                    ),
+                ));
+            };
+            if seen.contains(&long) {
+                return Err(InputError::line(
+                    file,
+                    1,
+                    format!("column {} ({h:?}) repeats `{long}` (or `{short}`)", k + 1),
+                    "give each quantity one column",
+                ));
+            }
+            seen.push(long);
+        }
         let required = |short: &str, long: &str| {
             find(header, &[short, long]).ok_or_else(|| {
                 InputError::line(
@@ -79,6 +129,7 @@ impl Columns {
         };
         let optional = |short: &str, long: &str| find(header, &[short, long]);
         Ok(Columns {
+            id: find(header, &["id"]),
             position: [
                 required("x", "x_m")?,
                 required("y", "y_m")?,
@@ -172,6 +223,20 @@ fn parse_csv_with_lines(file: &Path, text: &str) -> Result<Vec<(u64, Sphere)>, I
             }
             Ok(v)
         };
+        if let Some(column) = columns.id {
+            let text = record.get(column).unwrap_or("");
+            if text.parse::<usize>() != Ok(spheres.len()) {
+                return Err(InputError::line(
+                    file,
+                    line,
+                    format!(
+                        "id `{text}` on the row of sphere {}: ids must read 0, 1, 2, … in row order",
+                        spheres.len()
+                    ),
+                    "number the rows 0, 1, 2, … (talus numbers spheres by row), or remove the id column",
+                ));
+            }
+        }
         let optional = |column: Option<usize>| column.map_or(Ok(0.0), value);
         let p = columns.position;
         let v = columns.velocity;
@@ -240,5 +305,24 @@ mod tests {
         assert!(err.message.contains("z_m"), "{err}");
         let err = parse_csv(Path::new("s.csv"), "x,y,z,r\n0,0,0,-1\n").unwrap_err();
         assert_eq!(err.location, Location::Line(2));
+    }
+
+    #[test]
+    fn ids_must_follow_the_rows_and_columns_must_be_known_and_single() {
+        let ok = "id,x,y,z,r\n0,0,0,0,1\n1,3,0,0,1\n";
+        assert_eq!(parse_csv(Path::new("s.csv"), ok).unwrap().len(), 2);
+        for (text, line, words) in [
+            ("id,x,y,z,r\n3,0,0,0,1\n7,3,0,0,1\n", 2, "id `3`"),
+            ("id,x,y,z,r\n0,0,0,0,1\n0,3,0,0,1\n", 3, "id `0`"),
+            ("id,x,y,z,r\n0,0,0,0,1\nx,3,0,0,1\n", 3, "id `x`"),
+            ("x,y,z,r,material\n0,0,0,1,glass\n", 1, "\"material\""),
+            ("x,y,z,r,color\n0,0,0,1,red\n", 1, "\"color\""),
+            ("x,y,z,r,x_m\n0,0,0,1,0\n", 1, "repeats `x_m`"),
+            ("x,y,z,r,r\n0,0,0,1,1\n", 1, "repeats `r_m`"),
+        ] {
+            let err = parse_csv(Path::new("s.csv"), text).unwrap_err();
+            assert_eq!(err.location, Location::Line(line), "{text}: {err}");
+            assert!(err.to_string().contains(words), "{text}: {err}");
+        }
     }
 }

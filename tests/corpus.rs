@@ -32,7 +32,19 @@ struct Case {
     write: BTreeMap<String, String>,
     #[serde(default)]
     truncate_bytes: Option<usize>,
+    /// Files (relative to the case folder) removed after the edits.
+    #[serde(default)]
+    remove: Vec<String>,
+    /// Replaces the command's arguments (after `talus`).
+    #[serde(default)]
+    args: Option<Vec<String>>,
+    /// Appended to the command's arguments.
+    #[serde(default)]
+    extra_args: Vec<String>,
     expect: Vec<String>,
+    /// Text the message must not hold (e.g. a cause said twice).
+    #[serde(default)]
+    absent: Vec<String>,
 }
 
 fn default_command() -> String {
@@ -57,10 +69,24 @@ fn prepare(case: &Case, dir: &Path) -> Command {
     let reference = common::repo().join("reference");
     let mut command = Command::new(env!("CARGO_BIN_EXE_talus"));
     command.current_dir(dir);
+    let args: Vec<&str>;
     let default_file = match case.command.as_str() {
-        "run" => {
+        "run" | "run-gpu" | "check" | "export-liggghts" | "export-yade" => {
             copy_dir(&reference.join(&case.base), dir);
-            command.args(["run", "--engine", "cpu", "--out", "out", "scenario.toml"]);
+            args = match case.command.as_str() {
+                "run" => vec!["run", "--engine", "cpu", "--out", "out", "scenario.toml"],
+                "run-gpu" => vec!["run", "--engine", "gpu", "--out", "out", "scenario.toml"],
+                "check" => vec!["check", "scenario.toml"],
+                "export-liggghts" => vec![
+                    "export",
+                    "scenario.toml",
+                    "--to",
+                    "liggghts",
+                    "--out",
+                    "out",
+                ],
+                _ => vec!["export", "scenario.toml", "--to", "yade", "--out", "out"],
+            };
             "scenario.toml"
         }
         "validate" => {
@@ -73,7 +99,7 @@ fn prepare(case: &Case, dir: &Path) -> Command {
                 dir.join("refs/thresholds.toml"),
             )
             .unwrap();
-            command.args([
+            args = vec![
                 "validate",
                 "--engine",
                 "cpu",
@@ -85,7 +111,7 @@ fn prepare(case: &Case, dir: &Path) -> Command {
                 "report",
                 "--junit",
                 "junit.xml",
-            ]);
+            ];
             "refs/thresholds.toml"
         }
         other => panic!("{}: unknown command {other}", case.name),
@@ -111,6 +137,14 @@ fn prepare(case: &Case, dir: &Path) -> Command {
     for (name, text) in &case.write {
         std::fs::write(dir.join(name), text).unwrap();
     }
+    for name in &case.remove {
+        std::fs::remove_file(dir.join(name)).unwrap();
+    }
+    match &case.args {
+        Some(given) => command.args(given),
+        None => command.args(&args),
+    };
+    command.args(&case.extra_args);
     command
 }
 
@@ -134,7 +168,7 @@ fn listing(dir: &Path) -> Vec<PathBuf> {
 fn every_malformed_input_is_refused_with_exit_2_one_message_and_no_output() {
     let text = std::fs::read_to_string(common::repo().join("tests/corpus/cases.toml")).unwrap();
     let corpus: Corpus = toml::from_str(&text).unwrap();
-    assert!(corpus.case.len() >= 30, "{} cases", corpus.case.len());
+    assert!(corpus.case.len() >= 70, "{} cases", corpus.case.len());
     let mut outcomes = String::from("| case | exit | message |\n|---|---:|---|\n");
     let mut failures = Vec::new();
     for case in &corpus.case {
@@ -163,6 +197,11 @@ fn every_malformed_input_is_refused_with_exit_2_one_message_and_no_output() {
         for expected in case.expect.iter().map(String::as_str).chain(["fix:"]) {
             if !stderr.contains(expected) {
                 problems.push(format!("no `{expected}`"));
+            }
+        }
+        for unwanted in &case.absent {
+            if stderr.contains(unwanted.as_str()) {
+                problems.push(format!("holds `{unwanted}`"));
             }
         }
         let after = listing(dir.path());

@@ -4,7 +4,10 @@
 //! files; mutations delete, insert and overwrite bytes with the characters
 //! that matter to the formats (digits, signs, exponents, brackets, quotes,
 //! separators, NaN/inf spellings). 1000 cases per parser by default (about a
-//! second in all); set PROPTEST_CASES for a longer run.
+//! second in all); set PROPTEST_CASES for a longer run. Checkpoints with
+//! flipped bytes or cut short are always refused (their SHA-256), and
+//! exports of any name or description the scenario accepts run the same
+//! commands as the stored case's, every file printable ASCII.
 
 mod common;
 
@@ -162,5 +165,109 @@ proptest! {
         let file = dir.path().join("thresholds.toml");
         std::fs::write(&file, mutate(&seed("reference/thresholds.toml"), &m)).unwrap();
         let _ = talus::validate::thresholds::Thresholds::load(&file);
+    }
+}
+
+/// A real checkpoint: the CPU engine's state of collision-pair after 50
+/// steps, as `talus run` writes it.
+fn checkpoint_bytes() -> &'static [u8] {
+    static BYTES: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
+    BYTES.get_or_init(|| {
+        use talus::engine::{checkpoint, Engine};
+        let scenario = common::load(&common::reference_scenario("collision-pair"));
+        let mut engine = talus::engine::cpu::CpuEngine::new(&scenario).unwrap();
+        for _ in 0..50 {
+            engine.step().unwrap();
+        }
+        let identity = checkpoint::RunIdentity {
+            talus_version: "0.1.0".into(),
+            scenario: "scenario.toml".into(),
+            scenario_sha256: scenario.file_sha256.clone(),
+            initial_csv_sha256: String::new(),
+            engine: "cpu".into(),
+            grid: scenario.run.grid,
+            force_dt: false,
+        };
+        let progress = talus::engine::driver::Progress {
+            step: 50,
+            ..Default::default()
+        };
+        let dir = tempfile::tempdir().unwrap();
+        checkpoint::write(dir.path(), &identity, &progress, &engine.save_state().unwrap()).unwrap();
+        std::fs::read(dir.path().join(checkpoint::FILE_NAME)).unwrap()
+    })
+}
+
+/// The lines of an exported file that are not comments (nor the data
+/// file's title line): what the reference code runs.
+fn commands(name: &str, text: &str) -> Vec<String> {
+    text.lines()
+        .enumerate()
+        .filter(|(k, l)| !l.starts_with('#') && !(name.ends_with(".data") && *k == 0))
+        .map(|(_, l)| l.to_string())
+        .collect()
+}
+
+fn exported(scenario: &talus::scenario::Scenario) -> Vec<(String, Vec<u8>)> {
+    let mut files = talus::refcodes::liggghts::files(scenario).unwrap();
+    files.extend(talus::refcodes::yade::files(scenario).unwrap());
+    files
+}
+
+proptest! {
+    #![proptest_config(config())]
+
+    #[test]
+    fn a_damaged_checkpoint_is_refused_never_restored(
+        flips in prop::collection::vec((any::<usize>(), 1..=255u8), 1..4),
+        cut in prop::option::of(any::<usize>()),
+    ) {
+        let good = checkpoint_bytes();
+        let mut bad = good.to_vec();
+        for (at, mask) in flips {
+            let n = bad.len();
+            bad[at % n] ^= mask;
+        }
+        if let Some(cut) = cut {
+            bad.truncate(cut % good.len());
+        }
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join(talus::engine::checkpoint::FILE_NAME), &bad).unwrap();
+        let read = talus::engine::checkpoint::read(dir.path());
+        // Two flips of one byte with one mask undo each other.
+        prop_assert_eq!(read.is_ok(), bad == good, "a damaged checkpoint was read back");
+    }
+
+    #[test]
+    fn any_name_or_description_is_refused_or_exported_as_a_comment(
+        name in "[ -~\n\r\t\u{85}\u{2028}é∑]{0,24}",
+        description in any::<String>(),
+    ) {
+        let dir = tempfile::tempdir().unwrap();
+        let source = common::reference_scenario("collision-pair");
+        std::fs::copy(source.with_file_name("spheres.csv"), dir.path().join("spheres.csv")).unwrap();
+        let text = seed("reference/collision-pair/scenario.toml")
+            .replace("name = \"collision-pair\"", &format!("name = {}", toml::Value::String(name.clone())))
+            .replacen(
+                "description = \"Sphere-sphere and sphere-wall head-on impacts at 1 m/s, e = 0.5\"",
+                &format!("description = {}", toml::Value::String(description)),
+                1,
+            );
+        let path = dir.path().join("scenario.toml");
+        std::fs::write(&path, text).unwrap();
+        let Ok(scenario) = talus::scenario::Scenario::load(&path, Default::default()) else {
+            return Ok(());
+        };
+        prop_assert_eq!(&scenario.name, &name);
+        let baseline = common::load(&source);
+        for ((file, bytes), (_, plain)) in exported(&scenario).iter().zip(exported(&baseline).iter()) {
+            let text = std::str::from_utf8(bytes).unwrap();
+            prop_assert!(
+                text.chars().all(|c| c == '\n' || (' '..='~').contains(&c)),
+                "{} holds a character outside printable ASCII", file
+            );
+            let plain = std::str::from_utf8(plain).unwrap();
+            prop_assert_eq!(commands(file, text), commands(file, plain), "{}", file);
+        }
     }
 }

@@ -3,9 +3,12 @@
 //! far) and the engine's complete state — in one file, `checkpoint.bin`,
 //! written atomically every K samples.
 //!
-//! Format: the 8 bytes `TALUSCK1`, the header's length (u64 LE), the header
-//! (JSON), then the engine's blobs back to back, each listed in the header
-//! with its length. Blobs hold numbers as their exact little-endian bytes,
+//! Format: the 8 bytes `TALUSCK2`, the SHA-256 (32 bytes) of everything
+//! after it, the header's length (u64 LE), the header (JSON), then the
+//! engine's blobs back to back, each listed in the header with its length.
+//! The checksum is verified before anything is decoded: a file damaged on
+//! disk is refused as such (and kept), never restored into a run that then
+//! fails as "not finite". Blobs hold numbers as their exact little-endian bytes,
 //! so a resumed CPU run is bit-identical to an uninterrupted one; the JSON
 //! header's floats round-trip exactly (serde_json `float_roundtrip`).
 
@@ -13,13 +16,16 @@ use std::io::Write;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
 
 use super::driver::Progress;
 use crate::error::{Error, InputError, Location, Result};
 use crate::output::write_atomically;
 use crate::physics::Vec3;
 
-const MAGIC: &[u8; 8] = b"TALUSCK1";
+const MAGIC: &[u8; 8] = b"TALUSCK2";
+/// Magic, checksum.
+const PREAMBLE_BYTES: usize = 8 + 32;
 pub const FILE_NAME: &str = "checkpoint.bin";
 
 /// An engine's state: small values in `meta`, arrays as named blobs.
@@ -168,8 +174,16 @@ pub fn write(
         message: format!("cannot write the checkpoint at step {}: {e}", progress.step),
         fix: "the state is not finite; see the series".into(),
     })?;
+    let mut digest = Sha256::new();
+    digest.update((json.len() as u64).to_le_bytes());
+    digest.update(&json);
+    for (_, bytes) in &engine.blobs {
+        digest.update(bytes);
+    }
+    let checksum = digest.finalize();
     write_atomically(&path, |w| {
         w.write_all(MAGIC)?;
+        w.write_all(&checksum)?;
         w.write_all(&(json.len() as u64).to_le_bytes())?;
         w.write_all(&json)?;
         for (_, bytes) in &engine.blobs {
@@ -198,11 +212,25 @@ pub fn read(dir: &Path) -> Result<Checkpoint> {
             "resume a folder that `talus run` wrote, or start the run again",
         ))
     })?;
-    if bytes.len() < 16 || &bytes[..8] != MAGIC {
-        return Err(bad("not a talus checkpoint (no TALUSCK1 header)".into()));
+    if bytes.starts_with(b"TALUSCK1") {
+        return Err(bad(
+            "a checkpoint of an older talus (format TALUSCK1, without a checksum)".into(),
+        ));
     }
-    let header_len = u64::from_le_bytes(bytes[8..16].try_into().expect("8 bytes")) as usize;
-    let body = &bytes[16..];
+    if bytes.len() < PREAMBLE_BYTES + 8 || &bytes[..8] != MAGIC {
+        return Err(bad("not a talus checkpoint (no TALUSCK2 header)".into()));
+    }
+    let payload = &bytes[PREAMBLE_BYTES..];
+    if Sha256::digest(payload).as_slice() != &bytes[8..PREAMBLE_BYTES] {
+        return Err(Error::Input(InputError::new(
+            &path,
+            Location::File,
+            "the checkpoint is damaged: its SHA-256 does not match its contents",
+            "restore the file from a copy, or start the run again with `talus run SCENARIO --out DIR` (the damaged file is left as it is)",
+        )));
+    }
+    let header_len = u64::from_le_bytes(payload[..8].try_into().expect("8 bytes")) as usize;
+    let body = &payload[8..];
     if header_len > body.len() {
         return Err(bad("truncated header".into()));
     }

@@ -142,14 +142,29 @@ pub fn run_from(
                 });
             }
             let k = hooks.checkpoint_every_samples;
-            if k > 0
-                && step < scenario.run.steps
-                && step.is_multiple_of(every)
-                && (p.samples.len() as u64 - 1).is_multiple_of(k)
-            {
+            let at_sample = step < scenario.run.steps && step.is_multiple_of(every);
+            // A stop asked for (Ctrl-C, SIGTERM) is taken at a sample, where
+            // a checkpoint resumes exactly, as it would have been written.
+            let stop = at_sample && crate::interrupt::requested();
+            if at_sample && k > 0 && ((p.samples.len() as u64 - 1).is_multiple_of(k) || stop) {
                 let mut saved = p.clone();
                 saved.wall_time_s = elapsed(&p);
                 (hooks.checkpoint)(&saved, engine)?;
+            }
+            if stop {
+                return Err(Error::Interrupted {
+                    what: format!(
+                        "stopped at step {step} of {} (t = {:.6} s){}",
+                        scenario.run.steps,
+                        step as f64 * dt,
+                        if k > 0 { ", a checkpoint written" } else { "" }
+                    ),
+                    fix: if k > 0 {
+                        "`talus run --resume DIR` continues the run from there".into()
+                    } else {
+                        "run it again (checkpoints were off)".into()
+                    },
+                });
             }
         }
         observe_now = true;

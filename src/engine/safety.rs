@@ -114,7 +114,7 @@ pub fn inspect(
                     s.position_m.as_slice(),
                     s.velocity_m_s.as_slice()
                 ),
-                time_step_cause(scenario),
+                time_step_cause(scenario, t_s),
             );
         }
         let speed = s.velocity_m_s.norm();
@@ -125,7 +125,7 @@ pub fn inspect(
                     "speed {speed:.4e} m/s is above the bound {:.4e} m/s (run.max_speed_m_s)",
                     limits.max_speed_m_s
                 ),
-                time_step_cause(scenario),
+                time_step_cause(scenario, t_s),
             );
         }
     }
@@ -140,9 +140,9 @@ pub fn inspect(
     let contacts = Contacts::find(&bodies, &walls);
     let overlap_cause = || {
         if step == 0 {
-            "the spheres overlap at the start: fix the sphere file (particles.max_initial_overlap let it through)".to_string()
+            "the sphere file's spheres start this deep in each other or in a wall (particles.max_initial_overlap, raised above run.max_overlap_per_radius, let them through): separate them, or keep max_initial_overlap below max_overlap_per_radius".to_string()
         } else {
-            time_step_cause(scenario)
+            time_step_cause(scenario, t_s)
         }
     };
     for c in &contacts.pairs {
@@ -180,14 +180,14 @@ pub fn inspect(
         return violation(
             None,
             "the energy sums are not finite".to_string(),
-            time_step_cause(scenario),
+            time_step_cause(scenario, t_s),
         );
     }
     Ok(None)
 }
 
 /// Why a run with this time step is likely to have blown up.
-fn time_step_cause(scenario: &Scenario) -> String {
+fn time_step_cause(scenario: &Scenario, t_s: f64) -> String {
     let dt = scenario.run.dt_s;
     let rayleigh = scenario.rayleigh_time_s;
     let fraction = dt / rayleigh;
@@ -197,13 +197,40 @@ fn time_step_cause(scenario: &Scenario) -> String {
              (E = {:e} Pa, limit {MAX_RAYLEIGH_FRACTION}); lower run.dt_s, or use dt_s = \"auto\"",
             scenario.particle_material.youngs_modulus_pa
         )
+    } else if let Some(cause) = gravity_or_speed_cause(scenario, t_s) {
+        cause
     } else {
         format!(
             "dt = {dt:e} s is within the stability limit ({fraction:.3} of the Rayleigh time), so more likely \
-             spheres that start concentric or deeply overlapping, or inside a wall, or an extreme initial \
-             velocity: check the sphere file"
+             spheres that start concentric or deeply overlapping, or a material or perturbation out of range: \
+             check the initial spheres and the materials"
         )
     }
+}
+
+/// Gravity or an initial velocity that alone brings spheres near the speed
+/// bound by the time `t_s` of the stop, when it is that.
+fn gravity_or_speed_cause(scenario: &Scenario, t_s: f64) -> Option<String> {
+    let g = scenario.gravity_m_s2.norm();
+    let bound = scenario.run.max_speed_m_s;
+    let fall_time_s = bound / g;
+    if g > 0.0 && g * t_s >= 0.5 * bound {
+        return Some(format!(
+            "gravity of {g:e} m/s² takes a free sphere past the speed bound {bound:.4e} m/s in {fall_time_s:.3e} s, \
+             within the run: check gravity_m_s2 (Earth's is 9.81 m/s²), or raise run.max_speed_m_s"
+        ));
+    }
+    let fastest = scenario
+        .spheres
+        .iter()
+        .map(|s| s.velocity_m_s.norm())
+        .fold(0.0, f64::max);
+    (fastest > 0.5 * bound).then(|| {
+        format!(
+            "an initial speed of {fastest:.4e} m/s, near the speed bound {bound:.4e} m/s (half the smallest radius \
+             per step): lower the initial velocities, or lower run.dt_s"
+        )
+    })
 }
 
 #[cfg(test)]

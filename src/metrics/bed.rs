@@ -54,6 +54,8 @@ pub struct BedStatistics {
     pub packing_fraction: f64,
     /// (slab centre z, solid fraction) over the sampling box's x–y extent.
     pub profile: Vec<(f64, f64)>,
+    /// Spheres whose centre is in the sampling box.
+    pub central_count: usize,
     /// Mean sphere–sphere contacts per sphere, all spheres.
     pub coordination_all: f64,
     /// The same for spheres whose centre is in the sampling box.
@@ -117,6 +119,7 @@ pub fn bed_statistics(
             &sampling.max_m,
         ),
         profile,
+        central_count: central.len(),
         coordination_all: mean(&all),
         coordination_central: mean(&central),
         coordination_central_no_rattlers: mean(&caged),

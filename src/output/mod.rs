@@ -133,6 +133,9 @@ pub struct RunMeta {
     pub status: String,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stop_reason: Option<String>,
+    /// Every file the run wrote, relative to its folder (run.toml itself
+    /// aside): what a later fresh run into the folder removes.
+    pub outputs: Vec<String>,
 }
 
 /// Writes series, final state, snapshots, trajectories and, last, run.toml;
@@ -143,17 +146,23 @@ pub fn write_run(
     record: &RunRecord,
     stopped: Option<&str>,
 ) -> Result<()> {
+    let mut outputs: Vec<String> = ["initial.csv", "series.csv", "final.csv", "final.vtk"]
+        .map(String::from)
+        .to_vec();
     write_series(&dir.join("series.csv"), &record.samples)?;
     write_snapshot(dir, "final", &record.final_state)?;
     if !record.snapshots.is_empty() {
-        let snapshots = dir.join("snapshots");
+        let snapshots = dir.join(SNAPSHOTS);
         fs::create_dir_all(&snapshots).map_err(|e| Error::io(&snapshots, e))?;
         for s in &record.snapshots {
-            write_snapshot(&snapshots, &format!("t_{:.6}s", s.t_s), s)?;
+            let stem = format!("t_{:.6}s", s.t_s);
+            write_snapshot(&snapshots, &stem, s)?;
+            outputs.extend(["csv", "vtk"].map(|ext| format!("{SNAPSHOTS}/{stem}.{ext}")));
         }
     }
     if !record.trajectories.is_empty() {
         write_trajectories(&dir.join("trajectories.csv"), &record.trajectories)?;
+        outputs.push("trajectories.csv".into());
     }
     let meta = RunMeta {
         talus_version: env!("CARGO_PKG_VERSION").to_string(),
@@ -179,9 +188,89 @@ pub fn write_run(
         }
         .to_string(),
         stop_reason: stopped.map(str::to_string),
+        outputs,
     };
     let text = toml::to_string(&meta).expect("run metadata serialises");
     write_atomically(&dir.join("run.toml"), |w| w.write_all(text.as_bytes()))
+}
+
+/// The folder of a run's extra snapshots.
+const SNAPSHOTS: &str = "snapshots";
+
+/// The outputs of runs whose run.toml lists none (written before the
+/// list existed): the fixed names, and the snapshots' `t_*s.csv|vtk`.
+fn standard_outputs(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = [
+        "initial.csv",
+        "series.csv",
+        "final.csv",
+        "final.vtk",
+        "trajectories.csv",
+    ]
+    .map(String::from)
+    .to_vec();
+    if let Ok(entries) = fs::read_dir(dir.join(SNAPSHOTS)) {
+        for entry in entries.flatten() {
+            let name = entry.file_name().to_string_lossy().into_owned();
+            if name.starts_with("t_") && (name.ends_with("s.csv") || name.ends_with("s.vtk")) {
+                names.push(format!("{SNAPSHOTS}/{name}"));
+            }
+        }
+    }
+    names
+}
+
+/// Whether `name` (from a run.toml) is an output talus writes: a file in
+/// the folder, or in its snapshots folder; never a path out of it.
+fn is_run_output(name: &str) -> bool {
+    let parts: Vec<&str> = name.split('/').collect();
+    let plain = |p: &str| !p.is_empty() && p != "." && p != ".." && !p.contains('\\');
+    match parts.as_slice() {
+        [file] => plain(file),
+        [folder, file] => *folder == SNAPSHOTS && plain(file),
+        _ => false,
+    }
+}
+
+/// Before a fresh run into `dir`: removes the outputs the previous run
+/// wrote there (the list in its run.toml, or the standard names when it
+/// has none), its checkpoint and its run.toml, and nothing else.
+pub fn remove_previous_run(dir: &Path) -> Result<()> {
+    let meta = dir.join("run.toml");
+    let listed: Option<Vec<String>> = fs::read_to_string(&meta)
+        .ok()
+        .and_then(|text| text.parse::<toml::Table>().ok())
+        .and_then(|table| {
+            table.get("outputs")?.as_array().map(|a| {
+                a.iter()
+                    .filter_map(|v| v.as_str().map(str::to_string))
+                    .collect()
+            })
+        });
+    let outputs = listed.unwrap_or_else(|| standard_outputs(dir));
+    for name in outputs.iter().filter(|n| is_run_output(n)) {
+        remove_file_if_present(&dir.join(name))?;
+    }
+    // The snapshots folder goes if the old run's files were all it held.
+    let _ = fs::remove_dir(dir.join(SNAPSHOTS));
+    remove_checkpoint(dir)?;
+    remove_file_if_present(&meta)
+}
+
+/// Refuses `dir` as a run's output folder when it holds a stored
+/// reference (`meta.toml` of `talus reference`): the run would replace the
+/// reference code's files with talus's, and `validate` would then compare
+/// talus with itself.
+pub fn refuse_reference_folder(dir: &Path) -> Result<()> {
+    if dir.join("meta.toml").is_file() {
+        return Err(Error::Input(crate::error::InputError::new(
+            dir,
+            crate::error::Location::File,
+            "holds a stored reference (meta.toml): a run would overwrite the reference code's results",
+            "choose another --out folder (references are written by `talus reference`)",
+        )));
+    }
+    Ok(())
 }
 
 /// Removes the temporary files of writes a killed run left behind.
@@ -205,5 +294,47 @@ pub fn remove_file_if_present(path: &Path) -> Result<()> {
     match fs::remove_file(path) {
         Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(Error::io(path, e)),
         _ => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_run_toml_cannot_make_a_fresh_run_remove_files_outside_its_outputs() {
+        for ok in ["series.csv", "snapshots/t_0.500000s.vtk", "final.vtk"] {
+            assert!(is_run_output(ok), "{ok}");
+        }
+        for bad in [
+            "../series.csv",
+            "/etc/passwd",
+            "..",
+            ".",
+            "",
+            "snapshots/../../x",
+            "other/x.csv",
+            "snapshots/",
+            "a\\..\\b",
+        ] {
+            assert!(!is_run_output(bad), "{bad:?}");
+        }
+        let root = tempfile::tempdir().unwrap();
+        let dir = root.path().join("run");
+        fs::create_dir_all(dir.join(SNAPSHOTS)).unwrap();
+        fs::write(root.path().join("outside.csv"), "keep").unwrap();
+        fs::write(dir.join("series.csv"), "old").unwrap();
+        fs::write(dir.join("mine.txt"), "keep").unwrap();
+        fs::write(
+            dir.join("run.toml"),
+            "outputs = [\"series.csv\", \"../outside.csv\", \"/tmp\", \"snapshots/../../outside.csv\"]\n",
+        )
+        .unwrap();
+        remove_previous_run(&dir).unwrap();
+        assert!(!dir.join("series.csv").exists());
+        assert!(!dir.join("run.toml").exists());
+        assert!(dir.join("mine.txt").exists());
+        assert!(root.path().join("outside.csv").exists());
+        assert!(!dir.join(SNAPSHOTS).exists(), "the emptied snapshots folder stays");
     }
 }

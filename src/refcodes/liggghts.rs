@@ -10,8 +10,9 @@
 use std::fmt::Write;
 use std::path::Path;
 
+use super::script_text::comment;
 use super::state::{check_id, StateDump};
-use super::{mesh, num, write_text, Code, Plan, WallForm};
+use super::{mesh, num, write_files, Code, Plan, WallForm};
 use crate::error::{Error, InputError, Result};
 use crate::physics::contact::ContactLaw;
 use crate::physics::Vec3;
@@ -22,21 +23,55 @@ pub const SCRIPT: &str = "in.talus";
 pub const DATA: &str = "spheres.data";
 pub const DUMP: &str = "dump.state";
 
-/// Writes the input script, the data file and the wall meshes into `dir`.
+/// Writes the input script, the data file and the wall meshes into `dir`
+/// (created only once every file is made).
 pub fn export(scenario: &Scenario, dir: &Path) -> Result<()> {
+    write_files(dir, &files(scenario)?)
+}
+
+/// The exported files, (name, contents), made in memory.
+pub fn files(scenario: &Scenario) -> Result<Vec<(String, Vec<u8>)>> {
     let plan = Plan::new(scenario, Code::Liggghts)?;
-    write_text(dir, DATA, &data_file(scenario, &plan))?;
+    let mut files = vec![(DATA.to_string(), data_file(scenario, &plan).into_bytes())];
     for w in &plan.walls {
         if let WallForm::Mesh(triangles) = &w.form {
-            write_text(
-                dir,
-                &mesh_file(w.index),
-                &mesh::ascii_stl(&w.name, triangles),
-            )?;
+            files.push((
+                mesh_file(w.index),
+                mesh::ascii_stl(&w.name, triangles).into_bytes(),
+            ));
         }
     }
-    write_text(dir, SCRIPT, &script(scenario, &plan))
+    files.push((SCRIPT.to_string(), script(scenario, &plan).into_bytes()));
+    Ok(files)
 }
+
+/// Whether LIGGGHTS must be told `hard_particles yes`: it refuses Young's
+/// moduli above 1e9 Pa without it (glass, steel, aluminium all need it).
+fn needs_hard_particles(plan: &Plan) -> bool {
+    plan.materials.iter().any(|m| m.youngs_modulus_pa > 1e9)
+}
+
+/// The one `fix wall/gran` of all enabled mesh walls (LIGGGHTS allows
+/// a single mesh wall fix, with several meshes), or `None` if none is on.
+fn mesh_wall_fix(scenario: &Scenario, plan: &Plan, enabled: &[bool]) -> Option<String> {
+    let meshes: Vec<String> = plan
+        .walls
+        .iter()
+        .filter(|w| matches!(w.form, WallForm::Mesh(_)) && enabled[w.index])
+        .map(|w| format!("mesh_{}", w.index))
+        .collect();
+    (!meshes.is_empty()).then(|| {
+        format!(
+            "fix {MESH_WALLS} all wall/gran model {} tangential history mesh n_meshes {} meshes {}",
+            model_keyword(scenario),
+            meshes.len(),
+            meshes.join(" ")
+        )
+    })
+}
+
+/// The fix id of the mesh walls.
+const MESH_WALLS: &str = "wall_meshes";
 
 fn mesh_file(wall: usize) -> String {
     format!("wall_{wall}.stl")
@@ -56,8 +91,8 @@ fn data_file(scenario: &Scenario, plan: &Plan) -> String {
     let density = scenario.particle_material.density_kg_m3;
     let mut out = format!(
         "LIGGGHTS data file written by talus from {} ({})\n\n{} atoms\n{} atom types\n\n",
-        scenario.path.display(),
-        scenario.name,
+        comment(&scenario.path.display().to_string()),
+        comment(&scenario.name),
         scenario.spheres.len(),
         plan.materials.len()
     );
@@ -126,7 +161,7 @@ fn wall_fix(scenario: &Scenario, w: &super::PlannedWall) -> String {
             num(center_xy_m[0]),
             num(center_xy_m[1])
         ),
-        WallForm::Mesh(_) => format!("{head} mesh n_meshes 1 meshes mesh_{}", w.index),
+        WallForm::Mesh(_) => unreachable!("mesh walls share one fix (mesh_wall_fix)"),
     }
 }
 
@@ -154,13 +189,16 @@ fn script(scenario: &Scenario, plan: &Plan) -> String {
         "# LIGGGHTS-PUBLIC 3.8 input written by talus from {} ({}).\n\
          # Do not edit: regenerate with `talus export SCENARIO --to liggghts`.\n\
          # Run: liggghts -in {SCRIPT} (in this folder)",
-        scenario.path.display(),
-        scenario.name
+        comment(&scenario.path.display().to_string()),
+        comment(&scenario.name)
     );
     s.push_str(
         "atom_style granular\natom_modify map array\nboundary f f f\nnewton off\n\
          communicate single vel yes\nunits si\n",
     );
+    if needs_hard_particles(plan) {
+        s.push_str("# Young's moduli above 1e9 Pa: LIGGGHTS asks for this\nhard_particles yes\n");
+    }
     let _ = writeln!(s, "read_data {DATA}");
     // Skin: one largest radius, as LIGGGHTS examples use; neighbour lists
     // are rebuilt whenever a sphere has moved half of it.
@@ -229,8 +267,23 @@ fn script(scenario: &Scenario, plan: &Plan) -> String {
             );
         }
     }
-    for w in plan.walls.iter().filter(|w| w.enabled_at_start) {
-        let _ = writeln!(s, "# wall `{}`\n{}", w.name, wall_fix(scenario, w));
+    let mut enabled: Vec<bool> = plan.walls.iter().map(|w| w.enabled_at_start).collect();
+    let is_mesh = |w: &super::PlannedWall| matches!(w.form, WallForm::Mesh(_));
+    for w in plan
+        .walls
+        .iter()
+        .filter(|w| w.enabled_at_start && !is_mesh(w))
+    {
+        let _ = writeln!(
+            s,
+            "# wall `{}`\n{}",
+            comment(&w.name),
+            wall_fix(scenario, w)
+        );
+    }
+    let mut meshes_fix = mesh_wall_fix(scenario, plan, &enabled);
+    if let Some(fix) = &meshes_fix {
+        let _ = writeln!(s, "# the mesh walls that are on\n{fix}");
     }
     let _ = writeln!(
         s,
@@ -253,22 +306,39 @@ fn script(scenario: &Scenario, plan: &Plan) -> String {
             let _ = writeln!(s, "run {}", e.step - step);
             step = e.step;
         }
-        for &(wall, enabled) in &e.switches {
+        for &(wall, on) in &e.switches {
             let w = &plan.walls[wall];
-            if enabled {
+            if is_mesh(w) || enabled[wall] == on {
+                enabled[wall] = on;
+                continue;
+            }
+            enabled[wall] = on;
+            if on {
                 let _ = writeln!(
                     s,
                     "# wall `{}` on at step {step}\n{}",
-                    w.name,
+                    comment(&w.name),
                     wall_fix(scenario, w)
                 );
             } else {
                 let _ = writeln!(
                     s,
                     "# wall `{}` off at step {step}\nunfix wall_{wall}",
-                    w.name
+                    comment(&w.name)
                 );
             }
+        }
+        // The mesh walls are one fix: replaced whenever their set changes
+        // (which restarts the tangential history of every mesh contact).
+        let now = mesh_wall_fix(scenario, plan, &enabled);
+        if now != meshes_fix {
+            if meshes_fix.is_some() {
+                let _ = writeln!(s, "unfix {MESH_WALLS}");
+            }
+            if let Some(fix) = &now {
+                let _ = writeln!(s, "# the mesh walls on from step {step}\n{fix}");
+            }
+            meshes_fix = now;
         }
     }
     let _ = writeln!(s, "run {}", scenario.run.steps - step);
@@ -419,7 +489,7 @@ mod tests {
         let order = [
             "run 50000",
             "unfix wall_4",
-            "fix wall_5 all wall/gran",
+            "fix wall_meshes all wall/gran model hertz tangential history mesh n_meshes 1 meshes mesh_5",
             "run 50000",
         ];
         let mut at = 0;

@@ -132,8 +132,27 @@ pub fn area_m2(triangles: &[Triangle]) -> f64 {
         .sum()
 }
 
-/// ASCII STL with full-precision coordinates.
+/// The smallest interior angle of the triangles, in degrees (180 for none).
+pub fn smallest_angle_deg(triangles: &[Triangle]) -> f64 {
+    let angle = |p: Vec3, a: Vec3, b: Vec3| {
+        let (u, v) = (a - p, b - p);
+        u.angle(&v).to_degrees()
+    };
+    triangles
+        .iter()
+        .flat_map(|&[a, b, c]| [angle(a, b, c), angle(b, c, a), angle(c, a, b)])
+        .map(|x| if x.is_finite() { x } else { 0.0 })
+        .fold(180.0, f64::min)
+}
+
+/// Smallest element angle the exported meshes may have: LIGGGHTS refuses
+/// elements below 0.26° ("all mesh elements lost"); twice that as margin.
+pub const MIN_ELEMENT_ANGLE_DEG: f64 = 0.5;
+
+/// ASCII STL with full-precision coordinates; `name` is written as a
+/// comment (`script_text::comment`), so no character of it can end the line.
 pub fn ascii_stl(name: &str, triangles: &[Triangle]) -> String {
+    let name = super::script_text::comment(name).replace(' ', "_");
     let mut out = format!("solid {name}\n");
     for [a, b, c] in triangles {
         let n = (b - a).cross(&(c - a)).normalize();

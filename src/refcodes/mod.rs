@@ -12,6 +12,7 @@
 pub mod liggghts;
 pub mod mesh;
 pub mod reference;
+pub mod script_text;
 pub mod state;
 pub mod yade;
 
@@ -145,6 +146,20 @@ impl Plan {
                     "use an axis-aligned plane, or a box",
                 )
             })?;
+            if let WallForm::Mesh(triangles) = &form {
+                let angle = mesh::smallest_angle_deg(triangles);
+                if angle < mesh::MIN_ELEMENT_ANGLE_DEG {
+                    return Err(refuse(
+                        &format!("walls (`{}`)", script_text::comment(&wall.name)),
+                        format!(
+                            "its mesh has an element angle of {angle:.3}°, below the {}° {} can mesh (a hole or cone edge nearly touching the domain's side, or a sliver of a surface)",
+                            mesh::MIN_ELEMENT_ANGLE_DEG,
+                            code.name()
+                        ),
+                        "leave more room between the hole (or cone) and the domain's sides",
+                    ));
+                }
+            }
             walls.push(PlannedWall {
                 index,
                 name: wall.name.clone(),
@@ -222,11 +237,15 @@ fn wall_form(scenario: &Scenario, geometry: &WallGeometry) -> Option<WallForm> {
     })
 }
 
-/// Writes `text` to `dir/name` atomically.
-pub(crate) fn write_text(dir: &Path, name: &str, text: &str) -> Result<()> {
-    crate::output::write_atomically(&dir.join(name), |w| {
-        std::io::Write::write_all(w, text.as_bytes())
-    })
+/// Creates `dir` if needed and writes each (name, contents) into it
+/// atomically. Exporters make every file first, so an export refused on a
+/// scenario's content creates no folder.
+pub(crate) fn write_files(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    for (name, bytes) in files {
+        crate::output::write_atomically(&dir.join(name), |w| std::io::Write::write_all(w, bytes))?;
+    }
+    Ok(())
 }
 
 /// A float literal both Python and LIGGGHTS read back exactly.

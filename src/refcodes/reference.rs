@@ -44,7 +44,15 @@ pub struct ReferenceMeta {
     /// SHA-256 of the two hashes above: what staleness is judged by.
     pub setup_sha256: String,
     pub talus_version: String,
+    /// SHA-256 of each stored file (series.csv, final.csv, and
+    /// trajectories.csv when kept), so a file that `talus reference` did
+    /// not write (e.g. a talus run's, into this folder) is refused.
+    #[serde(default)]
+    pub files_sha256: std::collections::BTreeMap<String, String>,
 }
+
+/// The files a stored reference must list with their hashes.
+const REQUIRED_FILES: [&str; 2] = ["series.csv", "final.csv"];
 
 /// The fingerprint of a scenario and the spheres it starts from.
 pub fn setup_sha256(scenario: &Scenario) -> (String, String, String) {
@@ -141,8 +149,33 @@ pub fn run_code(
         .map_err(|e| tool_error(code, format!("cannot start {}: {e}", program.display())))?;
     let mut tail: Vec<String> = Vec::new();
     let mut version = String::new();
-    for line in BufReader::new(child.stdout.take().expect("piped")).lines() {
-        let line = line.unwrap_or_default();
+    // The output is read on a thread of its own, so that a stop asked for
+    // (Ctrl-C, SIGTERM) ends the reference code at once, and this
+    // function's temporary folder goes with it.
+    let stdout = child.stdout.take().expect("piped");
+    let (lines, received) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines() {
+            if lines.send(line.unwrap_or_default()).is_err() {
+                break;
+            }
+        }
+    });
+    let stopped = || Error::Interrupted {
+        what: format!("{} stopped, its temporary folder removed", code.name()),
+        fix: "run `talus reference` again".into(),
+    };
+    loop {
+        if crate::interrupt::requested() {
+            let _ = child.kill();
+            let _ = child.wait();
+            return Err(stopped());
+        }
+        let line = match received.recv_timeout(std::time::Duration::from_millis(100)) {
+            Ok(line) => line,
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => continue,
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
+        };
         if let Some(step) = progress_step(code, &line) {
             progress(step);
         }
@@ -155,20 +188,33 @@ pub fn run_code(
         }
     }
     let status = child.wait().map_err(|e| tool_error(code, e.to_string()))?;
+    // The same signal may have reached the reference code (a terminal's
+    // Ctrl-C goes to the whole process group) and ended it first.
+    if crate::interrupt::requested() {
+        return Err(stopped());
+    }
     let wall_time_s = started.elapsed().as_secs_f64();
     let finished =
         status.success() && (code != Code::Yade || tail.iter().any(|l| l.trim() == "talus-done"));
     if !finished {
         let errors = std::fs::read_to_string(&stderr_path).unwrap_or_default();
-        let last_errors: Vec<&str> = errors.lines().rev().take(15).collect();
-        return Err(tool_error(
-            code,
-            format!(
-                "`{shown}` failed ({status}); last output:\n{}\n{}",
-                tail.join("\n"),
-                last_errors.into_iter().rev().collect::<Vec<_>>().join("\n")
+        let lines: Vec<&str> = tail
+            .iter()
+            .map(String::as_str)
+            .chain(errors.lines())
+            .collect();
+        return Err(Error::Tool {
+            program: code.binary().to_string(),
+            message: format!(
+                "`{shown}` failed ({status}): {}",
+                refusal_line(code, &lines)
             ),
-        ));
+            fix: format!(
+                "{} refused the exported input: fix what its message names in the scenario, or, if the scenario is right, report it as a bug of talus's {} export",
+                code.name(),
+                code.name()
+            ),
+        });
     }
     let (dump_file, dumps) = match code {
         Code::Liggghts => {
@@ -233,8 +279,27 @@ pub fn run_code(
         initial_csv_sha256,
         setup_sha256: setup,
         talus_version: env!("CARGO_PKG_VERSION").to_string(),
+        // Filled by `store`, from the files as written.
+        files_sha256: Default::default(),
     };
     Ok((record, meta))
+}
+
+/// The reference code's own message from its output: LIGGGHTS' `ERROR`
+/// line, the last line of a Python traceback for YADE, or else the last
+/// line it printed; on one line.
+fn refusal_line(code: Code, lines: &[&str]) -> String {
+    let found = match code {
+        Code::Liggghts => lines.iter().find(|l| l.trim_start().starts_with("ERROR")),
+        Code::Yade => lines
+            .iter()
+            .rev()
+            .find(|l| l.contains("Error") || l.contains("Exception")),
+    };
+    let line = found
+        .or_else(|| lines.iter().rev().find(|l| !l.trim().is_empty()))
+        .map_or("(it printed nothing)", |l| l.trim());
+    super::script_text::comment(line)
 }
 
 fn progress_step(code: Code, line: &str) -> Option<u64> {
@@ -318,7 +383,16 @@ fn store(dir: &Path, record: &RunRecord, meta: &ReferenceMeta) -> Result<()> {
     if !record.trajectories.is_empty() {
         output::write_trajectories(&staging.join("trajectories.csv"), &record.trajectories)?;
     }
-    let text = toml::to_string(meta).expect("reference metadata serialises");
+    let mut meta = meta.clone();
+    for name in ["series.csv", "final.csv", "trajectories.csv"] {
+        let file = staging.join(name);
+        if file.exists() {
+            let bytes = std::fs::read(&file).map_err(|e| Error::io(&file, e))?;
+            meta.files_sha256
+                .insert(name.to_string(), sha256_hex(&bytes));
+        }
+    }
+    let text = toml::to_string(&meta).expect("reference metadata serialises");
     output::write_atomically(&staging.join("meta.toml"), |w| w.write_all(text.as_bytes()))?;
     if dir.exists() {
         std::fs::rename(dir, &old).map_err(|e| Error::io(dir, e))?;
@@ -343,6 +417,18 @@ pub struct Reference {
 pub fn load(scenario: &Scenario, code: Code) -> Result<Reference> {
     let dir = reference_dir(scenario, code);
     let meta_file = dir.join("meta.toml");
+    if !meta_file.is_file() {
+        return Err(Error::Input(InputError::new(
+            &meta_file,
+            Location::File,
+            format!(
+                "no stored {} reference for {} (its meta.toml is missing)",
+                code.name(),
+                scenario.path.display()
+            ),
+            rerun(&dir, code),
+        )));
+    }
     let text = read(&meta_file)?;
     let meta: ReferenceMeta = toml::from_str(&text).map_err(|e| {
         Error::Input(crate::error::toml_error(
@@ -352,6 +438,7 @@ pub fn load(scenario: &Scenario, code: Code) -> Result<Reference> {
             "restore the file, or run `talus reference` again",
         ))
     })?;
+    check_provenance(&dir, &meta_file, &meta, code)?;
     let (_, _, setup) = setup_sha256(scenario);
     if meta.setup_sha256 != setup {
         return Err(Error::Input(InputError::key(
@@ -362,11 +449,7 @@ pub fn load(scenario: &Scenario, code: Code) -> Result<Reference> {
                 code.name(),
                 scenario.path.display()
             ),
-            format!(
-                "run `talus reference {} --code {}`",
-                scenario.path.parent().unwrap_or(Path::new(".")).display(),
-                code.name()
-            ),
+            rerun(&dir, code),
         )));
     }
     let samples = read_series(&dir.join("series.csv"))?;
@@ -387,6 +470,7 @@ pub fn load(scenario: &Scenario, code: Code) -> Result<Reference> {
             "the series is truncated: run `talus reference` again",
         )));
     }
+    check_hashes(&dir, &meta_file, &meta, code)?;
     let record = RunRecord {
         engine: meta.code.clone(),
         device: meta.command.clone(),
@@ -402,6 +486,80 @@ pub fn load(scenario: &Scenario, code: Code) -> Result<Reference> {
         wall_time_s: meta.wall_time_s,
     };
     Ok(Reference { meta, record })
+}
+
+/// The command that stores the reference of the case above `dir` again.
+fn rerun(dir: &Path, code: Code) -> String {
+    format!(
+        "run `talus reference {} --code {}`",
+        dir.parent().unwrap_or(Path::new(".")).display(),
+        code.name()
+    )
+}
+
+/// Refuses a reference folder whose files are not those `talus reference`
+/// stored for `code`: another code named in meta.toml, a talus run's
+/// run.toml beside them.
+fn check_provenance(dir: &Path, meta_file: &Path, meta: &ReferenceMeta, code: Code) -> Result<()> {
+    let again = rerun(dir, code);
+    let refuse = |key: &str, message: String| {
+        Err(Error::Input(InputError::key(
+            meta_file,
+            key,
+            message,
+            again.clone(),
+        )))
+    };
+    if meta.code != code.name() {
+        return refuse(
+            "code",
+            format!(
+                "says {:?}, but this is the {} reference folder",
+                meta.code,
+                code.name()
+            ),
+        );
+    }
+    if dir.join("run.toml").exists() {
+        return Err(Error::Input(InputError::new(
+            &dir.join("run.toml"),
+            Location::File,
+            "a talus run wrote into this reference folder: its files are talus's, not the reference code's",
+            again,
+        )));
+    }
+    Ok(())
+}
+
+/// After the files parsed (so a damaged one is named with its line):
+/// refuses any whose SHA-256 is not the one meta.toml recorded.
+fn check_hashes(dir: &Path, meta_file: &Path, meta: &ReferenceMeta, code: Code) -> Result<()> {
+    let refuse = |message: String| {
+        Err(Error::Input(InputError::key(
+            meta_file,
+            "files_sha256",
+            message,
+            rerun(dir, code),
+        )))
+    };
+    if let Some(missing) = REQUIRED_FILES
+        .iter()
+        .find(|f| !meta.files_sha256.contains_key(**f))
+    {
+        return refuse(format!(
+            "lists no hash of {missing} (a reference stored by an older talus, or edited)"
+        ));
+    }
+    for (name, expected) in &meta.files_sha256 {
+        let file = dir.join(name);
+        let bytes = std::fs::read(&file).map_err(|e| Error::io(&file, e))?;
+        if &sha256_hex(&bytes) != expected {
+            return refuse(format!(
+                "{name} is not the file `talus reference` stored (its SHA-256 differs)"
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Rows of a CSV with exactly `header`, as numbers, with their line numbers.
@@ -514,4 +672,33 @@ pub fn read_trajectories(file: &Path) -> Result<Vec<TrajectoryPoint>> {
             })
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_failed_run_is_told_by_the_codes_own_message() {
+        let liggghts = [
+            "LIGGGHTS (Version LIGGGHTS-PUBLIC 3.8.0)",
+            "Reading data file ...",
+            "ERROR: More than one wall of type 'mesh' is not supported (../fix_wall_gran.cpp:123)",
+            "--------------------------------------------------------------------------",
+            "MPI_ABORT was invoked on rank 0",
+        ];
+        assert_eq!(
+            refusal_line(Code::Liggghts, &liggghts),
+            "ERROR: More than one wall of type 'mesh' is not supported (../fix_wall_gran.cpp:123)"
+        );
+        let yade = [
+            "Welcome to Yade 2023.02a",
+            "Traceback (most recent call last):",
+            "  File \"talus_yade.py\", line 40, in <module>",
+            "FileNotFoundError: [Errno 2] No such file or directory: 'wall_3.csv'",
+        ];
+        assert!(refusal_line(Code::Yade, &yade).starts_with("FileNotFoundError"));
+        assert_eq!(refusal_line(Code::Yade, &["", "last words\u{1b}[0m", ""]), "last words?[0m");
+        assert_eq!(refusal_line(Code::Liggghts, &[]), "(it printed nothing)");
+    }
 }

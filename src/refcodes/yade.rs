@@ -13,8 +13,9 @@
 use std::fmt::Write;
 use std::path::Path;
 
+use super::script_text::{comment, python_str};
 use super::state::{check_id, StateDump};
-use super::{mesh, num, vec_literal, write_text, Code, Plan, WallForm};
+use super::{mesh, num, vec_literal, write_files, Code, Plan, WallForm};
 use crate::error::{Error, InputError, Result};
 use crate::physics::contact::ContactLaw;
 use crate::physics::Vec3;
@@ -26,8 +27,14 @@ pub const STATES: &str = "states.csv";
 pub const STATES_HEADER: &str =
     "step,id,x_m,y_m,z_m,r_m,vx_m_s,vy_m_s,vz_m_s,wx_rad_s,wy_rad_s,wz_rad_s";
 
-/// Writes the script, `initial.csv` and the facet tables into `dir`.
+/// Writes the script, `initial.csv` and the facet tables into `dir`
+/// (created only once every file is made).
 pub fn export(scenario: &Scenario, dir: &Path) -> Result<()> {
+    write_files(dir, &files(scenario)?)
+}
+
+/// The exported files, (name, contents), made in memory.
+pub fn files(scenario: &Scenario) -> Result<Vec<(String, Vec<u8>)>> {
     let plan = Plan::new(scenario, Code::Yade)?;
     if let Model::Dem(ContactLaw::Hooke { .. }) = scenario.run.model {
         return Err(Error::Input(InputError::key(
@@ -37,14 +44,17 @@ pub fn export(scenario: &Scenario, dir: &Path) -> Result<()> {
             "export this scenario to liggghts, or use hertz-mindlin",
         )));
     }
-    crate::output::write_initial(dir, scenario)?;
+    let mut files = vec![(
+        "initial.csv".to_string(),
+        crate::output::initial_csv_bytes(scenario),
+    )];
     let mut walls = Vec::new();
     for w in &plan.walls {
         let triangles = match &w.form {
             WallForm::AxisPlane { axis, value_m } => {
                 walls.push(format!(
-                    "    dict(name={:?}, kind=\"plane\", axis={axis}, position={}, material={}, enabled={}),",
-                    w.name,
+                    "    dict(name={}, kind=\"plane\", axis={axis}, position={}, material={}, enabled={}),",
+                    python_str(&w.name),
                     num(*value_m),
                     w.material_type - 1,
                     python_bool(w.enabled_at_start)
@@ -70,15 +80,20 @@ pub fn export(scenario: &Scenario, dir: &Path) -> Result<()> {
             let row: Vec<String> = t.iter().flat_map(|v| [v.x, v.y, v.z]).map(num).collect();
             let _ = writeln!(table, "{}", row.join(","));
         }
-        write_text(dir, &file, &table)?;
+        files.push((file.clone(), table.into_bytes()));
         walls.push(format!(
-            "    dict(name={:?}, kind=\"facets\", file={file:?}, material={}, enabled={}),",
-            w.name,
+            "    dict(name={}, kind=\"facets\", file={}, material={}, enabled={}),",
+            python_str(&w.name),
+            python_str(&file),
             w.material_type - 1,
             python_bool(w.enabled_at_start)
         ));
     }
-    write_text(dir, SCRIPT, &script(scenario, &plan, &walls))
+    files.push((
+        SCRIPT.to_string(),
+        script(scenario, &plan, &walls).into_bytes(),
+    ));
+    Ok(files)
 }
 
 fn python_bool(b: bool) -> &'static str {
@@ -94,8 +109,8 @@ fn script(scenario: &Scenario, plan: &Plan, walls: &[String]) -> String {
     for m in &plan.materials {
         let _ = writeln!(
             materials,
-            "    dict(name={:?}, young={}, poisson={}, density={}),",
-            m.name,
+            "    dict(name={}, young={}, poisson={}, density={}),",
+            python_str(&m.name),
             num(m.youngs_modulus_pa),
             num(m.poisson_ratio),
             num(m.density_kg_m3)
@@ -247,8 +262,8 @@ print("talus-loop-time %r" % (time.time() - started), flush=True)
 out.close()
 print("talus-done", flush=True)
 "##,
-        path = scenario.path.display(),
-        name = scenario.name,
+        path = comment(&scenario.path.display().to_string()),
+        name = comment(&scenario.name),
         dt = num(scenario.run.dt_s),
         steps = scenario.run.steps,
         every = plan.dump_every_steps,

@@ -2,8 +2,10 @@
 //! SI values, and the setup of the initial spheres (from a sphere file, or a
 //! seeded size distribution and random sequential addition).
 
+pub mod cells;
 pub mod distribution;
 pub mod insertion;
+pub mod names;
 pub mod spec;
 
 use std::path::{Path, PathBuf};
@@ -162,6 +164,9 @@ impl Model {
 pub struct RunSettings {
     pub dt_s: f64,
     pub dt_is_auto: bool,
+    /// With `dt_s = "auto"`: `rayleigh_fraction` × the Rayleigh time, of
+    /// which `dt_s` is the largest divisor of the sample interval below.
+    pub dt_auto_limit_s: Option<f64>,
     pub steps: u64,
     pub model: Model,
     pub grid: GridKind,
@@ -180,6 +185,10 @@ pub const DEFAULT_MAX_INITIAL_OVERLAP: f64 = 0.05;
 /// Most contact slots a sphere may have (beyond this, tables of a few
 /// spheres would already fill memory).
 pub const MAX_CONTACT_SLOTS: usize = 4096;
+
+/// Most time steps a run may have (beyond, a run would never end, and
+/// step counts would lose their exactness in f64 times).
+pub const MAX_STEPS: u64 = 1_000_000_000_000;
 
 /// Default Verlet skin as a fraction of the largest radius (chosen by
 /// `talus bench`, see README "Cost model").
@@ -284,6 +293,18 @@ impl Validator<'_> {
         }
     }
 
+    /// A name that reaches generated files (see `names`).
+    fn name(&self, key: &str, value: &str) -> Result<(), InputError> {
+        match names::name_problem(value) {
+            None => Ok(()),
+            Some(problem) => Err(self.err(
+                key,
+                format!("the name {value:?} {problem}"),
+                names::NAME_FIX,
+            )),
+        }
+    }
+
     fn vec3(&self, key: &str, v: [f64; 3]) -> Result<Vec3, InputError> {
         for x in v {
             self.finite(key, x)?;
@@ -321,6 +342,14 @@ impl Validator<'_> {
         file_sha256: String,
         options: LoadOptions,
     ) -> Result<Scenario, InputError> {
+        self.name("name", &spec.name)?;
+        if let Some(problem) = names::free_text_problem(&spec.description) {
+            return Err(self.err(
+                "description",
+                format!("the description {problem}"),
+                "write the description on one line, without control characters",
+            ));
+        }
         let gravity_m_s2 = self.vec3("gravity_m_s2", spec.gravity_m_s2)?;
         let (min_m, max_m) = self.ordered_box("domain", spec.domain.min_m, spec.domain.max_m)?;
         let domain = Domain { min_m, max_m };
@@ -333,6 +362,7 @@ impl Validator<'_> {
         }
         let mut materials = Vec::new();
         for (name, m) in &spec.materials {
+            self.name(&format!("materials.{name:?}"), name)?;
             materials.push(self.material(name, m)?);
         }
         let material_named = |key: &str, name: &str| {
@@ -343,7 +373,7 @@ impl Validator<'_> {
                 .ok_or_else(|| {
                     self.err(
                         key,
-                        format!("no material named `{name}`"),
+                        format!("no material named {name:?}"),
                         format!(
                             "use one of: {}",
                             materials
@@ -356,16 +386,17 @@ impl Validator<'_> {
                 })
         };
         let particle_material = material_named("particles.material", &spec.particles.material)?;
-        let spheres = self.spheres(&spec.particles, &domain)?;
+        let (spheres, sphere_lines) = self.spheres(&spec.particles, &domain)?;
 
         let mut walls = Vec::new();
         let mut wall_names: Vec<&str> = Vec::new();
         for (k, w) in spec.walls.iter().enumerate() {
             let key = format!("walls[{k}]");
+            self.name(&format!("{key}.name"), &w.name)?;
             if wall_names.contains(&w.name.as_str()) {
                 return Err(self.err(
                     &format!("{key}.name"),
-                    format!("a second wall is named `{}`", w.name),
+                    format!("a second wall is named {:?}", w.name),
                     "give every wall its own name",
                 ));
             }
@@ -374,7 +405,7 @@ impl Validator<'_> {
                 Some(name) => material_named(&format!("{key}.material"), name)?,
                 None => particle_material.clone(),
             };
-            for geometry in self.wall_geometry(&format!("{key}.shape"), &w.shape)? {
+            for geometry in self.wall_geometry(&format!("{key}.shape"), &w.shape, &domain)? {
                 walls.push(Wall {
                     name: w.name.clone(),
                     geometry,
@@ -394,6 +425,8 @@ impl Validator<'_> {
                 format!("use at most {MAX_WALL_SURFACES} wall surfaces"),
             ));
         }
+        self.initial_wall_overlaps(&spec.particles, &spheres, sphere_lines.as_deref(), &walls)?;
+        self.grid_fits(&domain, &spheres)?;
 
         let min_radius = spheres
             .iter()
@@ -406,7 +439,15 @@ impl Validator<'_> {
             particle_material.poisson_ratio,
         );
         let max_radius = spheres.iter().map(|s| s.radius_m).fold(0.0, f64::max);
-        let run = self.run(&spec.run, rayleigh, (min_radius, max_radius), options)?;
+        let sample_interval =
+            self.positive("output.sample_interval_s", spec.output.sample_interval_s)?;
+        let (run, sample_every_steps) = self.run(
+            &spec.run,
+            sample_interval,
+            rayleigh,
+            (min_radius, max_radius),
+            options,
+        )?;
         let step_of = |key: &str, t: f64| -> Result<u64, InputError> {
             self.non_negative(key, t)?;
             let step = (t / run.dt_s).round() as u64;
@@ -433,8 +474,21 @@ impl Validator<'_> {
             if wall_indices.is_empty() {
                 return Err(self.err(
                     &format!("{key}.wall"),
-                    format!("no wall named `{}`", e.wall),
+                    format!("no wall named {:?}", e.wall),
                     format!("use one of: {}", wall_names.join(", ")),
+                ));
+            }
+            if let Some(other) = events
+                .iter()
+                .position(|o: &WallEvent| o.step == step && o.wall_name == e.wall)
+            {
+                return Err(self.err(
+                    &format!("{key}.t_s"),
+                    format!(
+                        "events[{other}] switches wall {:?} at the same step ({step}): which one wins is undefined",
+                        e.wall
+                    ),
+                    "give each wall at most one event per time",
                 ));
             }
             events.push(WallEvent {
@@ -470,23 +524,28 @@ impl Validator<'_> {
             }
         };
 
-        let sample_interval =
-            self.positive("output.sample_interval_s", spec.output.sample_interval_s)?;
-        let sample_every_steps = (sample_interval / run.dt_s).round().max(1.0) as u64;
-        let mismatch = (sample_every_steps as f64 * run.dt_s - sample_interval).abs();
-        if !run.dt_is_auto && mismatch > 1e-6 * sample_interval {
-            return Err(self.err(
-                "output.sample_interval_s",
-                format!(
-                    "{sample_interval} s is not a whole number of time steps of {} s",
-                    run.dt_s
-                ),
-                "make the interval a multiple of run.dt_s",
-            ));
-        }
         let mut snapshot_steps = Vec::new();
         for (k, &t) in spec.output.snapshot_times_s.iter().enumerate() {
-            snapshot_steps.push(step_of(&format!("output.snapshot_times_s[{k}]"), t)?);
+            let key = format!("output.snapshot_times_s[{k}]");
+            let step = step_of(&key, t)?;
+            // The reference codes dump at one fixed interval: a snapshot
+            // is taken at a sample, in every engine alike.
+            let intervals = t / sample_interval;
+            if step % sample_every_steps != 0
+                || (intervals - intervals.round()).abs() > 1e-6 * intervals.max(1.0)
+            {
+                return Err(self.err(
+                    &key,
+                    format!(
+                        "{t} s is not a whole number of sample intervals ({sample_interval} s)"
+                    ),
+                    format!(
+                        "give a multiple of output.sample_interval_s, e.g. {} s",
+                        intervals.round() * sample_interval
+                    ),
+                ));
+            }
+            snapshot_steps.push(step);
         }
         snapshot_steps.sort_unstable();
         snapshot_steps.dedup();
@@ -554,7 +613,13 @@ impl Validator<'_> {
         })
     }
 
-    fn spheres(&self, p: &ParticlesSpec, domain: &Domain) -> Result<Vec<Sphere>, InputError> {
+    /// The initial spheres, with the line of each in the sphere file when
+    /// they come from one.
+    fn spheres(
+        &self,
+        p: &ParticlesSpec,
+        domain: &Domain,
+    ) -> Result<(Vec<Sphere>, Option<Vec<u64>>), InputError> {
         let generated = p.count.is_some()
             || p.distribution.is_some()
             || p.insertion.is_some()
@@ -597,7 +662,87 @@ impl Validator<'_> {
                 ));
             }
         }
-        Ok(spheres)
+        Ok((spheres, None))
+    }
+
+    /// Refuses a domain whose neighbour grid (cells of the largest
+    /// diameter, the smallest any engine uses) would need more than
+    /// `cells::MAX_GRID_CELLS` cells.
+    fn grid_fits(&self, domain: &Domain, spheres: &[Sphere]) -> Result<(), InputError> {
+        let cell_m = 2.0 * spheres.iter().map(|s| s.radius_m).fold(0.0, f64::max);
+        if cells::grid_dims(&domain.min_m, &domain.max_m, cell_m).is_some() {
+            return Ok(());
+        }
+        let count = cells::cell_count(&domain.min_m, &domain.max_m, cell_m);
+        let extent = domain.max_m - domain.min_m;
+        Err(self.err(
+            "domain",
+            format!(
+                "a domain of {:.4} x {:.4} x {:.4} m in cells of {cell_m:.3e} m (the largest diameter) needs {count:.3e} grid cells, {:.3e} GiB of cell tables; at most {} cells ({} GiB) are allowed",
+                extent.x,
+                extent.y,
+                extent.z,
+                count * cells::BYTES_PER_CELL as f64 / (1u64 << 30) as f64,
+                cells::MAX_GRID_CELLS,
+                (cells::MAX_GRID_CELLS * cells::BYTES_PER_CELL) >> 30
+            ),
+            "shrink the domain to the region the spheres can reach (spheres that leave it are removed), or use larger spheres",
+        ))
+    }
+
+    /// Refuses spheres that start inside a wall switched on at t = 0 by
+    /// more than `particles.max_initial_overlap` of their radius (the
+    /// default for a file; none for generated spheres, whose insertion
+    /// region must keep clear of the walls). `run` would stop on them at
+    /// t = 0; `check` and `export` must refuse them as well.
+    fn initial_wall_overlaps(
+        &self,
+        p: &ParticlesSpec,
+        spheres: &[Sphere],
+        lines: Option<&[u64]>,
+        walls: &[Wall],
+    ) -> Result<(), InputError> {
+        let enabled: Vec<(usize, WallGeometry)> = walls
+            .iter()
+            .enumerate()
+            .filter(|(_, w)| w.enabled)
+            .map(|(k, w)| (k, w.geometry))
+            .collect();
+        let geometries: Vec<WallGeometry> = enabled.iter().map(|(_, g)| *g).collect();
+        let limit = match (lines, p.max_initial_overlap) {
+            (Some(_), Some(v)) => v,
+            (Some(_), None) => DEFAULT_MAX_INITIAL_OVERLAP,
+            (None, _) => 0.0,
+        };
+        let contacts = crate::metrics::contacts::Contacts::find(spheres, &geometries);
+        let worst = contacts
+            .walls
+            .iter()
+            .filter(|c| c.overlap_m > limit * spheres[c.i].radius_m)
+            .min_by_key(|c| c.i);
+        let Some(c) = worst else { return Ok(()) };
+        let wall = &walls[enabled[c.wall].0];
+        let ratio = c.overlap_m / spheres[c.i].radius_m;
+        let what = format!(
+            "sphere {} at {:?} m starts inside wall {:?} by {:.3e} m, {ratio:.3} of its radius (limit {limit})",
+            c.i,
+            spheres[c.i].position_m.as_slice(),
+            wall.name,
+            c.overlap_m
+        );
+        Err(match (lines, &p.file) {
+            (Some(lines), Some(file)) => InputError::line(
+                &self.file.parent().unwrap_or(Path::new(".")).join(file),
+                lines[c.i],
+                what,
+                "move the sphere off the wall, move the wall, or raise particles.max_initial_overlap",
+            ),
+            _ => self.err(
+                "particles.insertion",
+                format!("{what}: the insertion region reaches into the wall"),
+                "keep the insertion region at least one largest radius clear of every wall switched on at t = 0",
+            ),
+        })
     }
 
     /// The spheres of a CSV file; a sphere outside the domain, or two that
@@ -608,7 +753,7 @@ impl Validator<'_> {
         path: &Path,
         p: &ParticlesSpec,
         domain: &Domain,
-    ) -> Result<Vec<Sphere>, InputError> {
+    ) -> Result<(Vec<Sphere>, Option<Vec<u64>>), InputError> {
         let rows = spheres::read_csv_with_lines(path)?;
         let limit = match p.max_initial_overlap {
             Some(v) => self.non_negative("particles.max_initial_overlap", v)?,
@@ -652,7 +797,7 @@ impl Validator<'_> {
                 "separate the spheres, or raise particles.max_initial_overlap",
             ));
         }
-        Ok(spheres)
+        Ok((spheres, Some(rows.iter().map(|(line, _)| *line).collect())))
     }
 
     fn generate(&self, p: &ParticlesSpec, domain: &Domain) -> Result<Vec<Sphere>, InputError> {
@@ -825,7 +970,12 @@ impl Validator<'_> {
         })
     }
 
-    fn wall_geometry(&self, key: &str, shape: &ShapeSpec) -> Result<Vec<WallGeometry>, InputError> {
+    fn wall_geometry(
+        &self,
+        key: &str,
+        shape: &ShapeSpec,
+        domain: &Domain,
+    ) -> Result<Vec<WallGeometry>, InputError> {
         let k = |name: &str| format!("{key}.{name}");
         Ok(match shape {
             ShapeSpec::Plane {
@@ -862,6 +1012,34 @@ impl Validator<'_> {
                                 half_y_m: 0.5 * self.positive(&k("hole.size_y_m"), size_y_m)?,
                             },
                         };
+                        // The plate spans the domain's x–y extent; the
+                        // hole must leave some of it on every side.
+                        let (lo, hi) = (domain.min_m, domain.max_m);
+                        let (hx, hy) = match hole {
+                            Hole::Circle { radius_m } => (radius_m, radius_m),
+                            Hole::Rectangle { half_x_m, half_y_m } => (half_x_m, half_y_m),
+                        };
+                        if point_m.x - hx <= lo.x
+                            || point_m.x + hx >= hi.x
+                            || point_m.y - hy <= lo.y
+                            || point_m.y + hy >= hi.y
+                        {
+                            return Err(self.err(
+                                &k("hole"),
+                                format!(
+                                    "the hole spans x {:.4} .. {:.4} m, y {:.4} .. {:.4} m, reaching the domain's side (x {} .. {} m, y {} .. {} m): the plate would have no rim",
+                                    point_m.x - hx,
+                                    point_m.x + hx,
+                                    point_m.y - hy,
+                                    point_m.y + hy,
+                                    lo.x,
+                                    hi.x,
+                                    lo.y,
+                                    hi.y
+                                ),
+                                "make the hole smaller than the domain's x–y extent, or move point_m",
+                            ));
+                        }
                         vec![WallGeometry::HoledPlate {
                             center_m: point_m,
                             hole,
@@ -958,13 +1136,20 @@ impl Validator<'_> {
         }])
     }
 
+    /// The run's settings and the steps per sample. One rule for every
+    /// command (check, run, export): the sample interval is a whole number
+    /// of time steps and the duration a whole number of sample intervals;
+    /// `dt_s = "auto"` takes the largest step at most `rayleigh_fraction`
+    /// of the Rayleigh time that divides the sample interval (the rounding
+    /// is kept in `dt_auto_limit_s`, and `talus check` shows it).
     fn run(
         &self,
         r: &RunSpec,
+        sample_interval: f64,
         rayleigh_s: f64,
         (min_radius_m, max_radius_m): (f64, f64),
         options: LoadOptions,
-    ) -> Result<RunSettings, InputError> {
+    ) -> Result<(RunSettings, u64), InputError> {
         let duration = self.positive("run.duration_s", r.duration_s)?;
         let fraction = self.positive("run.rayleigh_fraction", r.rayleigh_fraction)?;
         if fraction > MAX_RAYLEIGH_FRACTION {
@@ -975,7 +1160,10 @@ impl Validator<'_> {
             ));
         }
         let (dt_s, dt_is_auto) = match r.dt_s {
-            TimeStepSpec::Auto => (fraction * rayleigh_s, true),
+            TimeStepSpec::Auto => {
+                let steps_per_sample = (sample_interval / (fraction * rayleigh_s)).ceil().max(1.0);
+                (sample_interval / steps_per_sample, true)
+            }
             TimeStepSpec::Seconds(dt) => (self.positive("run.dt_s", dt)?, false),
         };
         let limit = MAX_RAYLEIGH_FRACTION * rayleigh_s;
@@ -983,6 +1171,42 @@ impl Validator<'_> {
         // The relaxation model has no contact stiffness: no Rayleigh limit.
         if dt_s > limit && !options.force_dt && !model.is_relaxation() {
             return Err(self.err("run.dt_s", format!("dt = {dt_s:e} s is above the stability limit {limit:e} s ({MAX_RAYLEIGH_FRACTION} × Rayleigh time {rayleigh_s:e} s)"), format!("use dt_s <= {limit:e}, dt_s = \"auto\", or pass --force")));
+        }
+        let steps_per_sample = (sample_interval / dt_s).round();
+        if steps_per_sample < 1.0
+            || (steps_per_sample * dt_s - sample_interval).abs() > 1e-6 * sample_interval
+        {
+            return Err(self.err(
+                "output.sample_interval_s",
+                format!("{sample_interval} s is not a whole number of time steps of {dt_s} s"),
+                format!(
+                    "make the interval a multiple of run.dt_s, e.g. {} s",
+                    steps_per_sample.max(1.0) * dt_s
+                ),
+            ));
+        }
+        let intervals = duration / sample_interval;
+        if intervals.round() < 1.0 || (intervals - intervals.round()).abs() > 1e-6 * intervals {
+            return Err(self.err(
+                "run.duration_s",
+                format!(
+                    "{duration} s is not a whole number of sample intervals ({sample_interval} s)"
+                ),
+                format!(
+                    "give a multiple of output.sample_interval_s, e.g. {} s",
+                    intervals.round().max(1.0) * sample_interval
+                ),
+            ));
+        }
+        let steps = intervals.round() * steps_per_sample;
+        if steps > MAX_STEPS as f64 {
+            return Err(self.err(
+                "run.duration_s",
+                format!("{steps:.3e} time steps of {dt_s:e} s"),
+                format!(
+                    "give at most {MAX_STEPS:e} steps: a shorter duration or a longer run.dt_s"
+                ),
+            ));
         }
         if r.max_contacts_per_particle > MAX_CONTACT_SLOTS {
             return Err(self.err(
@@ -998,10 +1222,11 @@ impl Validator<'_> {
                 "give at least 1 (24 suits size ratios up to about 1:2)",
             ));
         }
-        Ok(RunSettings {
+        let settings = RunSettings {
             dt_s,
             dt_is_auto,
-            steps: (duration / dt_s - 1e-9).ceil() as u64,
+            dt_auto_limit_s: dt_is_auto.then_some(fraction * rayleigh_s),
+            steps: steps as u64,
             model,
             grid: r.grid,
             max_contacts_per_particle: r.max_contacts_per_particle,
@@ -1017,7 +1242,8 @@ impl Validator<'_> {
                 Some(v) => self.positive("run.max_overlap_per_radius", v)?,
                 None => crate::engine::safety::MAX_OVERLAP_PER_RADIUS,
             },
-        })
+        };
+        Ok((settings, steps_per_sample as u64))
     }
 
     fn model(&self, m: &ModelSpec) -> Result<Model, InputError> {

@@ -118,7 +118,27 @@ impl<'a> Evaluated<'a> {
     /// The metric's value, or why it cannot be computed for this run.
     pub fn value(&self, metric: Metric) -> Result<f64, String> {
         let last = self.record.samples.last().ok_or("the run has no samples")?;
-        let bed = || self.bed.as_ref().ok_or("no sampling box".to_string());
+        // A statistic of an empty sample is no measurement: an error, never
+        // a zero that matches another engine's zero.
+        let bed = || match self.bed.as_ref() {
+            None => Err("no sampling box".to_string()),
+            Some(b) if b.central_count == 0 => {
+                Err("the sampling box holds no sphere centre of the final state".to_string())
+            }
+            Some(b) => Ok(b),
+        };
+        let pairs = || match bed()? {
+            b if b.overlap_rel.count == 0 => {
+                Err("no sphere–sphere contact in the final state".to_string())
+            }
+            b => Ok(b),
+        };
+        let wall_contacts = || match bed()? {
+            b if b.wall_overlap_rel.count == 0 => {
+                Err("no sphere–wall contact in the final state".to_string())
+            }
+            b => Ok(b),
+        };
         let velocity = |id: usize| -> Result<Vec3, String> {
             self.record
                 .final_state
@@ -160,14 +180,14 @@ impl<'a> Evaluated<'a> {
             Metric::CoordinationCentral => bed()?.coordination_central,
             Metric::CoordinationNoRattlers => bed()?.coordination_central_no_rattlers,
             Metric::CoordinationAll => bed()?.coordination_all,
-            Metric::OverlapMeanRel => bed()?.overlap_rel.mean,
-            Metric::OverlapMedianRel => bed()?.overlap_rel.median,
-            Metric::OverlapMeanOverMeanRadius => bed()?.overlap_mean_radius_rel.mean,
-            Metric::OverlapMaxOverMeanRadius => bed()?.overlap_mean_radius_rel.max,
-            Metric::WallOverlapMeanRel => bed()?.wall_overlap_rel.mean,
-            Metric::OverlapP95Rel => bed()?.overlap_rel.p95,
-            Metric::OverlapMaxRel => bed()?.overlap_rel.max,
-            Metric::WallOverlapMaxRel => bed()?.wall_overlap_rel.max,
+            Metric::OverlapMeanRel => pairs()?.overlap_rel.mean,
+            Metric::OverlapMedianRel => pairs()?.overlap_rel.median,
+            Metric::OverlapMeanOverMeanRadius => pairs()?.overlap_mean_radius_rel.mean,
+            Metric::OverlapMaxOverMeanRadius => pairs()?.overlap_mean_radius_rel.max,
+            Metric::WallOverlapMeanRel => wall_contacts()?.wall_overlap_rel.mean,
+            Metric::OverlapP95Rel => pairs()?.overlap_rel.p95,
+            Metric::OverlapMaxRel => pairs()?.overlap_rel.max,
+            Metric::WallOverlapMaxRel => wall_contacts()?.wall_overlap_rel.max,
             Metric::FinalKineticEnergy => last.kinetic_energy_j(),
             Metric::DischargeRate => {
                 discharge::flow_rate(&self.record.samples)
@@ -176,6 +196,68 @@ impl<'a> Evaluated<'a> {
             }
             Metric::DischargedMass => last.discharged_kg,
         })
+    }
+}
+
+impl Metric {
+    /// Why `scenario` (with the case's sampling box) cannot produce this
+    /// metric in any engine, or `None` if it can: a threshold for such a
+    /// metric is a configuration error, not a regression.
+    pub fn unavailable(
+        self,
+        scenario: &Scenario,
+        sampling_box: Option<(Vec3, Vec3)>,
+    ) -> Option<String> {
+        let tracked = |ids: &[usize]| {
+            ids.iter()
+                .all(|id| scenario.output.trajectory_ids.contains(id))
+        };
+        let spheres = scenario.spheres.len();
+        let floor = scenario
+            .walls
+            .iter()
+            .any(|w| matches!(w.geometry, crate::physics::walls::WallGeometry::HalfSpace { normal, .. } if normal.z > 0.5));
+        match self {
+            Metric::RestitutionPair if spheres < 2 => {
+                Some("the case has fewer than 2 spheres".into())
+            }
+            Metric::RestitutionPair
+                if (scenario.spheres[1].velocity_m_s - scenario.spheres[0].velocity_m_s).x
+                    == 0.0 =>
+            {
+                Some("spheres 0 and 1 do not approach along x at the start".into())
+            }
+            Metric::RestitutionWall if spheres < 3 || !floor => {
+                Some("the case has no sphere 2 and floor".into())
+            }
+            Metric::RestitutionWall if scenario.spheres[2].velocity_m_s.z == 0.0 => {
+                Some("sphere 2 does not move towards the floor at the start".into())
+            }
+            Metric::ContactTimePair | Metric::PeakOverlapPair if !tracked(&[0, 1]) => {
+                Some("spheres 0 and 1 are not in output.trajectory_ids".into())
+            }
+            Metric::ContactTimeWall | Metric::PeakOverlapWall if !tracked(&[2]) || !floor => {
+                Some("sphere 2 is not in output.trajectory_ids, or there is no floor".into())
+            }
+            Metric::DischargeRate | Metric::DischargedMass if scenario.discharge.is_none() => {
+                Some("the scenario has no [discharge] section".into())
+            }
+            m if m.needs_sampling_box() => {
+                let (lo, hi) = sampling_box?;
+                let d = &scenario.domain;
+                let inside = (0..3).all(|a| lo[a] >= d.min_m[a] && hi[a] <= d.max_m[a]);
+                (!inside).then(|| {
+                    format!(
+                        "the sampling box {:?} .. {:?} m is not inside the domain {:?} .. {:?} m",
+                        lo.as_slice(),
+                        hi.as_slice(),
+                        d.min_m.as_slice(),
+                        d.max_m.as_slice()
+                    )
+                })
+            }
+            _ => None,
+        }
     }
 }
 

@@ -68,14 +68,23 @@ impl std::str::FromStr for Perturbation {
     fn from_str(s: &str) -> std::result::Result<Self, String> {
         let (key, value) = s
             .split_once('=')
-            .ok_or("write KEY=VALUE, e.g. friction=0.1")?;
+            .ok_or("not KEY=VALUE (fix: write e.g. friction=0.1)")?;
         let v: f64 = value
             .parse()
-            .map_err(|_| format!("`{value}` is not a number"))?;
+            .map_err(|_| format!("`{value}` is not a number (fix: write e.g. friction=0.1)"))?;
         match key {
-            "friction" => Ok(Perturbation::Friction(v)),
-            "restitution" => Ok(Perturbation::Restitution(v)),
-            _ => Err(format!("unknown key `{key}`: use friction or restitution")),
+            "friction" if v.is_finite() && v >= 0.0 => Ok(Perturbation::Friction(v)),
+            "friction" => Err(format!(
+                "friction {value} is not a coefficient >= 0 (fix: give e.g. friction=0.1)"
+            )),
+            // The scenario's own rule (scenario::Validator::material).
+            "restitution" if v > 0.05 && v <= 1.0 => Ok(Perturbation::Restitution(v)),
+            "restitution" => Err(format!(
+                "restitution {value} is outside (0.05, 1] (fix: give e.g. restitution=0.9)"
+            )),
+            _ => Err(format!(
+                "unknown key `{key}` (fix: use friction or restitution)"
+            )),
         }
     }
 }
@@ -145,6 +154,9 @@ pub struct Summary {
     pub cases: Vec<CaseSummary>,
     pub results: Vec<MetricResult>,
     pub wall_time_s: f64,
+    /// The stored references compared with, and how they were found.
+    #[serde(default)]
+    pub references: String,
 }
 
 impl Summary {
@@ -164,6 +176,9 @@ pub struct CaseRuns {
 
 pub struct Options {
     pub reference_dir: PathBuf,
+    /// How the reference folder was found (`--references`, ...), for the
+    /// summary.
+    pub found_by: &'static str,
     pub cases: Vec<String>,
     pub engine: EngineSetup,
     pub perturbation: Option<Perturbation>,
@@ -181,20 +196,46 @@ pub fn validate(
     let mut results = Vec::new();
     let mut cases = Vec::new();
     let (mut engine_name, mut device) = (String::new(), String::new());
+    check_case_list(options, &thresholds, &thresholds_file)?;
+    // Every case's set-up first (scenario, stored references, metrics the
+    // references can give): a configuration error stops the run before
+    // any simulation.
+    let mut prepared = Vec::new();
     for case in &options.cases {
-        let rules = thresholds.cases.get(case).cloned().ok_or_else(|| {
-            Error::Input(InputError::new(
-                &thresholds_file,
-                crate::error::Location::File,
-                format!("no thresholds for case `{case}`"),
-                format!("add a [cases.{case}] table"),
-            ))
-        })?;
+        let rules = thresholds.cases[case].clone();
         let path = options.reference_dir.join(case).join("scenario.toml");
         let scenario = Scenario::load(&path, LoadOptions::default())?;
-        // The references first: a stale one stops the run before any work.
+        for &(metric, _) in &rules.metrics {
+            if let Some(why) = metric.unavailable(&scenario, rules.sampling_box) {
+                return Err(Error::Input(InputError::key(
+                    &thresholds_file,
+                    &format!("cases.{case}.metrics.{}", metric.name()),
+                    format!("case `{case}` cannot produce this metric: {why}"),
+                    "remove the metric from the case, or fix the case's sampling box",
+                )));
+            }
+        }
         let liggghts = reference::load(&scenario, Code::Liggghts)?;
         let yade = reference::load(&scenario, Code::Yade)?;
+        let sampling = sampling_box(&rules);
+        for (code, stored) in [("LIGGGHTS", &liggghts), ("YADE", &yade)] {
+            let evaluated = Evaluated::new(&scenario, &stored.record, sampling, rules.slab_m);
+            for &(metric, _) in &rules.metrics {
+                // A metric the references cannot give is the case's set-up
+                // (an empty sampling box, a sample without contacts).
+                if let Err(why) = evaluated.value(metric) {
+                    return Err(Error::Input(InputError::key(
+                        &thresholds_file,
+                        &format!("cases.{case}.metrics.{}", metric.name()),
+                        format!("cannot be computed from the stored {code} reference: {why}"),
+                        "fix the case's sampling box (it must hold part of the bed), or remove the metric",
+                    )));
+                }
+            }
+        }
+        prepared.push((case, path, rules, scenario, liggghts, yade));
+    }
+    for (case, path, rules, scenario, liggghts, yade) in prepared {
         let mut run_scenario = scenario.clone();
         if let Some(p) = options.perturbation {
             p.apply(&mut run_scenario);
@@ -210,9 +251,7 @@ pub fn validate(
             wall_time_s: record.wall_time_s,
             perturbed: options.perturbation,
         });
-        let sampling = rules
-            .sampling_box
-            .map(|(min_m, max_m)| SamplingBox { min_m, max_m });
+        let sampling = sampling_box(&rules);
         let talus = Evaluated::new(&scenario, &record, sampling, rules.slab_m);
         let l = Evaluated::new(&scenario, &liggghts.record, sampling, rules.slab_m);
         let y = Evaluated::new(&scenario, &yade.record, sampling, rules.slab_m);
@@ -239,9 +278,68 @@ pub fn validate(
             cases,
             results,
             wall_time_s: started.elapsed().as_secs_f64(),
+            references: format!(
+                "{} (from {})",
+                options.reference_dir.display(),
+                options.found_by
+            ),
         },
         runs,
     ))
+}
+
+fn sampling_box(rules: &CaseThresholds) -> Option<SamplingBox> {
+    rules
+        .sampling_box
+        .map(|(min_m, max_m)| SamplingBox { min_m, max_m })
+}
+
+/// Refuses a case list with a repeated name, or a name that is not a
+/// case folder with a thresholds table, listing the known cases.
+fn check_case_list(options: &Options, thresholds: &Thresholds, file: &Path) -> Result<()> {
+    let known: Vec<&str> = thresholds
+        .cases
+        .keys()
+        .map(String::as_str)
+        .filter(|c| {
+            options
+                .reference_dir
+                .join(c)
+                .join("scenario.toml")
+                .is_file()
+        })
+        .collect();
+    for (k, case) in options.cases.iter().enumerate() {
+        if options.cases[..k].contains(case) {
+            return Err(Error::Input(InputError::new(
+                file,
+                crate::error::Location::File,
+                format!("case `{case}` is asked for twice"),
+                "name each case once in --cases",
+            )));
+        }
+        let folder = options.reference_dir.join(case).join("scenario.toml");
+        if !known.contains(&case.as_str()) {
+            let why = if thresholds.cases.contains_key(case) {
+                format!("has a thresholds table but no {}", folder.display())
+            } else if folder.is_file() {
+                format!("has {} but no [cases.{case}] table", folder.display())
+            } else {
+                "is not a case here".to_string()
+            };
+            return Err(Error::Input(InputError::new(
+                file,
+                crate::error::Location::File,
+                format!("case `{case}` {why}"),
+                format!(
+                    "use one of the cases of {}: {} (a case is a folder with scenario.toml and a [cases.NAME] table)",
+                    options.reference_dir.display(),
+                    known.join(", ")
+                ),
+            )));
+        }
+    }
+    Ok(())
 }
 
 fn run_talus(

@@ -24,9 +24,13 @@ pub struct CellGrid {
 }
 
 impl CellGrid {
+    /// The grid of cells of edge `cell_m` (at least the largest diameter)
+    /// over the domain. `Scenario::load` refuses a domain whose grid of the
+    /// largest diameter would exceed `cells::MAX_GRID_CELLS`, so a loaded
+    /// scenario's grid always fits.
     pub fn new(domain: &Domain, cell_m: f64) -> Self {
-        let extent = domain.max_m - domain.min_m;
-        let dims = [0, 1, 2].map(|a| ((extent[a] / cell_m).ceil() as usize).max(1));
+        let dims = crate::scenario::cells::grid_dims(&domain.min_m, &domain.max_m, cell_m)
+            .expect("Scenario::load bounds the grid's cells (scenario::cells)");
         CellGrid {
             origin_m: domain.min_m,
             cell_m,

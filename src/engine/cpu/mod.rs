@@ -311,6 +311,20 @@ impl CpuEngine {
         state + load + history + walls + grid + list
     }
 
+    /// Bytes the engine's tables take for the scenario: every sphere's rows
+    /// and the neighbour grid's cell tables (for `check` and the memory check).
+    pub fn memory_bytes(scenario: &Scenario) -> u64 {
+        let per_sphere = Self::bytes_per_sphere(scenario) as u64;
+        let cells = crate::scenario::cells::cell_count(
+            &scenario.domain.min_m,
+            &scenario.domain.max_m,
+            2.0 * scenario.max_radius_m() + scenario.run.neighbour_skin_m,
+        ) as u64;
+        per_sphere
+            .saturating_mul(scenario.spheres.len() as u64)
+            .saturating_add(cells.saturating_mul(crate::scenario::cells::BYTES_PER_CELL))
+    }
+
     fn update_neighbours(&mut self) {
         let s = &self.spheres;
         self.neighbours
@@ -742,15 +756,17 @@ fn check_memory(scenario: &Scenario) -> Result<()> {
         return Ok(());
     };
     let per_sphere = CpuEngine::bytes_per_sphere(scenario) as u64;
-    let needed = per_sphere.saturating_mul(scenario.spheres.len() as u64);
+    let needed = CpuEngine::memory_bytes(scenario);
     if needed > available {
+        let spheres_bytes = per_sphere.saturating_mul(scenario.spheres.len() as u64);
         return Err(Error::Resources {
             message: format!(
-                "the CPU engine needs about {:.1} GiB for {} spheres ({per_sphere} B each), {:.1} GiB are available: about {} spheres fit",
+                "the CPU engine needs about {:.1} GiB for {} spheres ({per_sphere} B each) and {:.1} GiB of grid cells, {:.1} GiB are available: about {} spheres fit",
                 needed as f64 / (1u64 << 30) as f64,
                 scenario.spheres.len(),
+                needed.saturating_sub(spheres_bytes) as f64 / (1u64 << 30) as f64,
                 available as f64 / (1u64 << 30) as f64,
-                available / per_sphere.max(1)
+                available.saturating_sub(needed - spheres_bytes) / per_sphere.max(1)
             ),
             fix: "use fewer spheres, or fewer contact slots (run.max_contacts_per_particle)".into(),
         });

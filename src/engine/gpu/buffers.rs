@@ -564,6 +564,15 @@ impl GpuData {
                 largest_spheres: limit / 16,
             });
         }
+        // The sorted grid's starts hold a cell more, and a bin of leavers.
+        let cell_table_bytes = 4 * (params.grid_dims[3] as u64 + 2);
+        if cell_table_bytes > limit {
+            return Err(GpuError::TooManyCells {
+                cells: params.grid_dims[3] as u64,
+                needed: cell_table_bytes,
+                limit,
+            });
+        }
         let per_chunk = rows_per_chunk(row_bytes, limit);
         let one_chunk = row_bytes * n as u64 <= limit;
         // The sorted grid moves rows between any two slots at every build.

@@ -24,6 +24,8 @@ pub enum GpuError {
         limit: u64,
         largest_spheres: u64,
     },
+    #[error("the neighbour grid's {cells} cells need {needed} bytes in one buffer, more than the device allows ({limit} bytes): shrink the domain to where the spheres can go, or use larger spheres")]
+    TooManyCells { cells: u64, needed: u64, limit: u64 },
     #[error("the state textures of {spheres} spheres need {rows} rows, more than the device's {limit}; at most {largest_spheres} spheres fit")]
     TooManyTexelRows {
         spheres: u64,

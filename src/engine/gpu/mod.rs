@@ -150,7 +150,7 @@ impl GpuEngine {
         params.switches[1] = 0;
         let data = GpuData::new(&ctx, scenario, &params, &walls)?;
         let n = scenario.spheres.len() as u32;
-        let n_cells = cells.n_cells() as u32;
+        let n_cells = params.grid_dims[3];
         let grid = match scenario.run.grid {
             GridKind::LinkedList => {
                 GridKernels::LinkedList(grid_linked_list::WgLinkedList::new(&ctx, &data)?)

@@ -55,12 +55,10 @@ impl GpuParams {
             gravity_dt: [g.x as f32, g.y as f32, g.z as f32, scenario.run.dt_s as f32],
             domain_min_cell: [lo.x as f32, lo.y as f32, lo.z as f32, cell_m as f32],
             domain_max: [hi.x as f32, hi.y as f32, hi.z as f32, 0.0],
-            grid_dims: [
-                grid_dims[0] as u32,
-                grid_dims[1] as u32,
-                grid_dims[2] as u32,
-                n_cells as u32,
-            ],
+            // scenario::cells bounds the cells (and so each axis) below
+            // 2^30: these never wrap.
+            grid_dims: [grid_dims[0], grid_dims[1], grid_dims[2], n_cells]
+                .map(|c| u32::try_from(c).expect("scenario::cells::MAX_GRID_CELLS < u32::MAX")),
             sizes: [
                 scenario.spheres.len() as u32,
                 scenario.run.max_contacts_per_particle as u32,

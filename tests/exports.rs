@@ -1,0 +1,162 @@
+//! Exports run by the real LIGGGHTS and YADE binaries (issue 21): a silo
+//! of glass (a finite cylinder, a cone and an orifice plate: three meshes,
+//! and a Young's modulus that needs `hard_particles yes`) runs to its end
+//! in both; and hostile strings that a scenario may legitimately hold (its
+//! folder's name, its description) reach the scripts as inert comments:
+//! both codes run the export to the end, and nothing they hold runs.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn talus() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_talus"))
+}
+
+fn reference_codes_present() -> bool {
+    let present = ["liggghts", "yade"].iter().all(|code| {
+        std::env::split_paths(&std::env::var_os("PATH").unwrap_or_default())
+            .any(|dir| dir.join(code).is_file())
+    });
+    // scripts/test installs both: a missing one fails there, never skips.
+    assert!(
+        present || std::env::var_os("TALUS_REQUIRE_GPU").is_none(),
+        "liggghts and yade are required (scripts/test installs them)"
+    );
+    present
+}
+
+/// `talus reference CASE_DIR --code all`, which exports, runs both codes
+/// and stores their results beside the scenario.
+fn reference_all(case: &Path, cwd: &Path) -> (bool, String) {
+    let out = talus()
+        .current_dir(cwd)
+        .env("HOME", cwd)
+        .args(["reference", "--code", "all"])
+        .arg(case)
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stderr).into_owned()
+            + &String::from_utf8_lossy(&out.stdout),
+    )
+}
+
+fn files_under(dir: &Path) -> Vec<PathBuf> {
+    let mut all = Vec::new();
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.is_dir() {
+            all.extend(files_under(&path));
+        }
+        all.push(path);
+    }
+    all
+}
+
+#[test]
+fn a_glass_silo_of_three_mesh_walls_runs_to_its_end_in_liggghts_and_yade() {
+    if !reference_codes_present() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let case = dir.path().join("silo-glass");
+    std::fs::create_dir(&case).unwrap();
+    std::fs::copy(
+        common::repo().join("tests/fixtures/silo-glass.toml"),
+        case.join("scenario.toml"),
+    )
+    .unwrap();
+    let export = dir.path().join("export");
+    let status = talus()
+        .arg("export")
+        .arg(case.join("scenario.toml"))
+        .args(["--to", "liggghts", "--out"])
+        .arg(&export)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let script = std::fs::read_to_string(export.join("in.talus")).unwrap();
+    assert!(script.contains("\nhard_particles yes\n"), "{script}");
+    assert_eq!(
+        script.matches("wall/gran model hertz tangential history mesh").count(),
+        1,
+        "LIGGGHTS takes one mesh wall fix: {script}"
+    );
+    assert!(script.contains("mesh n_meshes 3 meshes mesh_0 mesh_1 mesh_2"), "{script}");
+    let (ok, output) = reference_all(&case, dir.path());
+    assert!(ok, "{output}");
+    for code in ["liggghts", "yade"] {
+        let meta = std::fs::read_to_string(case.join(code).join("meta.toml")).unwrap();
+        assert!(meta.contains("steps = 15000"), "{code}: {meta}");
+    }
+}
+
+#[test]
+fn hostile_text_in_a_folder_name_and_a_description_stays_a_comment_in_both_codes() {
+    if !reference_codes_present() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let witness = dir.path().canonicalize().unwrap();
+    // Each would act if it escaped its comment or its literal: a LIGGGHTS
+    // command on a line of its own (`quit` ends the run early, which talus
+    // would see as a short dump), Python after a closed quote (a touch of a
+    // file here, or an exit that talus would see as a failed run), a shell
+    // substitution.
+    let folder = "case\nquit\n\"); raise SystemExit('PWNED') #$(touch PWNED_SH)";
+    let case = dir.path().join(folder);
+    std::fs::create_dir(&case).unwrap();
+    let description = format!(
+        "\"; import os; os.system('touch {0}/PWNED_YADE'); x = \"\\\" # é ∑ `touch {0}/PWNED_SH`",
+        witness.display()
+    );
+    let quoted = toml::Value::String(description.clone()).to_string();
+    let scenario = common::variant(
+        "collision-pair",
+        &case,
+        &[(
+            "description = \"Sphere-sphere and sphere-wall head-on impacts at 1 m/s, e = 0.5\"",
+            &format!("description = {quoted}"),
+        )],
+    );
+    assert_eq!(common::load(&scenario).description, description);
+    for to in ["liggghts", "yade"] {
+        let out = dir.path().join(format!("export-{to}"));
+        let status = talus()
+            .arg("export")
+            .arg(&scenario)
+            .args(["--to", to, "--out"])
+            .arg(&out)
+            .status()
+            .unwrap();
+        assert!(status.success());
+        for file in files_under(&out) {
+            let text = std::fs::read_to_string(&file).unwrap();
+            assert!(
+                text.chars().all(|c| c == '\n' || (' '..='~').contains(&c)),
+                "{} holds a character outside printable ASCII",
+                file.display()
+            );
+            for line in text
+                .lines()
+                .filter(|l| l.contains("PWNED") || l.contains("quit"))
+            {
+                assert!(
+                    line.starts_with('#') || line.starts_with("LIGGGHTS data file"),
+                    "{}: {line}",
+                    file.display()
+                );
+            }
+        }
+    }
+    let (ok, output) = reference_all(&case, dir.path());
+    assert!(ok, "{output}");
+    let ran: Vec<PathBuf> = files_under(dir.path())
+        .into_iter()
+        .filter(|p| p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("PWNED")))
+        .collect();
+    assert!(ran.is_empty(), "a hostile string ran: {ran:?}");
+}
