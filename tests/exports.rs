@@ -39,8 +39,7 @@ fn reference_all(case: &Path, cwd: &Path) -> (bool, String) {
         .unwrap();
     (
         out.status.success(),
-        String::from_utf8_lossy(&out.stderr).into_owned()
-            + &String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr).into_owned() + &String::from_utf8_lossy(&out.stdout),
     )
 }
 
@@ -81,11 +80,16 @@ fn a_glass_silo_of_three_mesh_walls_runs_to_its_end_in_liggghts_and_yade() {
     let script = std::fs::read_to_string(export.join("in.talus")).unwrap();
     assert!(script.contains("\nhard_particles yes\n"), "{script}");
     assert_eq!(
-        script.matches("wall/gran model hertz tangential history mesh").count(),
+        script
+            .matches("wall/gran model hertz tangential history mesh")
+            .count(),
         1,
         "LIGGGHTS takes one mesh wall fix: {script}"
     );
-    assert!(script.contains("mesh n_meshes 3 meshes mesh_0 mesh_1 mesh_2"), "{script}");
+    assert!(
+        script.contains("mesh n_meshes 3 meshes mesh_0 mesh_1 mesh_2"),
+        "{script}"
+    );
     let (ok, output) = reference_all(&case, dir.path());
     assert!(ok, "{output}");
     for code in ["liggghts", "yade"] {
@@ -156,7 +160,10 @@ fn hostile_text_in_a_folder_name_and_a_description_stays_a_comment_in_both_codes
     assert!(ok, "{output}");
     let ran: Vec<PathBuf> = files_under(dir.path())
         .into_iter()
-        .filter(|p| p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("PWNED")))
+        .filter(|p| {
+            p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with("PWNED"))
+        })
         .collect();
     assert!(ran.is_empty(), "a hostile string ran: {ran:?}");
 }

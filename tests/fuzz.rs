@@ -193,7 +193,13 @@ fn checkpoint_bytes() -> &'static [u8] {
             ..Default::default()
         };
         let dir = tempfile::tempdir().unwrap();
-        checkpoint::write(dir.path(), &identity, &progress, &engine.save_state().unwrap()).unwrap();
+        checkpoint::write(
+            dir.path(),
+            &identity,
+            &progress,
+            &engine.save_state().unwrap(),
+        )
+        .unwrap();
         std::fs::read(dir.path().join(checkpoint::FILE_NAME)).unwrap()
     })
 }
@@ -203,7 +209,10 @@ fn checkpoint_bytes() -> &'static [u8] {
 fn commands(name: &str, text: &str) -> Vec<String> {
     text.lines()
         .enumerate()
-        .filter(|(k, l)| !l.starts_with('#') && !(name.ends_with(".data") && *k == 0))
+        .filter(|(k, l)| {
+            let title = name.ends_with(".data") && *k == 0;
+            !(l.starts_with('#') || title)
+        })
         .map(|(_, l)| l.to_string())
         .collect()
 }

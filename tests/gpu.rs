@@ -423,7 +423,7 @@ fn every_wall_kind_presses_on_spheres_as_on_the_cpu() {
     // All of them also behind 30 planes a metre away, which put the last
     // three past the first word of each sphere's near-wall bits (32 walls).
     let far_planes = (0..30)
-        .map(|k| format!("[[walls]]\nname = \"far {k}\"\n[walls.shape]\nkind = \"plane\"\npoint_m = [0.0, 0.0, -1.0]\nnormal = [0.0, 0.0, 1.0]\n"))
+        .map(|k| format!("[[walls]]\nname = \"far-{k}\"\n[walls.shape]\nkind = \"plane\"\npoint_m = [0.0, 0.0, -1.0]\nnormal = [0.0, 0.0, 1.0]\n"))
         .collect::<String>();
     let cases = subsets
         .into_iter()

@@ -31,7 +31,11 @@ fn output(command: &mut Command) -> (Option<i32>, String, String) {
 /// packing-small for 0.3 s: 15 000 steps sampled every 500, long enough to
 /// be interrupted after its first checkpoint on any machine.
 fn short_pour(dir: &Path) -> std::path::PathBuf {
-    common::variant("packing-small", dir, &[("duration_s = 0.8", "duration_s = 0.3")])
+    common::variant(
+        "packing-small",
+        dir,
+        &[("duration_s = 0.8", "duration_s = 0.3")],
+    )
 }
 
 /// Starts a CPU run with a checkpoint at every sample, sends it SIGINT once
@@ -48,12 +52,22 @@ fn interrupt_after_first_checkpoint(scenario: &Path, out: &Path) -> (Option<i32>
         .unwrap();
     let started = Instant::now();
     while !out.join(checkpoint::FILE_NAME).exists() {
-        assert!(child.try_wait().unwrap().is_none(), "the run ended before its first checkpoint");
-        assert!(started.elapsed() < Duration::from_secs(120), "no checkpoint after 120 s");
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before its first checkpoint"
+        );
+        assert!(
+            started.elapsed() < Duration::from_secs(120),
+            "no checkpoint after 120 s"
+        );
         std::thread::sleep(Duration::from_millis(5));
     }
     let pid = child.id().to_string();
-    assert!(Command::new("kill").args(["-INT", &pid]).status().unwrap().success());
+    assert!(Command::new("kill")
+        .args(["-INT", &pid])
+        .status()
+        .unwrap()
+        .success());
     let status = child.wait().unwrap();
     (status.code(), std::fs::read_to_string(&log).unwrap())
 }
@@ -66,11 +80,15 @@ fn ctrl_c_writes_a_checkpoint_says_how_to_resume_and_the_resume_is_bit_identical
     let (code, stderr) = interrupt_after_first_checkpoint(&scenario, &interrupted);
     assert_eq!(code, Some(130), "{stderr}");
     assert!(
-        stderr.contains("interrupted") && stderr.contains(&format!("--resume {}", interrupted.display())),
+        stderr.contains("interrupted")
+            && stderr.contains(&format!("--resume {}", interrupted.display())),
         "{stderr}"
     );
     assert!(interrupted.join(checkpoint::FILE_NAME).exists());
-    assert!(!interrupted.join("run.toml").exists(), "an interrupted run is not complete");
+    assert!(
+        !interrupted.join("run.toml").exists(),
+        "an interrupted run is not complete"
+    );
     let (code, _, stderr) = output(talus().args(["run", "--resume"]).arg(&interrupted));
     assert_eq!(code, Some(0), "{stderr}");
     let whole = dir.path().join("whole");
@@ -107,10 +125,16 @@ fn a_checkpoint_with_one_flipped_byte_is_refused_and_kept() {
         let (code, _, stderr) = output(talus().args(["run", "--resume"]).arg(&out));
         assert_eq!(code, Some(2), "byte {at}: {stderr}");
         assert!(
-            stderr.contains("checkpoint.bin") && stderr.contains("damaged") && stderr.contains("fix:"),
+            stderr.contains("checkpoint.bin")
+                && stderr.contains("damaged")
+                && stderr.contains("fix:"),
             "byte {at}: {stderr}"
         );
-        assert_eq!(std::fs::read(&file).unwrap(), bad, "byte {at}: the refused checkpoint changed");
+        assert_eq!(
+            std::fs::read(&file).unwrap(),
+            bad,
+            "byte {at}: the refused checkpoint changed"
+        );
     }
 }
 
@@ -120,10 +144,18 @@ fn a_fresh_run_removes_the_outputs_of_the_previous_run_and_nothing_else() {
     let with_extras = common::variant(
         "collision-pair",
         dir.path(),
-        &[("trajectory_ids = [0, 1, 2]", "trajectory_ids = [0, 1, 2]\nsnapshot_times_s = [5.0e-4]")],
+        &[(
+            "trajectory_ids = [0, 1, 2]",
+            "trajectory_ids = [0, 1, 2]\nsnapshot_times_s = [5.0e-4]",
+        )],
     );
     let out = dir.path().join("out");
-    let (code, _, stderr) = output(talus().args(["run", "--engine", "cpu", "--out"]).arg(&out).arg(&with_extras));
+    let (code, _, stderr) = output(
+        talus()
+            .args(["run", "--engine", "cpu", "--out"])
+            .arg(&out)
+            .arg(&with_extras),
+    );
     assert_eq!(code, Some(0), "{stderr}");
     assert!(out.join("snapshots/t_0.000500s.csv").exists());
     assert!(out.join("trajectories.csv").exists());
@@ -133,18 +165,44 @@ fn a_fresh_run_removes_the_outputs_of_the_previous_run_and_nothing_else() {
     let text = std::fs::read_to_string(&with_extras).unwrap();
     std::fs::write(
         &plain,
-        text.replace("trajectory_ids = [0, 1, 2]\nsnapshot_times_s = [5.0e-4]", ""),
+        text.replace(
+            "trajectory_ids = [0, 1, 2]\nsnapshot_times_s = [5.0e-4]",
+            "",
+        ),
     )
     .unwrap();
-    let (code, _, stderr) = output(talus().args(["run", "--engine", "cpu", "--out"]).arg(&out).arg(&plain));
+    let (code, _, stderr) = output(
+        talus()
+            .args(["run", "--engine", "cpu", "--out"])
+            .arg(&out)
+            .arg(&plain),
+    );
     assert_eq!(code, Some(0), "{stderr}");
-    assert!(!out.join("snapshots/t_0.000500s.csv").exists(), "a stale snapshot is left");
-    assert!(!out.join("snapshots/t_0.000500s.vtk").exists(), "a stale snapshot is left");
-    assert!(!out.join("trajectories.csv").exists(), "stale trajectories are left");
-    assert_eq!(std::fs::read_to_string(out.join("notes.txt")).unwrap(), "mine\n");
-    assert_eq!(std::fs::read_to_string(out.join("snapshots/keep.txt")).unwrap(), "mine too\n");
+    assert!(
+        !out.join("snapshots/t_0.000500s.csv").exists(),
+        "a stale snapshot is left"
+    );
+    assert!(
+        !out.join("snapshots/t_0.000500s.vtk").exists(),
+        "a stale snapshot is left"
+    );
+    assert!(
+        !out.join("trajectories.csv").exists(),
+        "stale trajectories are left"
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("notes.txt")).unwrap(),
+        "mine\n"
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("snapshots/keep.txt")).unwrap(),
+        "mine too\n"
+    );
     let meta = std::fs::read_to_string(out.join("run.toml")).unwrap();
-    assert!(meta.contains("outputs = [") && meta.contains("\"final.vtk\""), "{meta}");
+    assert!(
+        meta.contains("outputs = [") && meta.contains("\"final.vtk\""),
+        "{meta}"
+    );
 }
 
 #[test]
@@ -153,7 +211,10 @@ fn a_run_stopped_by_too_few_contact_slots_leaves_no_checkpoint() {
     let scenario = common::variant(
         "packing-small",
         dir.path(),
-        &[("dt_s = 2.0e-5", "dt_s = 2.0e-5\nmax_contacts_per_particle = 1")],
+        &[(
+            "dt_s = 2.0e-5",
+            "dt_s = 2.0e-5\nmax_contacts_per_particle = 1",
+        )],
     );
     let out = dir.path().join("out");
     let (code, _, stderr) = output(
@@ -163,7 +224,10 @@ fn a_run_stopped_by_too_few_contact_slots_leaves_no_checkpoint() {
             .arg(&scenario),
     );
     assert_eq!(code, Some(2), "{stderr}");
-    assert!(stderr.contains("history slots") && stderr.contains("fix:"), "{stderr}");
+    assert!(
+        stderr.contains("history slots") && stderr.contains("fix:"),
+        "{stderr}"
+    );
     assert!(
         !out.join(checkpoint::FILE_NAME).exists(),
         "a resume would replay the same overflow"
@@ -183,12 +247,19 @@ fn an_automatic_time_step_divides_the_sample_interval_for_check_run_and_export()
     );
     let (code, stdout, stderr) = output(talus().arg("check").arg(&scenario));
     assert_eq!(code, Some(0), "{stderr}");
-    assert!(stdout.contains("lowered to divide the sample interval into"), "{stdout}");
+    assert!(
+        stdout.contains("lowered to divide the sample interval into"),
+        "{stdout}"
+    );
     let loaded = common::load(&scenario);
     let every = loaded.output.sample_every_steps;
     assert!((every as f64 * loaded.run.dt_s - 0.005).abs() < 1e-12 * 0.005);
     assert!(loaded.run.dt_s <= loaded.run.dt_auto_limit_s.unwrap());
-    assert_eq!(loaded.run.steps, 160 * every, "0.8 s is 160 sample intervals");
+    assert_eq!(
+        loaded.run.steps,
+        160 * every,
+        "0.8 s is 160 sample intervals"
+    );
     for to in ["liggghts", "yade"] {
         let (code, _, stderr) = output(
             talus()
@@ -212,19 +283,30 @@ fn validate_looks_for_references_in_the_options_the_environment_and_the_current_
     );
     assert_eq!(code, Some(2), "{stderr}");
     assert!(
-        stderr.contains("--references, then $TALUS_REFERENCES, then ./reference/") && stderr.contains("fix:"),
+        stderr.contains("--references, then $TALUS_REFERENCES, then ./reference/")
+            && stderr.contains("fix:"),
         "{stderr}"
     );
     let (code, stdout, stderr) = output(
         talus()
             .current_dir(elsewhere.path())
             .env("TALUS_REFERENCES", common::repo().join("reference"))
-            .args(["validate", "--engine", "cpu", "--cases", "collision-pair", "--json"]),
+            .args([
+                "validate",
+                "--engine",
+                "cpu",
+                "--cases",
+                "collision-pair",
+                "--json",
+            ]),
     );
     assert_eq!(code, Some(0), "{stderr}");
     let summary: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     let used = summary["references"].as_str().unwrap();
-    assert!(used.ends_with("reference (from TALUS_REFERENCES)"), "{used}");
+    assert!(
+        used.ends_with("reference (from TALUS_REFERENCES)"),
+        "{used}"
+    );
 }
 
 #[test]
@@ -233,7 +315,10 @@ fn a_stop_under_absurd_gravity_blames_gravity_not_the_sphere_file() {
     let scenario = common::variant(
         "collision-pair",
         dir.path(),
-        &[("gravity_m_s2 = [0.0, 0.0, 0.0]", "gravity_m_s2 = [0.0, 0.0, -1.0e7]")],
+        &[(
+            "gravity_m_s2 = [0.0, 0.0, 0.0]",
+            "gravity_m_s2 = [0.0, 0.0, -1.0e7]",
+        )],
     );
     let (code, _, stderr) = output(
         talus()
@@ -242,5 +327,8 @@ fn a_stop_under_absurd_gravity_blames_gravity_not_the_sphere_file() {
             .arg(&scenario),
     );
     assert_eq!(code, Some(3), "{stderr}");
-    assert!(stderr.contains("gravity") && !stderr.contains("sphere file"), "{stderr}");
+    assert!(
+        stderr.contains("gravity") && !stderr.contains("sphere file"),
+        "{stderr}"
+    );
 }

@@ -246,7 +246,8 @@ fn resume_refuses_a_finished_run_a_changed_scenario_and_a_cut_checkpoint() {
     let path = out.join(checkpoint::FILE_NAME);
     let bytes = std::fs::read(&path).unwrap();
     std::fs::write(&path, &bytes[..bytes.len() - 10]).unwrap();
-    refused("truncated", "truncated");
+    // A cut file no longer matches its SHA-256.
+    refused("truncated", "damaged");
     std::fs::write(&path, b"not a checkpoint").unwrap();
     refused("garbage", "not a talus checkpoint");
     // The intact checkpoint resumes to the end.

@@ -140,7 +140,7 @@ pub fn inspect(
     let contacts = Contacts::find(&bodies, &walls);
     let overlap_cause = || {
         if step == 0 {
-            "the sphere file's spheres start this deep in each other or in a wall (particles.max_initial_overlap, raised above run.max_overlap_per_radius, let them through): separate them, or keep max_initial_overlap below max_overlap_per_radius".to_string()
+            "the spheres overlap at the start by more than run.max_overlap_per_radius: fix the sphere file (separate them), or keep particles.max_initial_overlap, which let them through, below run.max_overlap_per_radius".to_string()
         } else {
             time_step_cause(scenario, t_s)
         }
@@ -218,6 +218,22 @@ fn gravity_or_speed_cause(scenario: &Scenario, t_s: f64) -> Option<String> {
         return Some(format!(
             "gravity of {g:e} m/s² takes a free sphere past the speed bound {bound:.4e} m/s in {fall_time_s:.3e} s, \
              within the run: check gravity_m_s2 (Earth's is 9.81 m/s²), or raise run.max_speed_m_s"
+        ));
+    }
+    // The largest sphere at rest on a floor of its own material: its Hertz
+    // overlap under its weight, δ = (3 m g / (4 E* √r))^(2/3) with
+    // E* = E / (2 (1 − ν²)), as a fraction of its radius.
+    let m = &scenario.particle_material;
+    let r = scenario.max_radius_m();
+    let weight_n = crate::scenario::sphere_mass_kg(r, m.density_kg_m3) * g;
+    let e_star = m.youngs_modulus_pa / (2.0 * (1.0 - m.poisson_ratio * m.poisson_ratio));
+    let resting_overlap = (3.0 * weight_n / (4.0 * e_star * r.sqrt())).powf(2.0 / 3.0) / r;
+    let limit = scenario.run.max_overlap_per_radius;
+    if resting_overlap > 0.5 * limit {
+        return Some(format!(
+            "gravity of {g:e} m/s² alone presses a resting sphere {resting_overlap:.3} of its radius into a wall \
+             (Hertz, under its weight), against the bound {limit} (run.max_overlap_per_radius): check gravity_m_s2 \
+             (Earth's is 9.81 m/s²)"
         ));
     }
     let fastest = scenario

@@ -335,6 +335,9 @@ mod tests {
         assert!(!dir.join("run.toml").exists());
         assert!(dir.join("mine.txt").exists());
         assert!(root.path().join("outside.csv").exists());
-        assert!(!dir.join(SNAPSHOTS).exists(), "the emptied snapshots folder stays");
+        assert!(
+            !dir.join(SNAPSHOTS).exists(),
+            "the emptied snapshots folder stays"
+        );
     }
 }

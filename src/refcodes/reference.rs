@@ -698,7 +698,10 @@ mod tests {
             "FileNotFoundError: [Errno 2] No such file or directory: 'wall_3.csv'",
         ];
         assert!(refusal_line(Code::Yade, &yade).starts_with("FileNotFoundError"));
-        assert_eq!(refusal_line(Code::Yade, &["", "last words\u{1b}[0m", ""]), "last words?[0m");
+        assert_eq!(
+            refusal_line(Code::Yade, &["", "last words\u{1b}[0m", ""]),
+            "last words?[0m"
+        );
         assert_eq!(refusal_line(Code::Liggghts, &[]), "(it printed nothing)");
     }
 }
