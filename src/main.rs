@@ -668,8 +668,9 @@ fn check_outputs(a: &ValidateArgs) -> Result<()> {
                 file.join("junit.xml").display()
             );
         }
+        // Its folder may be the report's, which validate creates.
         let parent = file.parent().filter(|p| !p.as_os_str().is_empty());
-        if parent.is_some_and(|p| !p.is_dir()) {
+        if parent.is_some_and(|p| !p.is_dir() && Some(p) != a.report.as_deref()) {
             anyhow::bail!(
                 "--junit {}: the folder {} does not exist (fix: create it, or give another path)",
                 file.display(),

@@ -332,3 +332,78 @@ fn a_stop_under_absurd_gravity_blames_gravity_not_the_sphere_file() {
         "{stderr}"
     );
 }
+
+#[test]
+fn sigterm_during_talus_reference_stops_the_code_and_removes_its_temporary_folder() {
+    if std::env::split_paths(&std::env::var_os("PATH").unwrap_or_default())
+        .all(|dir| !dir.join("liggghts").is_file())
+    {
+        assert!(
+            std::env::var_os("TALUS_REQUIRE_GPU").is_none(),
+            "liggghts is required (scripts/test installs it)"
+        );
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let case = dir.path().join("case");
+    std::fs::create_dir(&case).unwrap();
+    common::variant("packing-small", &case, &[]);
+    let temporary = dir.path().join("tmp");
+    std::fs::create_dir(&temporary).unwrap();
+    let mut child = talus()
+        .env("TMPDIR", &temporary)
+        .args(["reference", "--code", "liggghts"])
+        .arg(&case)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    // Once LIGGGHTS has written its first dump, it is running.
+    let running = || {
+        std::fs::read_dir(&temporary)
+            .unwrap()
+            .flatten()
+            .any(|e| e.path().join("dump.state").exists())
+    };
+    while !running() {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "talus reference ended before LIGGGHTS ran"
+        );
+        assert!(
+            started.elapsed() < Duration::from_secs(120),
+            "LIGGGHTS did not start"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let pid = child.id().to_string();
+    assert!(Command::new("kill")
+        .args(["-TERM", &pid])
+        .status()
+        .unwrap()
+        .success());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{stderr}");
+    assert!(
+        stderr.contains("interrupted") && stderr.contains("fix:"),
+        "{stderr}"
+    );
+    // (Open MPI, which LIGGGHTS is built with, keeps a session folder of
+    // its own there: only talus's are counted.)
+    let left: Vec<_> = std::fs::read_dir(&temporary)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| {
+            p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with("talus-"))
+        })
+        .collect();
+    assert!(left.is_empty(), "left behind: {left:?}");
+    assert!(
+        !case.join("liggghts").exists(),
+        "an interrupted reference was stored"
+    );
+}
