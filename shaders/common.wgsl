@@ -197,7 +197,11 @@ fn coefficients(law: u32, pair: vec4<f32>, c: Kinematics, characteristic_velocit
         let gamma = -2.0 * pair.z * sqrt(c.effective_mass * kn);
         return Coefficients(kn, kn, gamma, gamma, 0.5 * kn * c.overlap * c.overlap);
     }
-    let sqrt_rd = sqrt(c.effective_radius * c.overlap);
+    // A pair found touching by dot(Δ, Δ) < (ri + rj)² can get a slightly
+    // negative overlap from a sqrt that is not exactly rounded (Vulkan
+    // allows a few ulp, NVIDIA's fast path and Metal's fast math use them):
+    // no overlap, not the NaN of sqrt(negative) (hertz_mindlin.rs, alike).
+    let sqrt_rd = sqrt(c.effective_radius * max(c.overlap, 0.0));
     let sn = 2.0 * pair.x * sqrt_rd;
     let st = 8.0 * pair.y * sqrt_rd;
     let kn = 4.0 / 3.0 * pair.x * sqrt_rd;

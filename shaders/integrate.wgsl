@@ -62,6 +62,14 @@ override MOTION_BUFFERS: bool = true;
 fn kick_and_drift(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>,
                   @builtin(local_invocation_index) lane: u32) {
     params = params_buffer;
+    if (PLAN_REBUILD) {
+        // Set here rather than left to wgpu's zeroing of workgroup memory,
+        // which a backend may be asked to skip.
+        if (lane == 0u) {
+            atomicStore(&outgrown_here, 0u);
+        }
+        workgroupBarrier();
+    }
     let i = thread_index(gid, groups);
     if (i < params.sizes.x && cell_status_of(i).w == ACTIVE && advance(i)) {
         atomicStore(&outgrown_here, 1u);

@@ -980,3 +980,37 @@ fn texels_agree(found: Vec<(&str, usize)>, when: &str) {
     let differing: Vec<_> = found.into_iter().filter(|(_, k)| *k > 0).collect();
     assert!(differing.is_empty(), "{when}: {differing:?}");
 }
+
+/// Where a real GPU is expected (scripts/gpu-bench), lavapipe must not
+/// stand in for it unnoticed: `TALUS_REQUIRE_GPU=discrete` refuses any
+/// adapter that is not a discrete GPU, naming the one found; a discrete
+/// GPU runs.
+#[test]
+fn a_discrete_gpu_requirement_refuses_a_cpu_adapter_and_names_it() {
+    let Some(ctx) = common::gpu() else {
+        return;
+    };
+    let discrete = ctx.adapter.device_type == wgpu::DeviceType::DiscreteGpu;
+    let dir = tempfile::tempdir().unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_talus"))
+        .env("TALUS_REQUIRE_GPU", "discrete")
+        .args(["run", "--engine", "gpu", "--out"])
+        .arg(dir.path().join("out"))
+        .arg(common::reference_scenario("collision-pair"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    if discrete {
+        assert!(out.status.success(), "{stderr}");
+    } else {
+        assert_eq!(out.status.code(), Some(2), "{stderr}");
+        assert!(
+            stderr.contains("TALUS_REQUIRE_GPU=discrete") && stderr.contains(&ctx.adapter.name),
+            "{stderr}"
+        );
+        assert!(
+            !dir.path().join("out").exists(),
+            "a refused run made its folder"
+        );
+    }
+}

@@ -11,7 +11,11 @@ const SQRT_FIVE_SIXTHS: f64 = 0.912_870_929_175_276_9;
 
 #[inline]
 pub fn coefficients(pair: &PairMaterial, c: &ContactKinematics) -> Coefficients {
-    let sqrt_rd = (c.effective_radius_m * c.overlap_m).sqrt();
+    // A pair found touching by its squared distance can still get a
+    // slightly negative overlap from a square root that is not exactly
+    // rounded (Vulkan allows a few ulp; NVIDIA's fast path and Metal's fast
+    // math use them): no overlap, not the NaN of √(negative).
+    let sqrt_rd = (c.effective_radius_m * c.overlap_m.max(0.0)).sqrt();
     let sn = 2.0 * pair.effective_youngs_pa * sqrt_rd;
     let st = 8.0 * pair.effective_shear_pa * sqrt_rd;
     let kn = 4.0 / 3.0 * pair.effective_youngs_pa * sqrt_rd;
@@ -29,6 +33,35 @@ pub fn coefficients(pair: &PairMaterial, c: &ContactKinematics) -> Coefficients 
 mod tests {
     use super::*;
     use crate::physics::Vec3;
+
+    #[test]
+    fn a_contact_that_only_just_touches_has_finite_coefficients() {
+        let m = crate::physics::material::Material {
+            name: "m".into(),
+            density_kg_m3: 2500.0,
+            youngs_modulus_pa: 5e6,
+            poisson_ratio: 0.3,
+            restitution: 0.5,
+            friction: 0.5,
+        };
+        let pair = PairMaterial::between(&m, &m, &m);
+        for overlap_m in [0.0, -f64::MIN_POSITIVE, -1e-12, -4.0 * f64::EPSILON * 0.004] {
+            let c = ContactKinematics {
+                normal: Vec3::x(),
+                overlap_m,
+                normal_speed_m_s: -1.0,
+                tangential_velocity_m_s: Vec3::zeros(),
+                lever_arm_m: 2e-3,
+                effective_radius_m: 1e-3,
+                effective_mass_kg: 1e-5,
+            };
+            let k = coefficients(&pair, &c);
+            for v in [k.kn, k.kt, k.gamma_n, k.gamma_t, k.normal_energy_j] {
+                // NaN, which √(negative) gives, fails this.
+                assert!(v == 0.0, "overlap {overlap_m}: {k:?}");
+            }
+        }
+    }
 
     #[test]
     fn normal_force_is_hertz() {

@@ -98,8 +98,8 @@ pub fn overlapping_cloud(dir: &Path) -> Scenario {
 pub fn gpu() -> Option<talus::engine::gpu::context::GpuContext> {
     match talus::engine::gpu::context::GpuContext::new() {
         Ok(ctx) => Some(ctx),
-        Err(e) if std::env::var("TALUS_REQUIRE_GPU").as_deref() == Ok("1") => {
-            panic!("TALUS_REQUIRE_GPU=1, but {e}")
+        Err(e) if std::env::var("TALUS_REQUIRE_GPU").is_ok_and(|v| v == "1" || v == "discrete") => {
+            panic!("TALUS_REQUIRE_GPU is set, but {e}")
         }
         Err(e) => {
             eprintln!("GPU test skipped: {e}");

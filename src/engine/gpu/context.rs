@@ -33,6 +33,8 @@ pub enum GpuError {
         limit: u64,
         largest_spheres: u64,
     },
+    #[error("{REQUIRE_VARIABLE}=discrete, but the adapter found is {adapter} (fix: install the GPU's Vulkan driver and check `vulkaninfo --summary`, or choose the adapter with WGPU_ADAPTER_NAME)")]
+    NotDiscrete { adapter: String },
     #[error("{variable}={value} is not understood (fix: {fix})")]
     BadSetting {
         variable: &'static str,
@@ -104,6 +106,11 @@ pub struct GpuContext {
     lost: Arc<Mutex<Option<String>>>,
 }
 
+/// `TALUS_REQUIRE_GPU`: `1` makes a GPU test without an adapter fail
+/// instead of skipping (tests/common); `discrete` also refuses any adapter
+/// that is not a discrete GPU (a CPU device such as lavapipe).
+pub const REQUIRE_VARIABLE: &str = "TALUS_REQUIRE_GPU";
+
 impl GpuContext {
     /// The adapter named by `WGPU_ADAPTER_NAME` (a substring, any case) or
     /// the default high-performance one, on the backends of `WGPU_BACKEND`.
@@ -171,6 +178,16 @@ impl GpuContext {
 
     async fn from_adapter(adapter: &wgpu::Adapter, texels: Option<bool>) -> Result<Self, GpuError> {
         let info = adapter.get_info();
+        // A machine whose GPU driver is not visible still offers lavapipe,
+        // which the high-performance request then returns: where a real GPU
+        // is expected (scripts/gpu-bench), a CPU adapter is an error.
+        if std::env::var(REQUIRE_VARIABLE).as_deref() == Ok("discrete")
+            && info.device_type != wgpu::DeviceType::DiscreteGpu
+        {
+            return Err(GpuError::NotDiscrete {
+                adapter: format!("{} ({:?}, {:?})", info.name, info.device_type, info.backend),
+            });
+        }
         let available = adapter.limits();
         if available.max_storage_buffers_per_shader_stage < STORAGE_BUFFERS_PER_STAGE {
             return Err(GpuError::Device {
