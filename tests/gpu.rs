@@ -1014,3 +1014,68 @@ fn a_discrete_gpu_requirement_refuses_a_cpu_adapter_and_names_it() {
         );
     }
 }
+
+/// The paths that real limits first take at millions of spheres, taken at
+/// N = 2000 by lowering the limits: every kernel as a 2D dispatch (3
+/// workgroups per dimension) and the per-sphere row tables split into
+/// chunks of 128 spheres (a 64 KiB binding limit, 464 B per row). 100 steps of the
+/// overlapping cloud, every sphere in contact, end where the defaults do,
+/// within f32 round-off of a different summation order.
+#[test]
+fn lowered_dispatch_and_binding_limits_give_the_default_results() {
+    if common::gpu().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    common::overlapping_cloud(dir.path());
+    let run = |name: &str, env: &[(&str, &str)]| -> Vec<Vec<f64>> {
+        let out = dir.path().join(name);
+        let mut command = std::process::Command::new(env!("CARGO_BIN_EXE_talus"));
+        for (k, v) in env {
+            command.env(k, v);
+        }
+        let o = command
+            .args(["run", "--engine", "gpu", "--out"])
+            .arg(&out)
+            .arg(dir.path().join("scenario.toml"))
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        std::fs::read_to_string(out.join("final.csv"))
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+            .collect()
+    };
+    let defaults = run("defaults", &[]);
+    let lowered = run(
+        "lowered",
+        &[
+            ("TALUS_GPU_GROUPS_PER_DIMENSION", "3"),
+            ("TALUS_GPU_BINDING_LIMIT_BYTES", "65536"),
+        ],
+    );
+    assert_eq!(defaults.len(), lowered.len());
+    let mut worst = [0.0f64; 2];
+    for (a, b) in defaults.iter().zip(&lowered) {
+        assert_eq!(a[0], b[0], "ids");
+        for c in 1..4 {
+            worst[0] = worst[0].max((a[c] - b[c]).abs());
+        }
+        for c in 5..8 {
+            worst[1] = worst[1].max((a[c] - b[c]).abs());
+        }
+    }
+    eprintln!(
+        "largest differences: position {:.3e} m, velocity {:.3e} m/s",
+        worst[0], worst[1]
+    );
+    // f32 positions of a 60 mm cloud carry ~4e-9 m; 100 steps of contacts
+    // with another summation order stay far below a micrometre.
+    assert!(worst[0] < 1e-6 && worst[1] < 1e-3, "{worst:?}");
+}

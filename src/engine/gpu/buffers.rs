@@ -92,9 +92,9 @@ pub struct GpuHistory {
 
 /// A range of sphere slots whose rows of the per-sphere tables (history,
 /// Verlet list: hundreds of bytes per sphere) live in buffers of their own.
-/// A device caps one binding (4 GiB on common Vulkan drivers, 128 MiB on
-/// lavapipe), which capped a single history table at about 9e6 spheres
-/// there (289 000 on lavapipe); a kernel that touches only its own
+/// A device caps one binding (wgpu 30 caps it at 2 GiB − 1 on Vulkan even
+/// where the driver allows 4 GiB; 128 MiB on lavapipe), which caps a single
+/// history table at about 4.6e6 spheres there (289 000 on lavapipe); a kernel that touches only its own
 /// sphere's rows runs once per chunk instead, a pipeline per chunk with
 /// `first` and `count` as its constants.
 pub struct RowChunk {

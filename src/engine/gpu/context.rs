@@ -53,6 +53,12 @@ pub enum GpuError {
 /// off or on, whatever the adapter.
 pub const STATE_TEXELS_VARIABLE: &str = "TALUS_GPU_STATE_TEXELS";
 
+/// `TALUS_GPU_BINDING_LIMIT_BYTES`: a lower storage-binding limit than the
+/// adapter's (at least 4096), so that the row tables' split into chunks,
+/// which real limits need only past millions of spheres, is tested at
+/// small N.
+pub const BINDING_LIMIT_VARIABLE: &str = "TALUS_GPU_BINDING_LIMIT_BYTES";
+
 /// Environment variable: seconds a wait for the GPU may take before the
 /// device counts as hung (default `DEFAULT_TIMEOUT_S`).
 pub const TIMEOUT_VARIABLE: &str = "TALUS_GPU_TIMEOUT_S";
@@ -130,6 +136,20 @@ impl GpuContext {
                 })
             }
         };
+        if let Ok(value) = std::env::var(super::kernel::GROUPS_PER_DIMENSION_VARIABLE) {
+            match value.parse::<u32>() {
+                Ok(most) if (1..=super::kernel::MAX_GROUPS_PER_DIMENSION).contains(&most) => {
+                    super::kernel::set_groups_per_dimension(most)
+                }
+                _ => {
+                    return Err(GpuError::BadSetting {
+                        variable: super::kernel::GROUPS_PER_DIMENSION_VARIABLE,
+                        value,
+                        fix: "give a whole number from 1 to 65535, or unset it",
+                    })
+                }
+            }
+        }
         pollster::block_on(Self::new_async(texels))
     }
 
@@ -200,9 +220,22 @@ impl GpuContext {
         }
         // Everything the adapter offers for buffers; the defaults would cap a
         // storage binding at 128 MiB even on an 80 GB card.
+        let binding_bytes = match std::env::var(BINDING_LIMIT_VARIABLE) {
+            Err(_) => available.max_storage_buffer_binding_size,
+            Ok(value) => match value.parse::<u64>() {
+                Ok(bytes) if bytes >= 4096 => bytes.min(available.max_storage_buffer_binding_size),
+                _ => {
+                    return Err(GpuError::BadSetting {
+                        variable: BINDING_LIMIT_VARIABLE,
+                        value,
+                        fix: "give a byte count of at least 4096, or unset it",
+                    })
+                }
+            },
+        };
         let limits = wgpu::Limits {
             max_storage_buffers_per_shader_stage: STORAGE_BUFFERS_PER_STAGE,
-            max_storage_buffer_binding_size: available.max_storage_buffer_binding_size,
+            max_storage_buffer_binding_size: binding_bytes,
             max_buffer_size: available.max_buffer_size,
             // The state textures' rows (buffers.rs StateTexels).
             max_texture_dimension_2d: available.max_texture_dimension_2d,

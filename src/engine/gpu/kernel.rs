@@ -11,6 +11,8 @@ pub const COMMON_WGSL: &str = include_str!("../../../shaders/common.wgsl");
 /// (see `thread_index` in common.wgsl).
 pub const MAX_GROUPS_PER_DIMENSION: u32 = 65_535;
 
+use std::sync::atomic::{AtomicU32, Ordering};
+
 /// Every buffer binding is a storage buffer, parameters included: lavapipe (Mesa
 /// 22.3) specializes shaders on the contents of uniform buffers and looks
 /// the variant up at every dispatch, which made a step 17 times slower.
@@ -237,10 +239,24 @@ fn check(scope: wgpu::ErrorScopeGuard, label: &str) -> Result<(), GpuError> {
     }
 }
 
+/// The workgroups per dimension a dispatch may use: the device limit, or
+/// less where `GROUPS_PER_DIMENSION_VARIABLE` asks (GpuContext::new sets
+/// it), so that the 2D dispatches that only sizes past 4.19e6 threads
+/// need are tested at small N.
+static GROUPS_PER_DIMENSION: AtomicU32 = AtomicU32::new(MAX_GROUPS_PER_DIMENSION);
+
+/// `TALUS_GPU_GROUPS_PER_DIMENSION`: a lower per-dimension limit (1 to
+/// 65 535), for tests of the 2D dispatch paths.
+pub const GROUPS_PER_DIMENSION_VARIABLE: &str = "TALUS_GPU_GROUPS_PER_DIMENSION";
+
+pub fn set_groups_per_dimension(most: u32) {
+    GROUPS_PER_DIMENSION.store(most.clamp(1, MAX_GROUPS_PER_DIMENSION), Ordering::Relaxed);
+}
+
 /// Workgroup counts (x, y) covering `threads` threads of `workgroup` each.
 pub fn groups(threads: u32, workgroup: u32) -> (u32, u32) {
     let n = threads.div_ceil(workgroup).max(1);
-    let x = n.min(MAX_GROUPS_PER_DIMENSION);
+    let x = n.min(GROUPS_PER_DIMENSION.load(Ordering::Relaxed));
     (x, n.div_ceil(x))
 }
 
