@@ -381,6 +381,9 @@ pub fn run(plan: &BenchPlan, work: &Path, log: &(dyn Fn(&str) + Sync)) -> Result
     } = plan;
     let (steps, skin) = (*steps, *skin_per_max_radius);
     let mut rows = Vec::new();
+    // A run that cannot be made (a size past the device's limits on one
+    // grid, say) is reported and skipped: the rows already timed stay.
+    let mut first_failure: Option<crate::error::Error> = None;
     for &psd in psds {
         for &n in sizes {
             let mut scenarios = Vec::new();
@@ -392,7 +395,19 @@ pub fn run(plan: &BenchPlan, work: &Path, log: &(dyn Fn(&str) + Sync)) -> Result
             for _ in 0..(*repeat).max(1) {
                 for (grid, scenario) in &scenarios {
                     for &engine in engines {
-                        for run in time_once(engine, scenario, *grid == grids[0], log)? {
+                        let runs = match time_once(engine, scenario, *grid == grids[0], log) {
+                            Ok(runs) => runs,
+                            Err(e @ crate::error::Error::Interrupted { .. }) => return Err(e),
+                            Err(e) => {
+                                log(&format!(
+                                    "N = {n} {psd:?} {}: {engine:?} not run: {e}",
+                                    grid.name()
+                                ));
+                                first_failure.get_or_insert(e);
+                                continue;
+                            }
+                        };
+                        for run in runs {
                             log(&format!(
                                 "N = {n} {psd:?} {}: {} {:.2} s, {:.3e} sphere-steps/s",
                                 grid.name(),
@@ -420,7 +435,10 @@ pub fn run(plan: &BenchPlan, work: &Path, log: &(dyn Fn(&str) + Sync)) -> Result
             rows.extend(group);
         }
     }
-    Ok(rows)
+    match first_failure {
+        Some(e) if rows.is_empty() => Err(e),
+        _ => Ok(rows),
+    }
 }
 
 /// A row's cells, numbers in full (`precise`) or rounded for reading.

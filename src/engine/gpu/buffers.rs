@@ -580,7 +580,7 @@ impl GpuData {
             return Err(GpuError::TooLarge {
                 what: if per_chunk == 0 {
                     format!(
-                        "one sphere's history row ({slots} slots + {} walls)",
+                        "a chunk of the history, one workgroup's 64 rows ({slots} slots + {} walls each),",
                         walls.len()
                     )
                 } else {
@@ -588,9 +588,14 @@ impl GpuData {
                         "the tangential history of {n} spheres on the sorted grid (which moves rows between any slots; the linked-list grid splits them across buffers)"
                     )
                 },
-                needed: row_bytes * n as u64,
+                needed: if per_chunk == 0 {
+                    row_bytes * 64
+                } else {
+                    row_bytes * n as u64
+                },
                 limit,
-                largest_spheres: per_chunk,
+                // Without chunks, the spheres whose rows fit in one binding.
+                largest_spheres: limit / row_bytes.max(1),
             });
         }
         let per_chunk = if one_chunk {
