@@ -115,7 +115,9 @@ pub fn gpu_engine(scenario: &Scenario) -> Option<talus::engine::gpu::GpuEngine> 
 
 /// A GPU engine with its state texels (buffers.rs StateTexels) on or off,
 /// where the device can keep them (a CPU adapter); None without a device
-/// or when texels are asked of one that cannot keep them.
+/// or when texels are asked of a GPU, which keeps none (said on stderr).
+/// A CPU adapter that cannot keep them, with TALUS_REQUIRE_GPU set, fails:
+/// on lavapipe the texel path must run.
 pub fn gpu_engine_with_texels(
     scenario: &Scenario,
     texels: bool,
@@ -124,6 +126,16 @@ pub fn gpu_engine_with_texels(
     let ctx = talus::engine::gpu::context::GpuContext::new_with_state_texels(texels)
         .unwrap_or_else(|e| panic!("{e}"));
     if ctx.state_texels != texels {
+        let cpu_adapter = ctx.adapter.device_type == wgpu::DeviceType::Cpu;
+        assert!(
+            !(cpu_adapter && std::env::var_os("TALUS_REQUIRE_GPU").is_some()),
+            "TALUS_REQUIRE_GPU is set, but the CPU adapter {} keeps no state texels",
+            ctx.describe()
+        );
+        eprintln!(
+            "GPU test part skipped: {} keeps no state texels",
+            ctx.describe()
+        );
         return None;
     }
     Some(talus::engine::gpu::GpuEngine::new(ctx, scenario).unwrap_or_else(|e| panic!("{e}")))
