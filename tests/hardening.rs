@@ -28,6 +28,18 @@ fn output(command: &mut Command) -> (Option<i32>, String, String) {
     )
 }
 
+/// `talus run --engine cpu [extra] --out OUT SCENARIO`, to the end.
+fn run_cpu(out: &Path, scenario: &Path, extra: &[&str]) -> (Option<i32>, String, String) {
+    output(
+        talus()
+            .args(["run", "--engine", "cpu"])
+            .args(extra)
+            .arg("--out")
+            .arg(out)
+            .arg(scenario),
+    )
+}
+
 /// packing-small for 0.3 s: 15 000 steps sampled every 500, long enough to
 /// be interrupted after its first checkpoint on any machine.
 fn short_pour(dir: &Path) -> std::path::PathBuf {
@@ -92,12 +104,7 @@ fn ctrl_c_writes_a_checkpoint_says_how_to_resume_and_the_resume_is_bit_identical
     let (code, _, stderr) = output(talus().args(["run", "--resume"]).arg(&interrupted));
     assert_eq!(code, Some(0), "{stderr}");
     let whole = dir.path().join("whole");
-    let (code, _, stderr) = output(
-        talus()
-            .args(["run", "--engine", "cpu", "--out"])
-            .arg(&whole)
-            .arg(&scenario),
-    );
+    let (code, _, stderr) = run_cpu(&whole, &scenario, &[]);
     assert_eq!(code, Some(0), "{stderr}");
     for file in ["final.csv", "series.csv"] {
         assert_eq!(
@@ -150,12 +157,7 @@ fn a_fresh_run_removes_the_outputs_of_the_previous_run_and_nothing_else() {
         )],
     );
     let out = dir.path().join("out");
-    let (code, _, stderr) = output(
-        talus()
-            .args(["run", "--engine", "cpu", "--out"])
-            .arg(&out)
-            .arg(&with_extras),
-    );
+    let (code, _, stderr) = run_cpu(&out, &with_extras, &[]);
     assert_eq!(code, Some(0), "{stderr}");
     assert!(out.join("snapshots/t_0.000500s.csv").exists());
     assert!(out.join("trajectories.csv").exists());
@@ -171,12 +173,7 @@ fn a_fresh_run_removes_the_outputs_of_the_previous_run_and_nothing_else() {
         ),
     )
     .unwrap();
-    let (code, _, stderr) = output(
-        talus()
-            .args(["run", "--engine", "cpu", "--out"])
-            .arg(&out)
-            .arg(&plain),
-    );
+    let (code, _, stderr) = run_cpu(&out, &plain, &[]);
     assert_eq!(code, Some(0), "{stderr}");
     assert!(
         !out.join("snapshots/t_0.000500s.csv").exists(),
@@ -217,12 +214,7 @@ fn a_run_stopped_by_too_few_contact_slots_leaves_no_checkpoint() {
         )],
     );
     let out = dir.path().join("out");
-    let (code, _, stderr) = output(
-        talus()
-            .args(["run", "--engine", "cpu", "--checkpoint-every", "1", "--out"])
-            .arg(&out)
-            .arg(&scenario),
-    );
+    let (code, _, stderr) = run_cpu(&out, &scenario, &["--checkpoint-every", "1"]);
     assert_eq!(code, Some(2), "{stderr}");
     assert!(
         stderr.contains("history slots") && stderr.contains("fix:"),
@@ -320,12 +312,7 @@ fn a_stop_under_absurd_gravity_blames_gravity_not_the_sphere_file() {
             "gravity_m_s2 = [0.0, 0.0, -1.0e7]",
         )],
     );
-    let (code, _, stderr) = output(
-        talus()
-            .args(["run", "--engine", "cpu", "--out"])
-            .arg(dir.path().join("out"))
-            .arg(&scenario),
-    );
+    let (code, _, stderr) = run_cpu(&dir.path().join("out"), &scenario, &[]);
     assert_eq!(code, Some(3), "{stderr}");
     assert!(
         stderr.contains("gravity") && !stderr.contains("sphere file"),

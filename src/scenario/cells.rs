@@ -15,21 +15,23 @@ pub const MAX_GRID_CELLS: u64 = 1 << 30;
 /// Bytes of cell tables per cell in the engines (heads or starts, u32).
 pub const BYTES_PER_CELL: u64 = 4;
 
-/// Cells per axis of a grid of cubes of edge `cell_m` over the box
-/// `[min_m, max_m]`, at least one each; `None` when their product would
-/// exceed `MAX_GRID_CELLS` (computed in f64, so nothing wraps).
-pub fn grid_dims(min_m: &Vec3, max_m: &Vec3, cell_m: f64) -> Option<[usize; 3]> {
-    let per_axis = [0, 1, 2].map(|a| ((max_m[a] - min_m[a]) / cell_m).ceil().max(1.0));
-    let total = per_axis.iter().product::<f64>();
-    (total.is_finite() && total <= MAX_GRID_CELLS as f64).then(|| per_axis.map(|c| c as usize))
+/// Cells per axis, at least one each, in f64 (so nothing wraps).
+fn per_axis(min_m: &Vec3, max_m: &Vec3, cell_m: f64) -> [f64; 3] {
+    [0, 1, 2].map(|a| ((max_m[a] - min_m[a]) / cell_m).ceil().max(1.0))
 }
 
-/// The cell count of that grid in f64 (finite or not), for messages.
+/// The cell count of a grid of cubes of edge `cell_m` over the box
+/// `[min_m, max_m]`, in f64 (finite or not), for checks and messages.
 pub fn cell_count(min_m: &Vec3, max_m: &Vec3, cell_m: f64) -> f64 {
-    [0, 1, 2]
-        .map(|a| ((max_m[a] - min_m[a]) / cell_m).ceil().max(1.0))
-        .iter()
-        .product()
+    per_axis(min_m, max_m, cell_m).iter().product()
+}
+
+/// Cells per axis of that grid; `None` when their product would exceed
+/// `MAX_GRID_CELLS`.
+pub fn grid_dims(min_m: &Vec3, max_m: &Vec3, cell_m: f64) -> Option<[usize; 3]> {
+    let total = cell_count(min_m, max_m, cell_m);
+    (total.is_finite() && total <= MAX_GRID_CELLS as f64)
+        .then(|| per_axis(min_m, max_m, cell_m).map(|c| c as usize))
 }
 
 #[cfg(test)]
