@@ -227,7 +227,7 @@ fn time_engine(scenario: &Scenario, engine: BenchEngine) -> Result<(f64, u64, St
                         .collect();
                     // The timestamps' own check: their sum against a timed
                     // step (on lavapipe it has read from 36 to 124 %: see
-                    // the README).
+                    // docs/cost-model.md).
                     let staged_s: f64 = p.stages.iter().map(|(_, s)| s).sum();
                     let step_s = wall / scenario.run.steps.max(1) as f64;
                     format!(

@@ -191,7 +191,7 @@ pub const MAX_CONTACT_SLOTS: usize = 4096;
 pub const MAX_STEPS: u64 = 1_000_000_000_000;
 
 /// Default Verlet skin as a fraction of the largest radius (chosen by
-/// `talus bench`, see README "Cost model").
+/// `talus bench`, see docs/cost-model.md).
 pub const DEFAULT_SKIN_PER_MAX_RADIUS: f64 = 0.25;
 
 #[derive(Debug, Clone, PartialEq)]
