@@ -82,10 +82,23 @@ enum Command {
         /// MPI ranks for LIGGGHTS (runs it under mpirun when above 1).
         #[arg(long, default_value_t = 1)]
         np: usize,
+        /// Run only this realization of an ensemble case (default: every
+        /// one of the `realizations = K` its thresholds table declares).
+        #[arg(long)]
+        realization: Option<u32>,
+        /// Runs of the reference codes at a time (default: the cores, over
+        /// --np).
+        #[arg(long)]
+        jobs: Option<usize>,
     },
     /// Run the cases, compare every metric with the stored LIGGGHTS and YADE
     /// references, and exit 1 on a regression (0: all pass, 2: an error).
     Validate(ValidateArgs),
+    /// Measure the gate's power: run the ensemble cases unperturbed, then
+    /// with each change of talus's physics (friction and restitution x0.8
+    /// and x1.2, Young's modulus x2 and x0.5, the time step x2), and print
+    /// each metric's response and detectable shift.
+    Sensitivity(SensitivityArgs),
     /// Time the packing pour scaled to each N in each engine, side by side
     /// with LIGGGHTS (serial and mpirun -np 2) and YADE.
     Bench {
@@ -189,6 +202,7 @@ impl Command {
     fn execute(self) -> Result<ExitCode> {
         match self {
             Command::Validate(args) => validate(args),
+            Command::Sensitivity(args) => sensitivity(args).map(|()| ExitCode::SUCCESS),
             Command::Run {
                 scenario,
                 engine,
@@ -220,7 +234,13 @@ impl Command {
         match self {
             Command::Check { scenario, force } => check(&scenario, force),
             Command::Export { scenario, to, out } => export(&scenario, to, &out),
-            Command::Reference { case, code, np } => reference(&case, code, np),
+            Command::Reference {
+                case,
+                code,
+                np,
+                realization,
+                jobs,
+            } => reference(&case, code, np, realization, jobs),
             Command::Report { dir, history } => report(&dir, history.as_deref()),
             Command::Bench {
                 engines,
@@ -245,7 +265,7 @@ impl Command {
                 out.as_deref(),
                 threads,
             ),
-            Command::Validate(_) | Command::Run { .. } => {
+            Command::Validate(_) | Command::Sensitivity(_) | Command::Run { .. } => {
                 unreachable!("validate and run have their own exit codes")
             }
         }
@@ -253,7 +273,13 @@ impl Command {
 }
 
 fn load(path: &Path, force: bool) -> Result<Scenario> {
-    Ok(Scenario::load(path, LoadOptions { force_dt: force })?)
+    Ok(Scenario::load(
+        path,
+        LoadOptions {
+            force_dt: force,
+            ..LoadOptions::default()
+        },
+    )?)
 }
 
 fn check(path: &Path, force: bool) -> Result<()> {
@@ -557,18 +583,127 @@ fn known_cases(dir: &Path) -> Vec<String> {
     cases
 }
 
-fn reference(case: &Path, choice: CodeChoice, np: usize) -> Result<()> {
-    let scenario = load(&case_scenario(case)?, false)?;
+/// The realizations a case stores per code (YADE, LIGGGHTS) and its
+/// design's count, as the thresholds.toml beside its folder declares (1
+/// when it declares none, or has no table there).
+fn declared_realizations(scenario_path: &Path) -> Result<(u32, u32, u32)> {
+    let Some(case_dir) = scenario_path.parent() else {
+        return Ok((1, 1, 1));
+    };
+    let file = case_dir
+        .parent()
+        .unwrap_or(Path::new("."))
+        .join("thresholds.toml");
+    let name = std::fs::canonicalize(case_dir)
+        .ok()
+        .and_then(|d| d.file_name().map(|n| n.to_string_lossy().into_owned()));
+    if !file.is_file() || name.is_none() {
+        return Ok((1, 1, 1));
+    }
+    let thresholds = validation::thresholds::Thresholds::load(&file)?;
+    Ok(thresholds
+        .cases
+        .get(&name.unwrap_or_default())
+        .map_or((1, 1, 1), |c| {
+            (
+                c.stored(Code::Yade),
+                c.stored(Code::Liggghts),
+                c.realizations,
+            )
+        }))
+}
+
+fn reference(
+    case: &Path,
+    choice: CodeChoice,
+    np: usize,
+    only: Option<u32>,
+    jobs: Option<usize>,
+) -> Result<()> {
+    let path = case_scenario(case)?;
+    let (stored_yade, stored_liggghts, declared) = declared_realizations(&path)?;
+    let storage = stored::Storage::of(declared);
+    let count = |code: Code| match code {
+        Code::Yade => stored_yade,
+        Code::Liggghts => stored_liggghts,
+    };
+    let most = stored_yade.max(stored_liggghts);
+    let realizations: Vec<u32> = match only {
+        Some(k) if k >= most => anyhow::bail!(
+            "--realization {k}: the case stores {most} realization(s), 0 to {} (fix: give one of them, or change `realizations` in its thresholds table)",
+            most - 1
+        ),
+        Some(k) => vec![k],
+        None => (0..most).collect(),
+    };
     let codes = match choice {
         CodeChoice::Liggghts => vec![Code::Liggghts],
         CodeChoice::Yade => vec![Code::Yade],
         CodeChoice::All => Code::ALL.to_vec(),
     };
-    // Every binary first, so a missing one stops the job before any run.
+    // Every binary and realization first, so a missing one stops the job
+    // before any run.
     for &code in &codes {
         stored::locate(code)?;
     }
-    for code in codes {
+    let scenarios: Vec<Scenario> = realizations
+        .iter()
+        .map(|&k| {
+            Ok(Scenario::load(
+                &path,
+                LoadOptions {
+                    realization: k,
+                    ..LoadOptions::default()
+                },
+            )?)
+        })
+        .collect::<Result<_>>()?;
+    // The longest runs (YADE's) first, so the last to finish is short.
+    let mut work: Vec<(usize, Code)> = Vec::new();
+    for code in [Code::Yade, Code::Liggghts] {
+        if codes.contains(&code) {
+            work.extend(
+                (0..scenarios.len())
+                    .filter(|&i| scenarios[i].realization < count(code))
+                    .map(|i| (i, code)),
+            );
+        }
+    }
+    if work.is_empty() {
+        anyhow::bail!(
+            "--realization {}: no chosen code stores it (fix: give a realization below the code's stored_realizations)",
+            only.unwrap_or(0)
+        );
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let jobs = jobs
+        .unwrap_or((cores / np.max(1)).max(1))
+        .clamp(1, work.len());
+    let report = |scenario: &Scenario,
+                  code: Code,
+                  record: &talus::engine::driver::RunRecord,
+                  meta: &stored::ReferenceMeta| {
+        let last = record.samples.last().expect("a reference samples its end");
+        println!(
+            "talus reference: {}{} with {} ({}) in {:.1} s: {} steps, final kinetic energy {:.4e} J, {} contacts, {} spheres; stored in {}",
+            scenario.name,
+            match storage {
+                stored::Storage::Single => String::new(),
+                stored::Storage::Ensemble => format!(" realization {}", scenario.realization),
+            },
+            code.name(),
+            meta.version,
+            meta.wall_time_s,
+            meta.steps,
+            last.kinetic_energy_j(),
+            last.n_contacts,
+            last.n_spheres,
+            stored::reference_dir(scenario, code, storage).display()
+        );
+    };
+    if work.len() == 1 {
+        let (i, code) = work[0];
+        let scenario = &scenarios[i];
         let bar = ProgressBar::new(scenario.run.steps).with_style(
             ProgressStyle::with_template(&format!(
                 "{} {{elapsed_precise}} [{{bar:40}}] {{pos}}/{{len}} steps, eta {{eta}}",
@@ -578,21 +713,55 @@ fn reference(case: &Path, choice: CodeChoice, np: usize) -> Result<()> {
             .progress_chars("=> "),
         );
         let (record, meta) =
-            stored::run_and_store(&scenario, code, np, &|step| bar.set_position(step))?;
+            stored::run_and_store(scenario, code, np, storage, &|step| bar.set_position(step))?;
         bar.finish_and_clear();
-        let last = record.samples.last().expect("a reference samples its end");
-        println!(
-            "talus reference: {} with {} ({}) in {:.1} s: {} steps, final kinetic energy {:.4e} J, {} contacts, {} spheres; stored in {}",
-            scenario.name,
-            code.name(),
-            meta.version,
-            meta.wall_time_s,
-            meta.steps,
-            last.kinetic_energy_j(),
-            last.n_contacts,
-            last.n_spheres,
-            stored::reference_dir(&scenario, code).display()
+        report(scenario, code, &record, &meta);
+    } else {
+        eprintln!(
+            "talus reference: {} runs ({} realization(s) x {} code(s)), {jobs} at a time",
+            work.len(),
+            scenarios.len(),
+            codes.len()
         );
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let first_error: std::sync::Mutex<Option<anyhow::Error>> = std::sync::Mutex::new(None);
+        std::thread::scope(|scope| {
+            for _ in 0..jobs {
+                scope.spawn(|| loop {
+                    if first_error.lock().expect("not poisoned").is_some() {
+                        return;
+                    }
+                    let w = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                    let Some(&(i, code)) = work.get(w) else {
+                        return;
+                    };
+                    let scenario = &scenarios[i];
+                    match stored::run_and_store(scenario, code, np, storage, &|_| {}) {
+                        Ok((record, meta)) => report(scenario, code, &record, &meta),
+                        Err(e) => {
+                            first_error
+                                .lock()
+                                .expect("not poisoned")
+                                .get_or_insert(e.into());
+                        }
+                    }
+                });
+            }
+        });
+        if let Some(e) = first_error.into_inner().expect("not poisoned") {
+            return Err(e);
+        }
+    }
+    if only.is_none() && storage == stored::Storage::Ensemble {
+        for &code in &codes {
+            for removed in stored::prune_ensemble(&scenarios[0], code, count(code))? {
+                println!(
+                    "talus reference: removed {} (not part of the {} stored realizations)",
+                    removed.display(),
+                    count(code)
+                );
+            }
+        }
     }
     Ok(())
 }
@@ -629,6 +798,15 @@ struct ValidateArgs {
     /// Worker threads of the CPU engine (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// Talus realizations of each ensemble case (default: as many as its
+    /// references; fewer are judged by the references' spread).
+    #[arg(long)]
+    realizations: Option<u32>,
+    /// Talus's first realization of an ensemble case: S runs clouds
+    /// S..S+K-1, independent of the references' when S >= K (to measure
+    /// the false-alarm rate).
+    #[arg(long, default_value_t = 0)]
+    realization_offset: u32,
 }
 
 /// The folder of the stored references, looked up in this order:
@@ -719,10 +897,12 @@ fn validate(a: ValidateArgs) -> Result<ExitCode> {
     outcome
 }
 
-fn validate_locked(a: ValidateArgs) -> Result<ExitCode> {
-    let engine = match a.engine {
+/// The engine that runs the cases: the CPU, a GPU, or a GPU where one is
+/// found (else the CPU).
+fn engine_setup(choice: EngineChoice, threads: Option<usize>) -> Result<EngineSetup> {
+    Ok(match choice {
         EngineChoice::Cpu => EngineSetup::Cpu {
-            threads: a.threads.unwrap_or(0),
+            threads: threads.unwrap_or(0),
         },
         EngineChoice::Gpu => {
             let ctx = GpuContext::new()?;
@@ -737,11 +917,109 @@ fn validate_locked(a: ValidateArgs) -> Result<ExitCode> {
             Err(e) => {
                 eprintln!("talus: {e}; using the CPU engine");
                 EngineSetup::Cpu {
-                    threads: a.threads.unwrap_or(0),
+                    threads: threads.unwrap_or(0),
                 }
             }
         },
+    })
+}
+
+/// The options of `talus sensitivity`.
+#[derive(clap::Args)]
+struct SensitivityArgs {
+    #[arg(long, value_enum, default_value_t = Suite::Full)]
+    suite: Suite,
+    /// Comma-separated case names (instead of the suite's ensemble cases).
+    #[arg(long, value_delimiter = ',')]
+    cases: Option<Vec<String>>,
+    #[arg(long, value_enum, default_value_t = EngineChoice::Auto)]
+    engine: EngineChoice,
+    /// Perturbations, `;`-separated (default: the seven of the help above),
+    /// e.g. "friction*=0.8;dt_s*=2".
+    #[arg(long, value_delimiter = ';')]
+    perturb: Option<Vec<String>>,
+    /// Talus realizations per case (default: as many as its references).
+    #[arg(long)]
+    realizations: Option<u32>,
+    #[arg(long)]
+    references: Option<PathBuf>,
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Write sensitivity.md and sensitivity.json here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+fn sensitivity(a: SensitivityArgs) -> Result<()> {
+    let (reference_dir, found_by) = reference_folder(a.references)?;
+    let thresholds =
+        validation::thresholds::Thresholds::load(&reference_dir.join("thresholds.toml"))?;
+    let cases: Vec<String> = a.cases.unwrap_or_else(|| {
+        a.suite
+            .cases()
+            .iter()
+            .filter(|c| thresholds.cases.get(**c).is_some_and(|t| t.is_ensemble()))
+            .map(|c| c.to_string())
+            .collect()
+    });
+    if let Some(c) = cases
+        .iter()
+        .find(|c| thresholds.cases.get(*c).is_some_and(|t| !t.is_ensemble()))
+    {
+        anyhow::bail!("--cases {c}: a deterministic case (one realization) has no ensemble to measure power on (fix: name ensemble cases, e.g. packing-small)");
+    }
+    if cases.is_empty() {
+        anyhow::bail!("the suite has no ensemble case (fix: give --suite full or --cases)");
+    }
+    let perturbations = match a.perturb {
+        None => validation::sensitivity::standard_perturbations(),
+        Some(list) => list
+            .iter()
+            .map(|p| {
+                p.parse::<Perturbation>()
+                    .map_err(|why| anyhow::anyhow!("--perturb {p}: {why}"))
+            })
+            .collect::<Result<_>>()?,
     };
+    if let Some(dir) = &a.out {
+        std::fs::create_dir_all(dir).map_err(|e| talus::error::Error::io(dir, e))?;
+    }
+    let options = validation::Options {
+        reference_dir,
+        found_by,
+        cases,
+        engine: engine_setup(a.engine, a.threads)?,
+        perturbation: None,
+        realizations: a.realizations,
+        realization_offset: 0,
+    };
+    let bar = ProgressBar::new(1).with_style(
+        ProgressStyle::with_template("{msg} {elapsed_precise} [{bar:40}] {pos}/{len} steps")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    let result = validation::sensitivity::run(&options, &perturbations, &|what, step, steps| {
+        bar.set_message(what.to_string());
+        bar.set_length(steps);
+        bar.set_position(step);
+    })?;
+    bar.finish_and_clear();
+    let table = validation::sensitivity::table_markdown(&result);
+    print!("{table}");
+    if let Some(dir) = &a.out {
+        output::write_atomically(&dir.join("sensitivity.md"), |w| {
+            std::io::Write::write_all(w, table.as_bytes())
+        })?;
+        let json = serde_json::to_string_pretty(&result)?;
+        output::write_atomically(&dir.join("sensitivity.json"), |w| {
+            std::io::Write::write_all(w, json.as_bytes())
+        })?;
+    }
+    Ok(())
+}
+
+fn validate_locked(a: ValidateArgs) -> Result<ExitCode> {
+    let engine = engine_setup(a.engine, a.threads)?;
     let perturbation = a
         .perturb
         .as_deref()
@@ -751,7 +1029,9 @@ fn validate_locked(a: ValidateArgs) -> Result<ExitCode> {
         })
         .transpose()?;
     if let Some(p) = perturbation {
-        eprintln!("talus: talus's runs are perturbed ({p:?}); the references are not: this run should fail");
+        eprintln!(
+            "talus: talus's runs are perturbed ({p}); the references are not: this run should fail"
+        );
     }
     let cases = a
         .cases
@@ -763,6 +1043,8 @@ fn validate_locked(a: ValidateArgs) -> Result<ExitCode> {
         cases,
         engine,
         perturbation,
+        realizations: a.realizations,
+        realization_offset: a.realization_offset,
     };
     let bar = ProgressBar::new(1).with_style(
         ProgressStyle::with_template("{msg} {elapsed_precise} [{bar:40}] {pos}/{len} steps")

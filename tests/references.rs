@@ -41,39 +41,83 @@ fn yade_damped_impacts_restitute_e() {
     impact::check_damped(&s, &r.record);
 }
 
+/// Every case's stored runs: K realizations per code for an ensemble case
+/// (thresholds.toml's `realizations`), each made from its own initial cloud
+/// (realization k's), complete to the scenario's end.
 #[test]
 fn every_stored_reference_is_current_and_complete() {
-    for case in [
-        "collision-pair",
-        "collision-pair-elastic",
-        "energy-elastic",
-        "packing-poly",
-        "hopper-poly",
-    ] {
+    let thresholds = talus::validate::thresholds::Thresholds::load(
+        &common::repo().join("reference/thresholds.toml"),
+    )
+    .unwrap();
+    for (case, rules) in &thresholds.cases {
+        let storage = reference::Storage::of(rules.realizations);
         for code in Code::ALL {
-            let (s, r) = stored(case, code);
-            let m = &r.meta;
-            eprintln!(
-                "{case}/{}: {} steps in {:.1} s ({}), final kinetic energy {:.4e} J, {} contacts, {} spheres",
-                code.name(),
-                m.steps,
-                m.wall_time_s,
-                m.version,
-                r.record.samples.last().unwrap().kinetic_energy_j(),
-                r.record.samples.last().unwrap().n_contacts,
-                r.record.final_state.spheres.len(),
-            );
-            assert_eq!(m.steps, s.run.steps);
-            assert_eq!(m.dt_s, s.run.dt_s);
-            let expected_rows = s.run.steps / s.output.sample_every_steps + 1;
+            let mut clouds = std::collections::BTreeSet::new();
+            for k in 0..rules.realizations {
+                let s = talus::scenario::Scenario::load(
+                    &common::reference_scenario(case),
+                    talus::scenario::LoadOptions {
+                        realization: k,
+                        ..Default::default()
+                    },
+                )
+                .unwrap();
+                let r = reference::load_in(&s, code, storage)
+                    .unwrap_or_else(|e| panic!("{case}/{} #{k}: {e}", code.name()));
+                let m = &r.meta;
+                eprintln!(
+                    "{case}/{} #{k}: {} steps in {:.1} s ({}), final kinetic energy {:.4e} J, {} contacts, {} spheres",
+                    code.name(),
+                    m.steps,
+                    m.wall_time_s,
+                    m.version,
+                    r.record.samples.last().unwrap().kinetic_energy_j(),
+                    r.record.samples.last().unwrap().n_contacts,
+                    r.record.final_state.spheres.len(),
+                );
+                assert_eq!(m.realization, k);
+                assert_eq!(m.steps, s.run.steps);
+                assert_eq!(m.dt_s, s.run.dt_s);
+                let expected_rows = s.run.steps / s.output.sample_every_steps + 1;
+                assert_eq!(
+                    r.record.samples.len() as u64,
+                    expected_rows,
+                    "{case}/{}",
+                    code.name()
+                );
+                clouds.insert(m.initial_csv_sha256.clone());
+            }
             assert_eq!(
-                r.record.samples.len() as u64,
-                expected_rows,
-                "{case}/{}",
+                clouds.len(),
+                rules.realizations as usize,
+                "{case}/{}: every realization starts from a cloud of its own",
                 code.name()
             );
         }
     }
+}
+
+/// All stored references together stay under 25 MB (issue #22): an
+/// ensemble keeps what the metrics need, compressed.
+#[test]
+fn the_stored_references_fit_the_repository() {
+    fn size(dir: &std::path::Path) -> u64 {
+        std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| {
+                let e = e.unwrap();
+                if e.file_type().unwrap().is_dir() {
+                    size(&e.path())
+                } else {
+                    e.metadata().unwrap().len()
+                }
+            })
+            .sum()
+    }
+    let bytes = size(&common::repo().join("reference"));
+    eprintln!("reference/: {:.1} MB", bytes as f64 / 1e6);
+    assert!(bytes < 25_000_000, "reference/ holds {bytes} bytes");
 }
 
 /// Energy conservation in the references: max |E(t) − E(0)| / E(0) of the

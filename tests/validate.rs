@@ -32,6 +32,9 @@ fn lowered_friction_on_packing_poly_fails_the_gate_and_junit_names_the_metric() 
         "cpu",
         "--perturb",
         "friction=0.1",
+        // One run against the 16 stored: judged with the references' spread.
+        "--realizations",
+        "1",
         "--junit",
         junit.to_str().unwrap(),
     ]);
@@ -91,7 +94,7 @@ fn exact_packing_fraction_of_the_references_agrees_with_monte_carlo() {
     let (lo, hi) = thresholds.cases["packing-poly"].sampling_box.unwrap();
     let s = common::load(&common::reference_scenario("packing-poly"));
     for code in Code::ALL {
-        let r = reference::load(&s, code).unwrap();
+        let r = reference::load_in(&s, code, reference::Storage::Ensemble).unwrap();
         let spheres: Vec<_> = r
             .record
             .final_state
@@ -152,6 +155,8 @@ fn the_report_has_real_plots_renders_in_chromium_and_re_renders() {
             "collision-pair,energy-elastic,packing-small",
             "--engine",
             "cpu",
+            "--realizations",
+            "2",
             "--report",
             report.to_str().unwrap(),
             "--history",
@@ -318,6 +323,8 @@ fn a_report_folder_is_written_by_one_validate_at_a_time_and_a_killed_one_leaves_
         "cpu",
         "--cases",
         "packing-small",
+        "--realizations",
+        "1",
         "--report",
         report.to_str().unwrap(),
     ];

@@ -35,6 +35,23 @@ impl Distribution {
     }
 }
 
+/// The height of a bed's free surface: the mean of z + r over the highest
+/// 5 % of the spheres by their top (at least one). A looser bed (more
+/// friction) stands higher; unlike φ in a central box it sees the whole bed,
+/// the layers at the walls included. `None` for no sphere.
+pub fn free_surface_m(spheres: &[Sphere]) -> Option<f64> {
+    if spheres.is_empty() {
+        return None;
+    }
+    let mut tops: Vec<f64> = spheres
+        .iter()
+        .map(|s| s.position_m.z + s.radius_m)
+        .collect();
+    tops.sort_by(|a, b| b.total_cmp(a));
+    let n = (spheres.len() / 20).max(1);
+    Some(tops[..n].iter().sum::<f64>() / n as f64)
+}
+
 /// A box the statistics of the bulk are taken in.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SamplingBox {

@@ -69,14 +69,18 @@ pub fn write_initial(dir: &Path, scenario: &Scenario) -> Result<PathBuf> {
 }
 
 pub fn write_series(path: &Path, samples: &[Sample]) -> Result<()> {
-    write_atomically(path, |w| {
-        let mut csv = csv::Writer::from_writer(w);
-        csv.write_record(Sample::HEADER)?;
-        for s in samples {
-            csv.write_record(s.record())?;
-        }
-        csv.flush()
-    })
+    let bytes = series_csv_bytes(samples);
+    write_atomically(path, |w| w.write_all(&bytes))
+}
+
+/// series.csv's bytes.
+pub fn series_csv_bytes(samples: &[Sample]) -> Vec<u8> {
+    let mut csv = csv::Writer::from_writer(Vec::new());
+    csv.write_record(Sample::HEADER).expect("writing to memory");
+    for s in samples {
+        csv.write_record(s.record()).expect("writing to memory");
+    }
+    csv.into_inner().expect("writing to memory")
 }
 
 /// `<stem>.csv` and `<stem>.vtk`.

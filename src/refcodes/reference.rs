@@ -5,6 +5,12 @@
 //!
 //! Kept files: `series.csv` (talus's columns), `final.csv` (sphere CSV with
 //! ids), `trajectories.csv` when the scenario tracks spheres, `meta.toml`.
+//!
+//! A deterministic case keeps one run per code in `<case>/<code>/`. An
+//! ensemble case (`realizations = K` in thresholds.toml) keeps realization
+//! k in `<case>/<code>/rKK/`, with `series.csv.gz` and `final.csv.gz`
+//! (gzip, the same CSV inside): K runs of every code must fit the
+//! repository.
 
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
@@ -49,9 +55,41 @@ pub struct ReferenceMeta {
     /// not write (e.g. a talus run's, into this folder) is refused.
     #[serde(default)]
     pub files_sha256: std::collections::BTreeMap<String, String>,
+    /// Which realization of the case's setup this run is (see
+    /// `scenario::realization`).
+    #[serde(default)]
+    pub realization: u32,
 }
 
-/// The files a stored reference must list with their hashes.
+/// How a case's references are kept.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Storage {
+    /// One run per code, plain CSV, in `<case>/<code>/`.
+    Single,
+    /// Realization k in `<case>/<code>/rKK/`, gzip-compressed CSV.
+    Ensemble,
+}
+
+impl Storage {
+    pub fn of(realizations: u32) -> Storage {
+        if realizations > 1 {
+            Storage::Ensemble
+        } else {
+            Storage::Single
+        }
+    }
+
+    /// The stored name of `series.csv` or `final.csv`.
+    fn file_name(self, csv: &str) -> String {
+        match self {
+            Storage::Single => csv.to_string(),
+            Storage::Ensemble => format!("{csv}.gz"),
+        }
+    }
+}
+
+/// The files a stored reference must list with their hashes (before the
+/// storage's compression suffix).
 const REQUIRED_FILES: [&str; 2] = ["series.csv", "final.csv"];
 
 /// The fingerprint of a scenario and the spheres it starts from.
@@ -61,13 +99,48 @@ pub fn setup_sha256(scenario: &Scenario) -> (String, String, String) {
     (scenario.file_sha256.clone(), initial, setup)
 }
 
-/// `reference/<case>/<code>/` for a scenario at `reference/<case>/scenario.toml`.
-pub fn reference_dir(scenario: &Scenario, code: Code) -> PathBuf {
+/// `reference/<case>/<code>/` for a scenario at `reference/<case>/scenario.toml`
+/// (and `.../<code>/rKK/` for realization k of an ensemble).
+pub fn reference_dir(scenario: &Scenario, code: Code, storage: Storage) -> PathBuf {
+    let dir = code_dir(scenario, code);
+    match storage {
+        Storage::Single => dir,
+        Storage::Ensemble => dir.join(crate::scenario::realization::folder_name(
+            scenario.realization,
+        )),
+    }
+}
+
+/// `reference/<case>/<code>/`.
+pub fn code_dir(scenario: &Scenario, code: Code) -> PathBuf {
     scenario
         .path
         .parent()
         .unwrap_or(Path::new("."))
         .join(code.name())
+}
+
+/// After every realization of an ensemble was stored: removes what a
+/// different design left in `<case>/<code>/` (the files of a single run,
+/// realizations from K on), so the folder holds exactly the K runs.
+pub fn prune_ensemble(scenario: &Scenario, code: Code, realizations: u32) -> Result<Vec<PathBuf>> {
+    let dir = code_dir(scenario, code);
+    let mut removed = Vec::new();
+    for name in ["meta.toml", "series.csv", "final.csv", "trajectories.csv"] {
+        let file = dir.join(name);
+        if file.is_file() {
+            std::fs::remove_file(&file).map_err(|e| Error::io(&file, e))?;
+            removed.push(file);
+        }
+    }
+    for k in realizations..crate::scenario::realization::MAX_REALIZATIONS {
+        let folder = dir.join(crate::scenario::realization::folder_name(k));
+        if folder.join("meta.toml").is_file() {
+            std::fs::remove_dir_all(&folder).map_err(|e| Error::io(&folder, e))?;
+            removed.push(folder);
+        }
+    }
+    Ok(removed)
 }
 
 /// Runs one code on a scenario and stores the result beside the scenario.
@@ -76,10 +149,16 @@ pub fn run_and_store(
     scenario: &Scenario,
     code: Code,
     np: usize,
+    storage: Storage,
     progress: &dyn Fn(u64),
 ) -> Result<(RunRecord, ReferenceMeta)> {
     let (record, meta) = run_code(scenario, code, np, progress)?;
-    store(&reference_dir(scenario, code), &record, &meta)?;
+    store(
+        &reference_dir(scenario, code, storage),
+        &record,
+        &meta,
+        storage,
+    )?;
     Ok((record, meta))
 }
 
@@ -281,6 +360,7 @@ pub fn run_code(
         talus_version: env!("CARGO_PKG_VERSION").to_string(),
         // Filled by `store`, from the files as written.
         files_sha256: Default::default(),
+        realization: scenario.realization,
     };
     Ok((record, meta))
 }
@@ -358,12 +438,27 @@ fn locate_program(binary: &str, package: &str) -> Result<PathBuf> {
         })
 }
 
+/// A file's text; a `.gz` file is decompressed.
 fn read(file: &Path) -> Result<String> {
+    if file.extension().is_some_and(|e| e == "gz") {
+        let bytes = std::fs::read(file).map_err(|e| Error::io(file, e))?;
+        let mut text = String::new();
+        std::io::Read::read_to_string(&mut flate2::read::GzDecoder::new(&bytes[..]), &mut text)
+            .map_err(|e| {
+                Error::Input(InputError::new(
+                    file,
+                    Location::File,
+                    format!("is not a readable gzip of a CSV: {e}"),
+                    "restore the file, or run `talus reference` again",
+                ))
+            })?;
+        return Ok(text);
+    }
     std::fs::read_to_string(file).map_err(|e| Error::io(file, e))
 }
 
 /// Writes the files into `<dir>.partial`, then swaps the folder into place.
-fn store(dir: &Path, record: &RunRecord, meta: &ReferenceMeta) -> Result<()> {
+fn store(dir: &Path, record: &RunRecord, meta: &ReferenceMeta, storage: Storage) -> Result<()> {
     let name = dir
         .file_name()
         .map(|n| n.to_string_lossy())
@@ -376,21 +471,29 @@ fn store(dir: &Path, record: &RunRecord, meta: &ReferenceMeta) -> Result<()> {
         }
     }
     std::fs::create_dir_all(&staging).map_err(|e| Error::io(&staging, e))?;
-    output::write_series(&staging.join("series.csv"), &record.samples)?;
-    output::write_atomically(&staging.join("final.csv"), |w| {
-        spheres::write_csv(w, &record.final_state.spheres)
-    })?;
-    if !record.trajectories.is_empty() {
-        output::write_trajectories(&staging.join("trajectories.csv"), &record.trajectories)?;
-    }
+    let mut final_csv = Vec::new();
+    spheres::write_csv(&mut final_csv, &record.final_state.spheres)
+        .map_err(|e| Error::io(&staging, e))?;
     let mut meta = meta.clone();
-    for name in ["series.csv", "final.csv", "trajectories.csv"] {
-        let file = staging.join(name);
-        if file.exists() {
-            let bytes = std::fs::read(&file).map_err(|e| Error::io(&file, e))?;
-            meta.files_sha256
-                .insert(name.to_string(), sha256_hex(&bytes));
-        }
+    for (csv, bytes) in [
+        ("series.csv", output::series_csv_bytes(&record.samples)),
+        ("final.csv", final_csv),
+    ] {
+        let name = storage.file_name(csv);
+        let bytes = match storage {
+            Storage::Single => bytes,
+            Storage::Ensemble => gzip(&bytes),
+        };
+        let file = staging.join(&name);
+        output::write_atomically(&file, |w| w.write_all(&bytes))?;
+        meta.files_sha256.insert(name, sha256_hex(&bytes));
+    }
+    if !record.trajectories.is_empty() {
+        let file = staging.join("trajectories.csv");
+        output::write_trajectories(&file, &record.trajectories)?;
+        let bytes = std::fs::read(&file).map_err(|e| Error::io(&file, e))?;
+        meta.files_sha256
+            .insert("trajectories.csv".to_string(), sha256_hex(&bytes));
     }
     let text = toml::to_string(&meta).expect("reference metadata serialises");
     output::write_atomically(&staging.join("meta.toml"), |w| w.write_all(text.as_bytes()))?;
@@ -404,6 +507,12 @@ fn store(dir: &Path, record: &RunRecord, meta: &ReferenceMeta) -> Result<()> {
     Ok(())
 }
 
+fn gzip(bytes: &[u8]) -> Vec<u8> {
+    let mut encoder = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+    encoder.write_all(bytes).expect("writing to memory");
+    encoder.finish().expect("writing to memory")
+}
+
 /// A stored reference, read back as a run record.
 #[derive(Debug, Clone)]
 pub struct Reference {
@@ -415,18 +524,33 @@ pub struct Reference {
 /// another scenario file or other initial spheres is refused as stale, and
 /// every malformed or truncated file is named with its line.
 pub fn load(scenario: &Scenario, code: Code) -> Result<Reference> {
-    let dir = reference_dir(scenario, code);
+    load_in(scenario, code, Storage::Single)
+}
+
+/// As `load`, for the case's storage (realization k of an ensemble is the
+/// scenario's realization).
+pub fn load_in(scenario: &Scenario, code: Code, storage: Storage) -> Result<Reference> {
+    let dir = reference_dir(scenario, code, storage);
+    let again = rerun(scenario, code, storage);
     let meta_file = dir.join("meta.toml");
     if !meta_file.is_file() {
         return Err(Error::Input(InputError::new(
             &meta_file,
             Location::File,
-            format!(
-                "no stored {} reference for {} (its meta.toml is missing)",
-                code.name(),
-                scenario.path.display()
-            ),
-            rerun(&dir, code),
+            match storage {
+                Storage::Single => format!(
+                    "no stored {} reference for {} (its meta.toml is missing)",
+                    code.name(),
+                    scenario.path.display()
+                ),
+                Storage::Ensemble => format!(
+                    "no stored {} reference of realization {} for {} (its meta.toml is missing)",
+                    code.name(),
+                    scenario.realization,
+                    scenario.path.display()
+                ),
+            },
+            again.clone(),
         )));
     }
     let text = read(&meta_file)?;
@@ -438,7 +562,7 @@ pub fn load(scenario: &Scenario, code: Code) -> Result<Reference> {
             "restore the file, or run `talus reference` again",
         ))
     })?;
-    check_provenance(&dir, &meta_file, &meta, code)?;
+    check_provenance(&dir, &meta_file, &meta, code, &again)?;
     let (_, _, setup) = setup_sha256(scenario);
     if meta.setup_sha256 != setup {
         return Err(Error::Input(InputError::key(
@@ -449,11 +573,15 @@ pub fn load(scenario: &Scenario, code: Code) -> Result<Reference> {
                 code.name(),
                 scenario.path.display()
             ),
-            rerun(&dir, code),
+            again.clone(),
         )));
     }
-    let samples = read_series(&dir.join("series.csv"))?;
-    let final_spheres = read_spheres_with_ids(&dir.join("final.csv"), scenario.spheres.len())?;
+    let series_file = dir.join(storage.file_name("series.csv"));
+    let samples = read_series(&series_file)?;
+    let final_spheres = read_spheres_with_ids(
+        &dir.join(storage.file_name("final.csv")),
+        scenario.spheres.len(),
+    )?;
     let trajectory_file = dir.join("trajectories.csv");
     let trajectories = if trajectory_file.exists() {
         read_trajectories(&trajectory_file)?
@@ -464,13 +592,13 @@ pub fn load(scenario: &Scenario, code: Code) -> Result<Reference> {
     let end_t = scenario.duration_s();
     if (last_t - end_t).abs() > 0.5 * scenario.run.dt_s {
         return Err(Error::Input(InputError::new(
-            &dir.join("series.csv"),
+            &series_file,
             Location::File,
             format!("ends at t = {last_t} s, the scenario at {end_t} s"),
             "the series is truncated: run `talus reference` again",
         )));
     }
-    check_hashes(&dir, &meta_file, &meta, code)?;
+    check_hashes(&dir, &meta_file, &meta, storage, &again)?;
     let record = RunRecord {
         engine: meta.code.clone(),
         device: meta.command.clone(),
@@ -489,25 +617,39 @@ pub fn load(scenario: &Scenario, code: Code) -> Result<Reference> {
 }
 
 /// The command that stores the reference of the case above `dir` again.
-fn rerun(dir: &Path, code: Code) -> String {
-    format!(
-        "run `talus reference {} --code {}`",
-        dir.parent().unwrap_or(Path::new(".")).display(),
-        code.name()
-    )
+fn rerun(scenario: &Scenario, code: Code, storage: Storage) -> String {
+    let case = scenario.path.parent().unwrap_or(Path::new("."));
+    match storage {
+        Storage::Single => format!(
+            "run `talus reference {} --code {}`",
+            case.display(),
+            code.name()
+        ),
+        Storage::Ensemble => format!(
+            "run `talus reference {} --code {} --realization {}`",
+            case.display(),
+            code.name(),
+            scenario.realization
+        ),
+    }
 }
 
 /// Refuses a reference folder whose files are not those `talus reference`
 /// stored for `code`: another code named in meta.toml, a talus run's
 /// run.toml beside them.
-fn check_provenance(dir: &Path, meta_file: &Path, meta: &ReferenceMeta, code: Code) -> Result<()> {
-    let again = rerun(dir, code);
+fn check_provenance(
+    dir: &Path,
+    meta_file: &Path,
+    meta: &ReferenceMeta,
+    code: Code,
+    again: &str,
+) -> Result<()> {
     let refuse = |key: &str, message: String| {
         Err(Error::Input(InputError::key(
             meta_file,
             key,
             message,
-            again.clone(),
+            again.to_string(),
         )))
     };
     if meta.code != code.name() {
@@ -533,18 +675,25 @@ fn check_provenance(dir: &Path, meta_file: &Path, meta: &ReferenceMeta, code: Co
 
 /// After the files parsed (so a damaged one is named with its line):
 /// refuses any whose SHA-256 is not the one meta.toml recorded.
-fn check_hashes(dir: &Path, meta_file: &Path, meta: &ReferenceMeta, code: Code) -> Result<()> {
+fn check_hashes(
+    dir: &Path,
+    meta_file: &Path,
+    meta: &ReferenceMeta,
+    storage: Storage,
+    again: &str,
+) -> Result<()> {
     let refuse = |message: String| {
         Err(Error::Input(InputError::key(
             meta_file,
             "files_sha256",
             message,
-            rerun(dir, code),
+            again.to_string(),
         )))
     };
     if let Some(missing) = REQUIRED_FILES
         .iter()
-        .find(|f| !meta.files_sha256.contains_key(**f))
+        .map(|f| storage.file_name(f))
+        .find(|f| !meta.files_sha256.contains_key(f))
     {
         return refuse(format!(
             "lists no hash of {missing} (a reference stored by an older talus, or edited)"

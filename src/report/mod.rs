@@ -140,7 +140,8 @@ fn render(
 ) -> Result<()> {
     let mut sections = String::new();
     for run in runs {
-        let images = case_plots(dir, run)?;
+        let mut images = case_plots(dir, run)?;
+        images.extend(ensemble_plots(dir, summary, &run.case)?);
         let _ = writeln!(sections, "<h2 id=\"{0}\">{0}</h2>", html(&run.case));
         for (file, caption) in images {
             let _ = writeln!(
@@ -196,10 +197,42 @@ fn number(v: Option<f64>) -> String {
     v.map_or("n/a".to_string(), |v| format!("{v:.5e}"))
 }
 
+/// A value, with ± its standard error and the realization count for an
+/// ensemble's mean.
+fn value_cell(
+    v: Option<f64>,
+    summary: Option<&crate::validate::statistics::Summary>,
+    log: bool,
+) -> String {
+    match (v, summary) {
+        (Some(v), Some(s)) if !log => format!("{v:.5e} ± {:.1e} (n {})", s.se(), s.n),
+        (Some(v), Some(s)) => format!("{v:.5e} (ln ± {:.2}, n {})", s.se(), s.n),
+        (v, _) => number(v),
+    }
+}
+
+/// The test column: the tolerance of a deterministic metric; s against its
+/// critical value for an ensemble's.
+fn test_cell(r: &crate::validate::MetricResult) -> String {
+    match &r.ensemble {
+        Some(e) => format!(
+            "s = {:.2} vs {:.2} ({})",
+            e.binding.statistic, e.binding.critical, e.binding.reference
+        ),
+        None => r
+            .tolerance
+            .map_or("n/a".to_string(), |t| format!("{t:.2e}")),
+    }
+}
+
+fn is_log(r: &crate::validate::MetricResult) -> bool {
+    r.ensemble.as_ref().is_some_and(|e| e.log_scale)
+}
+
 fn table_html(summary: &Summary) -> String {
     let mut t = String::from(
         "<table>\n<tr><th>case</th><th>metric</th><th>unit</th><th>talus</th><th>YADE</th><th>LIGGGHTS</th>\
-         <th>spread</th><th>tolerance</th><th>theory</th><th>verdict</th><th>note</th></tr>\n",
+         <th>spread</th><th>tolerance, or s vs critical</th><th>theory</th><th>verdict</th><th>note</th></tr>\n",
     );
     for r in &summary.results {
         let class = if r.verdict == Verdict::Pass {
@@ -213,11 +246,11 @@ fn table_html(summary: &Summary) -> String {
             html(&r.case),
             html(&r.metric),
             html(&r.unit),
-            number(r.talus),
-            number(r.yade),
-            number(r.liggghts),
+            html(&value_cell(r.talus, r.ensemble.as_ref().map(|e| &e.talus), is_log(r))),
+            html(&value_cell(r.yade, r.ensemble.as_ref().map(|e| &e.yade), is_log(r))),
+            html(&value_cell(r.liggghts, r.ensemble.as_ref().map(|e| &e.liggghts), is_log(r))),
             number(r.spread),
-            number(r.tolerance),
+            html(&test_cell(r)),
             r.theory.map_or(String::new(), |(a, b)| format!("[{a:.4e}, {b:.4e}]")),
             class,
             html(&r.note)
@@ -230,22 +263,22 @@ fn table_html(summary: &Summary) -> String {
 /// The plain-text table printed by `talus validate`.
 pub fn table_text(summary: &Summary) -> String {
     let mut t = format!(
-        "{:<24} {:<34} {:>13} {:>13} {:>13} {:>11} {:>11}  verdict\n",
-        "case", "metric", "talus", "YADE", "LIGGGHTS", "spread", "tolerance"
+        "{:<24} {:<34} {:>13} {:>13} {:>13} {:>11} {:>26}  verdict\n",
+        "case", "metric", "talus", "YADE", "LIGGGHTS", "spread", "tolerance | s vs critical"
     );
     for r in &summary.results {
         let short = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.5e}"));
         let tiny = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.2e}"));
         let _ = writeln!(
             t,
-            "{:<24} {:<34} {:>13} {:>13} {:>13} {:>11} {:>11}  {}{}",
+            "{:<24} {:<34} {:>13} {:>13} {:>13} {:>11} {:>26}  {}{}",
             r.case,
             r.metric,
             short(r.talus),
             short(r.yade),
             short(r.liggghts),
             tiny(r.spread),
-            tiny(r.tolerance),
+            test_cell(r),
             if r.verdict == Verdict::Pass {
                 "pass"
             } else {
@@ -259,6 +292,75 @@ pub fn table_text(summary: &Summary) -> String {
         );
     }
     t
+}
+
+/// Per ensemble metric of `case`: each realization's value, per code, as
+/// a strip (talus at x = 1, LIGGGHTS at 2, YADE at 3), with each code's mean
+/// as a line across its strip.
+fn ensemble_plots(dir: &Path, summary: &Summary, case: &str) -> Result<Vec<(String, String)>> {
+    let mut images = Vec::new();
+    for r in summary.results.iter().filter(|r| r.case == case) {
+        let (Some(values), Some(test)) = (&r.realizations, &r.ensemble) else {
+            continue;
+        };
+        let strip = |x: f64, v: &[f64]| -> Vec<(f64, f64)> {
+            let n = v.len().max(1) as f64;
+            v.iter()
+                .enumerate()
+                .map(|(k, &y)| (x - 0.2 + 0.4 * (k as f64 + 0.5) / n, y))
+                .collect()
+        };
+        let mean_line = |x: f64, v: &[f64]| -> Vec<(f64, f64)> {
+            let m = v.iter().sum::<f64>() / v.len().max(1) as f64;
+            vec![(x - 0.3, m), (x + 0.3, m)]
+        };
+        let talus = summary.engine.clone();
+        let mut curves = Vec::new();
+        for (x, name, v) in [
+            (1.0, talus.as_str(), &values.talus),
+            (2.0, "liggghts", &values.liggghts),
+            (3.0, "yade", &values.yade),
+        ] {
+            curves.push(Curve {
+                name: format!("{name} ({} runs)", v.len()),
+                points: strip(x, v),
+            });
+            curves.push(Curve {
+                name: format!("{name} mean"),
+                points: mean_line(x, v),
+            });
+        }
+        let file = format!("{case}-{}-realizations.png", r.metric);
+        let title = format!(
+            "{case}: {} per realization — {} (s = {:.2}, critical {:.2})",
+            r.metric,
+            if r.verdict == Verdict::Pass {
+                "pass"
+            } else {
+                "FAIL"
+            },
+            test.binding.statistic,
+            test.binding.critical
+        );
+        plots::strip_plot(
+            &dir.join(&file),
+            &plots::StripPlot {
+                title: &title,
+                y_label: &format!("{} [{}]", r.metric, r.unit),
+                log_y: test.log_scale,
+                curves,
+                labels: [talus.as_str(), "LIGGGHTS", "YADE"],
+            },
+        )?;
+        images.push((
+            file,
+            format!(
+                "{case}: {} in each realization of talus, LIGGGHTS and YADE, with the means",
+                r.metric
+            ),
+        ));
+    }
+    Ok(images)
 }
 
 fn spheres_of(record: &RunRecord) -> Vec<Sphere> {

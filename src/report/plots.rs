@@ -255,3 +255,109 @@ pub fn histogram(
         },
     )
 }
+
+/// Values of several groups side by side: markers per value, a line per
+/// group's mean (curves whose name ends in "mean"), the groups labelled on
+/// the x axis at 1, 2, 3.
+pub struct StripPlot<'a> {
+    pub title: &'a str,
+    pub y_label: &'a str,
+    pub log_y: bool,
+    pub curves: Vec<Curve>,
+    pub labels: [&'a str; 3],
+}
+
+pub fn strip_plot(path: &Path, plot: &StripPlot) -> Result<()> {
+    register_font()?;
+    let keep = |y: f64| y.is_finite() && (!plot.log_y || y > 0.0);
+    let ys: Vec<f64> = plot
+        .curves
+        .iter()
+        .flat_map(|c| c.points.iter().map(|p| p.1))
+        .filter(|&y| keep(y))
+        .collect();
+    if ys.is_empty() {
+        return Err(plot_error(
+            path,
+            format!("nothing to plot in `{}`", plot.title),
+        ));
+    }
+    let (y0, y1) = ys
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &y| {
+            (a.min(y), b.max(y))
+        });
+    let (y0, y1) = padded(y0, y1, plot.log_y);
+    let root = BitMapBackend::new(path, (900, 540)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| plot_error(path, e))?;
+    let mut builder = ChartBuilder::on(&root);
+    builder
+        .caption(plot.title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(48)
+        .y_label_area_size(100);
+    let labels = plot.labels;
+    let x_label = move |x: &f64| {
+        let k = x.round();
+        if (x - k).abs() < 1e-6 && (1.0..=3.0).contains(&k) {
+            labels[k as usize - 1].to_string()
+        } else {
+            String::new()
+        }
+    };
+    let result = if plot.log_y {
+        let mut chart = builder
+            .build_cartesian_2d(0.5..3.5, (y0..y1).log_scale())
+            .map_err(|e| plot_error(path, e))?;
+        chart
+            .configure_mesh()
+            .x_labels(7)
+            .x_label_formatter(&x_label)
+            .y_desc(plot.y_label)
+            .y_label_formatter(&|y| format!("{y:.2e}"))
+            .label_style(("sans-serif", 16))
+            .draw()
+            .map_err(|e| plot_error(path, e))?;
+        draw_strips(&mut chart, plot, &keep)
+    } else {
+        let mut chart = builder
+            .build_cartesian_2d(0.5..3.5, y0..y1)
+            .map_err(|e| plot_error(path, e))?;
+        chart
+            .configure_mesh()
+            .x_labels(7)
+            .x_label_formatter(&x_label)
+            .y_desc(plot.y_label)
+            .y_label_formatter(&|y| format!("{y:.4}"))
+            .label_style(("sans-serif", 16))
+            .draw()
+            .map_err(|e| plot_error(path, e))?;
+        draw_strips(&mut chart, plot, &keep)
+    };
+    result.map_err(|e| plot_error(path, e))?;
+    root.present().map_err(|e| plot_error(path, e))
+}
+
+fn draw_strips<'a, Y>(
+    chart: &mut Chart<'a, Y>,
+    plot: &StripPlot,
+    keep: &dyn Fn(f64) -> bool,
+) -> std::result::Result<(), String>
+where
+    Y: Ranged<ValueType = f64>,
+{
+    for c in &plot.curves {
+        let colour = colour(&c.name);
+        let points: Vec<(f64, f64)> = c.points.iter().copied().filter(|p| keep(p.1)).collect();
+        if c.name.ends_with("mean") {
+            chart
+                .draw_series(LineSeries::new(points, BLACK.stroke_width(3)))
+                .map_err(|e| e.to_string())?;
+        } else {
+            chart
+                .draw_series(points.iter().map(|&p| Circle::new(p, 5, colour.filled())))
+                .map_err(|e| e.to_string())?;
+        }
+    }
+    Ok(())
+}

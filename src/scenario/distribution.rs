@@ -14,6 +14,15 @@ impl SeededRng {
         SeededRng(ChaCha8Rng::seed_from_u64(seed))
     }
 
+    /// Realization k of a seeded setup: ChaCha8's stream k of the same key.
+    /// Stream 0 is `new(seed)`'s, so realization 0 is the scenario as
+    /// written; distinct streams are independent by ChaCha's design.
+    pub fn for_realization(seed: u64, realization: u32) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(u64::from(realization));
+        SeededRng(rng)
+    }
+
     /// Uniform in [0, 1), 53 random bits.
     pub fn uniform(&mut self) -> f64 {
         (self.0.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)

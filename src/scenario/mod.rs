@@ -6,6 +6,7 @@ pub mod cells;
 pub mod distribution;
 pub mod insertion;
 pub mod names;
+pub mod realization;
 pub mod spec;
 
 use std::path::{Path, PathBuf};
@@ -46,6 +47,9 @@ pub struct Scenario {
     pub run: RunSettings,
     pub output: OutputSettings,
     pub rayleigh_time_s: f64,
+    /// The realization loaded (`LoadOptions::realization`); 0 is the
+    /// scenario as written.
+    pub realization: u32,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -206,32 +210,56 @@ pub struct OutputSettings {
 pub struct LoadOptions {
     /// Accept a time step above the Rayleigh limit.
     pub force_dt: bool,
+    /// Which realization of the setup to load (see `realization`): 0 is
+    /// the scenario as written.
+    pub realization: u32,
 }
 
 impl Scenario {
     /// Reads, validates and sets up a scenario. Nothing is written.
     pub fn load(path: &Path, options: LoadOptions) -> Result<Scenario, InputError> {
-        let bytes = std::fs::read(path).map_err(|e| {
-            InputError::new(
-                path,
-                Location::File,
-                format!("cannot read the scenario: {e}"),
-                "check the path",
-            )
-        })?;
-        let text = String::from_utf8(bytes.clone()).map_err(|_| {
-            InputError::new(
-                path,
-                Location::File,
-                "not UTF-8 text",
-                "save the file as UTF-8",
-            )
-        })?;
+        let (bytes, text) = read_text(path)?;
         let spec: ScenarioSpec = toml::from_str(&text).map_err(|e| {
             crate::error::toml_error(path, &text, &e, "see the scenario format in README.md")
         })?;
         let file_sha256 = crate::output::sha256_hex(&bytes);
-        Validator { file: path }.scenario(spec, file_sha256, options)
+        Validator {
+            file: path,
+            realization: options.realization,
+        }
+        .scenario(spec, file_sha256, options)
+    }
+
+    /// Loads the scenario with its TOML edited first (a deliberate change of
+    /// its physics, `talus validate --perturb`): the edited setup is checked
+    /// by the same rules, and every derived quantity (steps, sample
+    /// intervals, event steps) follows the edit. The file's hash stays the
+    /// unedited file's, so the run is still matched with its references.
+    pub fn load_edited(
+        path: &Path,
+        options: LoadOptions,
+        edit: impl FnOnce(&mut toml::Table) -> Result<(), String>,
+    ) -> Result<Scenario, InputError> {
+        let (bytes, text) = read_text(path)?;
+        let mut table: toml::Table = toml::from_str(&text).map_err(|e| {
+            crate::error::toml_error(path, &text, &e, "see the scenario format in README.md")
+        })?;
+        edit(&mut table).map_err(|why| {
+            InputError::new(path, Location::File, why, "change a key the scenario has")
+        })?;
+        let spec: ScenarioSpec = table.try_into().map_err(|e: toml::de::Error| {
+            InputError::new(
+                path,
+                Location::File,
+                format!("the edited scenario: {e}"),
+                "give an edit the format allows",
+            )
+        })?;
+        Validator {
+            file: path,
+            realization: options.realization,
+        }
+        .scenario(spec, crate::output::sha256_hex(&bytes), options)
     }
 
     /// Total mass of the initial spheres, kg.
@@ -251,6 +279,27 @@ impl Scenario {
     }
 }
 
+/// A scenario file's bytes and its text, or why it cannot be read.
+fn read_text(path: &Path) -> Result<(Vec<u8>, String), InputError> {
+    let bytes = std::fs::read(path).map_err(|e| {
+        InputError::new(
+            path,
+            Location::File,
+            format!("cannot read the scenario: {e}"),
+            "check the path",
+        )
+    })?;
+    let text = String::from_utf8(bytes.clone()).map_err(|_| {
+        InputError::new(
+            path,
+            Location::File,
+            "not UTF-8 text",
+            "save the file as UTF-8",
+        )
+    })?;
+    Ok((bytes, text))
+}
+
 pub fn sphere_mass_kg(radius_m: f64, density_kg_m3: f64) -> f64 {
     density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * radius_m.powi(3)
 }
@@ -258,6 +307,7 @@ pub fn sphere_mass_kg(radius_m: f64, density_kg_m3: f64) -> f64 {
 /// Checks a parsed spec; every error names the key.
 struct Validator<'a> {
     file: &'a Path,
+    realization: u32,
 }
 
 impl Validator<'_> {
@@ -581,6 +631,7 @@ impl Validator<'_> {
                 trajectory_ids: spec.output.trajectory_ids,
             },
             rayleigh_time_s: rayleigh,
+            realization: self.realization,
         })
     }
 
@@ -639,7 +690,9 @@ impl Validator<'_> {
             }
             (Some(file), false) => {
                 let base = self.file.parent().unwrap_or(Path::new("."));
-                return self.checked_sphere_file(&base.join(file), p, domain);
+                let (mut spheres, lines) = self.checked_sphere_file(&base.join(file), p, domain)?;
+                realization::perturb_velocities(&mut spheres, self.realization);
+                return Ok((spheres, lines));
             }
             (None, true) => self.generate(p, domain)?,
         };
@@ -858,7 +911,7 @@ impl Validator<'_> {
                 "enlarge particles.insertion's region, or use fewer or smaller spheres",
             ));
         }
-        let mut rng = SeededRng::new(seed);
+        let mut rng = SeededRng::for_realization(seed, self.realization);
         let radii: Vec<f64> = (0..count).map(|_| distribution.sample(&mut rng)).collect();
         // Quick refusal of hopeless requests: random sequential addition jams
         // near a solid fraction of 0.38 (monodisperse); polydispersity helps

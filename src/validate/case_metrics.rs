@@ -53,7 +53,9 @@ metrics! {
     OverlapMeanOverMeanRadius => "overlap_mean_over_mean_radius", "1", "mean δ/⟨r⟩ of sphere–sphere contacts";
     OverlapMaxOverMeanRadius => "overlap_max_over_mean_radius", "1", "largest δ/⟨r⟩";
     WallOverlapMeanRel => "wall_overlap_mean_rel", "1", "mean δ/r of sphere–wall contacts";
+    WallOverlapP95Rel => "wall_overlap_p95_rel", "1", "95th percentile of δ/r of sphere–wall contacts";
     WallOverlapMaxRel => "wall_overlap_max_rel", "1", "largest δ/r of sphere–wall contacts";
+    BedHeight => "bed_height_m", "m", "the free surface: mean top (z + r) of the 5 % highest spheres";
     FinalKineticEnergy => "ke_final_J", "J", "kinetic energy at the end";
     DischargeRate => "discharge_rate_kg_s", "kg/s", "least-squares slope of discharged mass in the steady window";
     DischargedMass => "discharged_kg", "kg", "mass discharged by the end";
@@ -84,6 +86,7 @@ impl Metric {
                 | Metric::OverlapMeanOverMeanRadius
                 | Metric::OverlapMaxOverMeanRadius
                 | Metric::WallOverlapMeanRel
+                | Metric::WallOverlapP95Rel
                 | Metric::WallOverlapMaxRel
         )
     }
@@ -188,6 +191,17 @@ impl<'a> Evaluated<'a> {
             Metric::OverlapP95Rel => pairs()?.overlap_rel.p95,
             Metric::OverlapMaxRel => pairs()?.overlap_rel.max,
             Metric::WallOverlapMaxRel => wall_contacts()?.wall_overlap_rel.max,
+            Metric::WallOverlapP95Rel => wall_contacts()?.wall_overlap_rel.p95,
+            Metric::BedHeight => crate::metrics::bed::free_surface_m(
+                &self
+                    .record
+                    .final_state
+                    .spheres
+                    .iter()
+                    .map(|(_, s)| *s)
+                    .collect::<Vec<_>>(),
+            )
+            .ok_or("the final state holds no sphere")?,
             Metric::FinalKineticEnergy => last.kinetic_energy_j(),
             Metric::DischargeRate => {
                 discharge::flow_rate(&self.record.samples)

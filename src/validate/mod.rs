@@ -5,6 +5,9 @@
 
 pub mod case_metrics;
 pub mod history;
+pub mod perturbation;
+pub mod sensitivity;
+pub mod statistics;
 pub mod thresholds;
 
 use std::path::{Path, PathBuf};
@@ -19,10 +22,13 @@ use crate::engine::Engine;
 use crate::error::{Error, InputError, Result};
 use crate::metrics::bed::SamplingBox;
 use crate::refcodes::reference;
+use crate::refcodes::reference::Storage;
 use crate::refcodes::Code;
 use crate::scenario::{LoadOptions, Scenario};
 use case_metrics::{Evaluated, Metric};
-use thresholds::{CaseThresholds, Rule, Thresholds};
+pub use perturbation::Perturbation;
+use statistics::EnsembleTest;
+use thresholds::{CaseThresholds, Rule, Scale, Thresholds};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -55,54 +61,8 @@ impl Suite {
     }
 }
 
-/// A deliberate fault in talus's run (never in the references), to show
-/// that the gate fails: the material's friction or restitution replaced.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub enum Perturbation {
-    Friction(f64),
-    Restitution(f64),
-}
-
-impl std::str::FromStr for Perturbation {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        let (key, value) = s
-            .split_once('=')
-            .ok_or("not KEY=VALUE (fix: write e.g. friction=0.1)")?;
-        let v: f64 = value
-            .parse()
-            .map_err(|_| format!("`{value}` is not a number (fix: write e.g. friction=0.1)"))?;
-        match key {
-            "friction" if v.is_finite() && v >= 0.0 => Ok(Perturbation::Friction(v)),
-            "friction" => Err(format!(
-                "friction {value} is not a coefficient >= 0 (fix: give e.g. friction=0.1)"
-            )),
-            // The scenario's own rule (scenario::Validator::material).
-            "restitution" if v > 0.05 && v <= 1.0 => Ok(Perturbation::Restitution(v)),
-            "restitution" => Err(format!(
-                "restitution {value} is outside (0.05, 1] (fix: give e.g. restitution=0.9)"
-            )),
-            _ => Err(format!(
-                "unknown key `{key}` (fix: use friction or restitution)"
-            )),
-        }
-    }
-}
-
-impl Perturbation {
-    fn apply(&self, scenario: &mut Scenario) {
-        let materials = std::iter::once(&mut scenario.particle_material)
-            .chain(scenario.walls.iter_mut().map(|w| &mut w.material));
-        for m in materials {
-            match *self {
-                Perturbation::Friction(v) => m.friction = v,
-                Perturbation::Restitution(v) => m.restitution = v,
-            }
-        }
-    }
-}
-
 /// Which talus engine runs the cases.
+#[derive(Debug, Clone, Copy)]
 pub enum EngineSetup {
     Cpu {
         threads: usize,
@@ -134,14 +94,63 @@ pub struct MetricResult {
     pub verdict: Verdict,
     /// Why it failed, or what could not be computed.
     pub note: String,
+    /// An ensemble case's statistics (talus, yade and liggghts above are
+    /// then the means of their realizations).
+    #[serde(default)]
+    pub ensemble: Option<EnsembleTest>,
+    /// An ensemble case's value in each realization, per code.
+    #[serde(default)]
+    pub realizations: Option<RealizationValues>,
+}
+
+impl MetricResult {
+    /// A row that fails until a judge passes it, with no values yet.
+    fn failed(case: &str, metric: Metric, theory: Option<(f64, f64)>) -> MetricResult {
+        MetricResult {
+            case: case.to_string(),
+            metric: metric.name().to_string(),
+            unit: metric.unit().to_string(),
+            talus: None,
+            yade: None,
+            liggghts: None,
+            spread: None,
+            tolerance: None,
+            theory,
+            verdict: Verdict::Fail,
+            note: String::new(),
+            ensemble: None,
+            realizations: None,
+        }
+    }
+}
+
+/// One metric's value in each realization of an ensemble case.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RealizationValues {
+    pub talus: Vec<f64>,
+    pub yade: Vec<f64>,
+    pub liggghts: Vec<f64>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct CaseSummary {
     pub case: String,
     pub scenario: String,
+    /// All of talus's realizations together.
     pub wall_time_s: f64,
     pub perturbed: Option<Perturbation>,
+    /// Talus's realizations (the first is `first_realization`) and the
+    /// references' per code.
+    #[serde(default = "one")]
+    pub talus_realizations: u32,
+    #[serde(default)]
+    pub first_realization: u32,
+    #[serde(default = "one")]
+    pub reference_realizations: u32,
+}
+
+fn one() -> u32 {
+    1
 }
 
 /// Everything a validation run decided (summary.json).
@@ -157,6 +166,12 @@ pub struct Summary {
     /// The stored references compared with, and how they were found.
     #[serde(default)]
     pub references: String,
+    /// The stated chance that a correct engine fails this run's ensemble
+    /// metrics, and each one's share (α/M).
+    #[serde(default)]
+    pub false_alarm_rate: f64,
+    #[serde(default)]
+    pub alpha_per_metric: f64,
 }
 
 impl Summary {
@@ -170,7 +185,8 @@ pub struct CaseRuns {
     pub case: String,
     pub scenario: Scenario,
     pub thresholds: CaseThresholds,
-    /// (engine name, record): talus first, then LIGGGHTS and YADE.
+    /// (engine name, record): talus first, then LIGGGHTS and YADE; of an
+    /// ensemble, each code's first realization.
     pub records: Vec<(String, RunRecord)>,
 }
 
@@ -182,6 +198,41 @@ pub struct Options {
     pub cases: Vec<String>,
     pub engine: EngineSetup,
     pub perturbation: Option<Perturbation>,
+    /// Talus realizations per ensemble case (default: as many as the case
+    /// stores per code).
+    pub realizations: Option<u32>,
+    /// Talus's first realization of an ensemble case: S gives clouds
+    /// S..S+K−1, independent of the references' 0..K−1 when S >= K.
+    pub realization_offset: u32,
+}
+
+/// One case's set-up, checked before anything runs.
+struct Prepared {
+    case: String,
+    path: PathBuf,
+    rules: CaseThresholds,
+    /// Realization k of the scenario, for k in 0..K (the references').
+    scenarios: Vec<Scenario>,
+    liggghts: Vec<RunRecord>,
+    yade: Vec<RunRecord>,
+    /// Talus's realizations.
+    talus_realizations: Vec<u32>,
+}
+
+impl Options {
+    /// The same set-up (folder, cases, engine, realizations), for another
+    /// run.
+    pub fn clone_setup(&self) -> Options {
+        Options {
+            reference_dir: self.reference_dir.clone(),
+            found_by: self.found_by,
+            cases: self.cases.clone(),
+            engine: self.engine,
+            perturbation: self.perturbation,
+            realizations: self.realizations,
+            realization_offset: self.realization_offset,
+        }
+    }
 }
 
 /// Runs and judges every case.
@@ -197,75 +248,110 @@ pub fn validate(
     let mut cases = Vec::new();
     let (mut engine_name, mut device) = (String::new(), String::new());
     check_case_list(options, &thresholds, &thresholds_file)?;
+    if options.realizations == Some(0) {
+        return Err(Error::Input(InputError::new(
+            &thresholds_file,
+            crate::error::Location::File,
+            "--realizations 0: talus must run at least one realization",
+            "give --realizations 1 or more, or leave it out",
+        )));
+    }
     // Every case's set-up first (scenario, stored references, metrics the
     // references can give): a configuration error stops the run before
     // any simulation.
     let mut prepared = Vec::new();
     for case in &options.cases {
-        let rules = thresholds.cases[case].clone();
-        let path = options.reference_dir.join(case).join("scenario.toml");
-        let scenario = Scenario::load(&path, LoadOptions::default())?;
-        for &(metric, _) in &rules.metrics {
-            if let Some(why) = metric.unavailable(&scenario, rules.sampling_box) {
-                return Err(Error::Input(InputError::key(
-                    &thresholds_file,
-                    &format!("cases.{case}.metrics.{}", metric.name()),
-                    format!("case `{case}` cannot produce this metric: {why}"),
-                    "remove the metric from the case, or fix the case's sampling box",
-                )));
-            }
-        }
-        let liggghts = reference::load(&scenario, Code::Liggghts)?;
-        let yade = reference::load(&scenario, Code::Yade)?;
-        let sampling = sampling_box(&rules);
-        for (code, stored) in [("LIGGGHTS", &liggghts), ("YADE", &yade)] {
-            let evaluated = Evaluated::new(&scenario, &stored.record, sampling, rules.slab_m);
-            for &(metric, _) in &rules.metrics {
-                // A metric the references cannot give is the case's set-up
-                // (an empty sampling box, a sample without contacts).
-                if let Err(why) = evaluated.value(metric) {
-                    return Err(Error::Input(InputError::key(
-                        &thresholds_file,
-                        &format!("cases.{case}.metrics.{}", metric.name()),
-                        format!("cannot be computed from the stored {code} reference: {why}"),
-                        "fix the case's sampling box (it must hold part of the bed), or remove the metric",
-                    )));
-                }
-            }
-        }
-        prepared.push((case, path, rules, scenario, liggghts, yade));
+        prepared.push(prepare(case, options, &thresholds, &thresholds_file)?);
     }
-    for (case, path, rules, scenario, liggghts, yade) in prepared {
-        let mut run_scenario = scenario.clone();
-        if let Some(p) = options.perturbation {
-            p.apply(&mut run_scenario);
+    // The false-alarm rate is shared by the run's ensemble metrics.
+    let ensemble_metrics: usize = prepared
+        .iter()
+        .filter(|p| p.rules.is_ensemble())
+        .map(|p| p.rules.metrics.len())
+        .sum();
+    let alpha = thresholds.false_alarm_rate / ensemble_metrics.max(1) as f64;
+    for p in prepared {
+        let case = &p.case;
+        let sampling = sampling_box(&p.rules);
+        let mut talus_records = Vec::new();
+        let mut wall_time_s = 0.0;
+        let total = p.talus_realizations.len() as u64;
+        for (i, &k) in p.talus_realizations.iter().enumerate() {
+            let plain = Scenario::load(
+                &p.path,
+                LoadOptions {
+                    realization: k,
+                    ..LoadOptions::default()
+                },
+            )?;
+            let run_scenario = match options.perturbation {
+                None => plain,
+                Some(perturbation) => Scenario::load_edited(
+                    &p.path,
+                    LoadOptions {
+                        realization: k,
+                        // A deliberate change may cross the time-step
+                        // check that guards a user's own scenario.
+                        force_dt: true,
+                    },
+                    |t| perturbation.edit(t),
+                )?,
+            };
+            let steps = run_scenario.run.steps;
+            let label = if total > 1 {
+                format!("{case} [{}/{total}]", i + 1)
+            } else {
+                case.clone()
+            };
+            let record = run_talus(&run_scenario, &options.engine, &|step| {
+                progress(&label, step, steps)
+            })?;
+            engine_name.clone_from(&record.engine);
+            device.clone_from(&record.device);
+            wall_time_s += record.wall_time_s;
+            talus_records.push(record);
         }
-        let record = run_talus(&run_scenario, &options.engine, &|step| {
-            progress(case, step, scenario.run.steps)
-        })?;
-        engine_name.clone_from(&record.engine);
-        device.clone_from(&record.device);
         cases.push(CaseSummary {
             case: case.clone(),
-            scenario: path.display().to_string(),
-            wall_time_s: record.wall_time_s,
+            scenario: p.path.display().to_string(),
+            wall_time_s,
             perturbed: options.perturbation,
+            talus_realizations: p.talus_realizations.len() as u32,
+            first_realization: p.talus_realizations[0],
+            reference_realizations: p.liggghts.len().min(p.yade.len()) as u32,
         });
-        let sampling = sampling_box(&rules);
-        let talus = Evaluated::new(&scenario, &record, sampling, rules.slab_m);
-        let l = Evaluated::new(&scenario, &liggghts.record, sampling, rules.slab_m);
-        let y = Evaluated::new(&scenario, &yade.record, sampling, rules.slab_m);
-        for &(metric, rule) in &rules.metrics {
-            results.push(judge(case, metric, rule, &talus, &y, &l));
+        // Metrics of talus's realization k are computed with the
+        // unperturbed scenario of that realization (its walls, events and
+        // material are what the references ran).
+        let talus_values = values_of(&p, &talus_records, &p.talus_realizations, sampling)?;
+        let all: Vec<u32> = (0..p.scenarios.len() as u32).collect();
+        let liggghts_values = values_of(&p, &p.liggghts, &all, sampling)?;
+        let yade_values = values_of(&p, &p.yade, &all, sampling)?;
+        for (m, &(metric, rule)) in p.rules.metrics.iter().enumerate() {
+            let pick = |values: &[Vec<std::result::Result<f64, String>>]| -> Vec<std::result::Result<f64, String>> {
+                values.iter().map(|v| v[m].clone()).collect()
+            };
+            let (t, y, l) = (
+                pick(&talus_values),
+                pick(&yade_values),
+                pick(&liggghts_values),
+            );
+            results.push(match rule {
+                Rule::Single { .. } => judge(case, metric, rule, &t[0], &y[0], &l[0]),
+                Rule::Ensemble { .. } => judge_ensemble(case, metric, rule, &t, &y, &l, alpha),
+            });
         }
         runs.push(CaseRuns {
             case: case.clone(),
-            scenario,
-            thresholds: rules,
+            scenario: p.scenarios[0].clone(),
+            thresholds: p.rules.clone(),
             records: vec![
-                (record.engine.clone(), record),
-                ("liggghts".to_string(), liggghts.record),
-                ("yade".to_string(), yade.record),
+                (
+                    talus_records[0].engine.clone(),
+                    talus_records.swap_remove(0),
+                ),
+                ("liggghts".to_string(), p.liggghts[0].clone()),
+                ("yade".to_string(), p.yade[0].clone()),
             ],
         });
     }
@@ -283,9 +369,127 @@ pub fn validate(
                 options.reference_dir.display(),
                 options.found_by
             ),
+            false_alarm_rate: thresholds.false_alarm_rate,
+            alpha_per_metric: if ensemble_metrics > 0 { alpha } else { 0.0 },
         },
         runs,
     ))
+}
+
+/// Loads a case's scenario realizations and stored references and checks
+/// that every metric can be computed from them.
+fn prepare(
+    case: &str,
+    options: &Options,
+    thresholds: &Thresholds,
+    thresholds_file: &Path,
+) -> Result<Prepared> {
+    let rules = thresholds.cases[case].clone();
+    let path = options.reference_dir.join(case).join("scenario.toml");
+    let storage = Storage::of(rules.realizations);
+    let mut scenarios = Vec::new();
+    let (mut liggghts, mut yade) = (Vec::new(), Vec::new());
+    for k in 0..rules.stored_yade.max(rules.stored_liggghts) {
+        let scenario = Scenario::load(
+            &path,
+            LoadOptions {
+                realization: k,
+                ..LoadOptions::default()
+            },
+        )?;
+        if k == 0 {
+            for &(metric, _) in &rules.metrics {
+                if let Some(why) = metric.unavailable(&scenario, rules.sampling_box) {
+                    return Err(Error::Input(InputError::key(
+                        thresholds_file,
+                        &format!("cases.{case}.metrics.{}", metric.name()),
+                        format!("case `{case}` cannot produce this metric: {why}"),
+                        "remove the metric from the case, or fix the case's sampling box",
+                    )));
+                }
+            }
+        }
+        let sampling = sampling_box(&rules);
+        for code in [Code::Liggghts, Code::Yade] {
+            if k >= rules.stored(code) {
+                continue;
+            }
+            let stored = reference::load_in(&scenario, code, storage)?;
+            let evaluated = Evaluated::new(&scenario, &stored.record, sampling, rules.slab_m);
+            for &(metric, _) in &rules.metrics {
+                // A metric the references cannot give is the case's set-up
+                // (an empty sampling box, a sample without contacts).
+                if let Err(why) = evaluated.value(metric) {
+                    return Err(Error::Input(InputError::key(
+                        thresholds_file,
+                        &format!("cases.{case}.metrics.{}", metric.name()),
+                        format!("cannot be computed from the stored {} reference{}: {why}", code.name(), realization_label(storage, k)),
+                        "fix the case's sampling box (it must hold part of the bed), or remove the metric",
+                    )));
+                }
+            }
+            match code {
+                Code::Liggghts => liggghts.push(stored.record),
+                Code::Yade => yade.push(stored.record),
+            }
+        }
+        scenarios.push(scenario);
+    }
+    let talus_realizations = if rules.is_ensemble() {
+        let n = options.realizations.unwrap_or(rules.realizations);
+        let first = options.realization_offset;
+        (first..first.saturating_add(n)).collect()
+    } else {
+        vec![0]
+    };
+    Ok(Prepared {
+        case: case.to_string(),
+        path,
+        rules,
+        scenarios,
+        liggghts,
+        yade,
+        talus_realizations,
+    })
+}
+
+fn realization_label(storage: Storage, k: u32) -> String {
+    match storage {
+        Storage::Single => String::new(),
+        Storage::Ensemble => format!(" of realization {k}"),
+    }
+}
+
+/// Every metric of the case for each record (the record of realization
+/// `realizations[i]`), in the rules' order.
+fn values_of(
+    p: &Prepared,
+    records: &[RunRecord],
+    realizations: &[u32],
+    sampling: Option<SamplingBox>,
+) -> Result<Vec<Vec<std::result::Result<f64, String>>>> {
+    records
+        .iter()
+        .zip(realizations)
+        .map(|(record, &k)| {
+            let scenario = match p.scenarios.get(k as usize) {
+                Some(s) => s.clone(),
+                None => Scenario::load(
+                    &p.path,
+                    LoadOptions {
+                        realization: k,
+                        ..LoadOptions::default()
+                    },
+                )?,
+            };
+            let evaluated = Evaluated::new(&scenario, record, sampling, p.rules.slab_m);
+            Ok(p.rules
+                .metrics
+                .iter()
+                .map(|&(metric, _)| evaluated.value(metric))
+                .collect())
+        })
+        .collect()
 }
 
 fn sampling_box(rules: &CaseThresholds) -> Option<SamplingBox> {
@@ -376,41 +580,37 @@ fn judge(
     case: &str,
     metric: Metric,
     rule: Rule,
-    talus: &Evaluated,
-    yade: &Evaluated,
-    liggghts: &Evaluated,
+    t: &std::result::Result<f64, String>,
+    y: &std::result::Result<f64, String>,
+    l: &std::result::Result<f64, String>,
 ) -> MetricResult {
-    let (t, y, l) = (
-        talus.value(metric),
-        yade.value(metric),
-        liggghts.value(metric),
-    );
+    let Rule::Single {
+        floor,
+        factor,
+        theory,
+    } = rule
+    else {
+        unreachable!("a single-realization rule");
+    };
     let mut result = MetricResult {
-        case: case.to_string(),
-        metric: metric.name().to_string(),
-        unit: metric.unit().to_string(),
         talus: t.as_ref().ok().copied(),
         yade: y.as_ref().ok().copied(),
         liggghts: l.as_ref().ok().copied(),
-        spread: None,
-        tolerance: None,
-        theory: rule.theory,
-        verdict: Verdict::Fail,
-        note: String::new(),
+        ..MetricResult::failed(case, metric, theory)
     };
     let (t, y, l) = match (t, y, l) {
-        (Ok(t), Ok(y), Ok(l)) => (t, y, l),
+        (Ok(t), Ok(y), Ok(l)) => (*t, *y, *l),
         (t, y, l) => {
             let why: Vec<String> = [("talus", t), ("yade", y), ("liggghts", l)]
                 .into_iter()
-                .filter_map(|(who, v)| v.err().map(|e| format!("{who}: {e}")))
+                .filter_map(|(who, v)| v.as_ref().err().map(|e| format!("{who}: {e}")))
                 .collect();
             result.note = format!("not computed ({})", why.join("; "));
             return result;
         }
     };
     let spread = (y - l).abs();
-    let tolerance = rule.tolerance(spread);
+    let tolerance = floor.max(factor * spread);
     result.spread = Some(spread);
     result.tolerance = Some(tolerance);
     let mut failures = Vec::new();
@@ -424,11 +624,105 @@ fn judge(
             ));
         }
     }
-    if let Some((lo, hi)) = rule.theory {
+    if let Some((lo, hi)) = theory {
         if !(lo..=hi).contains(&t) {
             failures.push(format!("outside the theory band [{lo:e}, {hi:e}]"));
         }
     }
+    if failures.is_empty() {
+        result.verdict = Verdict::Pass;
+    } else {
+        result.note = failures.join("; ");
+    }
+    result
+}
+
+/// An ensemble metric's verdict (`statistics`): talus's mean against the
+/// envelope of the two references' means.
+fn judge_ensemble(
+    case: &str,
+    metric: Metric,
+    rule: Rule,
+    t: &[std::result::Result<f64, String>],
+    y: &[std::result::Result<f64, String>],
+    l: &[std::result::Result<f64, String>],
+    alpha: f64,
+) -> MetricResult {
+    let Rule::Ensemble {
+        margin,
+        scale,
+        theory,
+    } = rule
+    else {
+        unreachable!("an ensemble rule");
+    };
+    let ok = |v: &[std::result::Result<f64, String>]| -> Vec<f64> {
+        v.iter().filter_map(|x| x.as_ref().ok().copied()).collect()
+    };
+    let (tv, yv, lv) = (ok(t), ok(y), ok(l));
+    let mean = |v: &[f64]| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
+    let mut result = MetricResult {
+        talus: mean(&tv),
+        yade: mean(&yv),
+        liggghts: mean(&lv),
+        realizations: Some(RealizationValues {
+            talus: tv.clone(),
+            yade: yv.clone(),
+            liggghts: lv.clone(),
+        }),
+        ..MetricResult::failed(case, metric, theory)
+    };
+    let failed: Vec<String> = [("talus", t), ("yade", y), ("liggghts", l)]
+        .into_iter()
+        .flat_map(|(who, v)| {
+            v.iter()
+                .enumerate()
+                .filter_map(move |(k, x)| x.as_ref().err().map(|e| format!("{who} #{k}: {e}")))
+        })
+        .collect();
+    if !failed.is_empty() {
+        result.note = format!("not computed ({})", failed.join("; "));
+        return result;
+    }
+    let on_scale = |v: &[f64]| -> Option<Vec<f64>> {
+        match scale {
+            Scale::Linear => Some(v.to_vec()),
+            Scale::Log => v.iter().map(|&x| (x > 0.0).then(|| x.ln())).collect(),
+        }
+    };
+    let (Some(ts), Some(ys), Some(ls)) = (on_scale(&tv), on_scale(&yv), on_scale(&lv)) else {
+        result.note = "a value <= 0 on the log scale".into();
+        return result;
+    };
+    let mut test = statistics::envelope_test(&ts, &ys, &ls, margin, alpha);
+    test.log_scale = scale == Scale::Log;
+    let mut failures = Vec::new();
+    if !test.passed {
+        let b = &test.binding;
+        failures.push(format!(
+            "talus's mean is {:.2} standard errors beyond {}'s (critical {:.2}{})",
+            b.statistic,
+            b.reference,
+            b.critical,
+            if scale == Scale::Log {
+                ", log scale"
+            } else {
+                ""
+            }
+        ));
+    }
+    if let (Some((lo, hi)), Some(m)) = (theory, result.talus) {
+        if !(lo..=hi).contains(&m) {
+            failures.push(format!(
+                "talus's mean is outside the theory band [{lo:e}, {hi:e}]"
+            ));
+        }
+    }
+    result.spread = match (result.yade, result.liggghts) {
+        (Some(y), Some(l)) => Some((y - l).abs()),
+        _ => None,
+    };
+    result.ensemble = Some(test);
     if failures.is_empty() {
         result.verdict = Verdict::Pass;
     } else {
