@@ -898,7 +898,7 @@ fn validate(a: ValidateArgs) -> Result<ExitCode> {
 }
 
 /// The engine that runs the cases: the CPU, a GPU, or a GPU where one is
-/// found (else the CPU).
+/// found (else the CPU; a CPU device such as lavapipe is passed over).
 fn engine_setup(choice: EngineChoice, threads: Option<usize>) -> Result<EngineSetup> {
     Ok(match choice {
         EngineChoice::Cpu => EngineSetup::Cpu {
@@ -909,10 +909,21 @@ fn engine_setup(choice: EngineChoice, threads: Option<usize>) -> Result<EngineSe
             eprintln!("talus: GPU adapter {}", ctx.describe());
             EngineSetup::Gpu
         }
+        // A CPU device (lavapipe) is a correctness device, slower than the
+        // CPU engine at an ensemble's dozens of runs: auto passes it over.
         EngineChoice::Auto => match GpuContext::new() {
-            Ok(ctx) => {
+            Ok(ctx) if ctx.adapter.device_type != wgpu::DeviceType::Cpu => {
                 eprintln!("talus: GPU adapter {}", ctx.describe());
                 EngineSetup::Gpu
+            }
+            Ok(ctx) => {
+                eprintln!(
+                    "talus: the only adapter, {}, is a CPU device: using the CPU engine (--engine gpu runs on it)",
+                    ctx.describe()
+                );
+                EngineSetup::Cpu {
+                    threads: threads.unwrap_or(0),
+                }
             }
             Err(e) => {
                 eprintln!("talus: {e}; using the CPU engine");
@@ -1028,11 +1039,6 @@ fn validate_locked(a: ValidateArgs) -> Result<ExitCode> {
                 .map_err(|why| anyhow::anyhow!("--perturb {text}: {why}"))
         })
         .transpose()?;
-    if let Some(p) = perturbation {
-        eprintln!(
-            "talus: talus's runs are perturbed ({p}); the references are not: this run should fail"
-        );
-    }
     let cases = a
         .cases
         .unwrap_or_else(|| a.suite.cases().iter().map(|c| c.to_string()).collect());
@@ -1082,8 +1088,11 @@ fn validate_locked(a: ValidateArgs) -> Result<ExitCode> {
             .filter(|r| r.verdict == validation::Verdict::Fail)
             .count();
         println!(
-            "talus validate: {} on {} [{}] against {}, {} cases, {} metrics, {failed} failed, {:.1} s{}",
+            "talus validate: {}{} on {} [{}] against {}, {} cases, {} metrics, {failed} failed, {:.1} s{}",
             if summary.passed() { "PASS" } else { "FAIL" },
+            perturbation.map_or(String::new(), |p| format!(
+                " (talus perturbed by {p}, the references not)"
+            )),
             summary.engine,
             summary.device,
             summary.references,

@@ -368,3 +368,99 @@ fn a_report_folder_is_written_by_one_validate_at_a_time_and_a_killed_one_leaves_
     );
     assert!(report.join("index.html").exists());
 }
+
+/// `talus sensitivity` on packing-small with one talus realization per run
+/// (judged with the references' spread): Young's modulus doubled shrinks
+/// the Hertz overlaps by 2^(−2/3) = 0.63, tens of standard errors, and the
+/// table says the gate detects it by the mean overlap; the unperturbed run
+/// passes.
+#[test]
+fn sensitivity_finds_a_doubled_youngs_modulus_in_the_overlaps() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = talus(&[
+        "sensitivity",
+        "--cases",
+        "packing-small",
+        "--engine",
+        "cpu",
+        "--realizations",
+        "1",
+        "--perturb",
+        "youngs_modulus*=2",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{stdout}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("sensitivity.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(json["baseline"]["cases"][0]["talus_realizations"], 1);
+    let detected = json["detected_by"][0][1].as_array().unwrap();
+    assert!(
+        detected
+            .iter()
+            .any(|m| m == "packing-small/overlap_mean_rel"),
+        "{stdout}"
+    );
+    let shift = json["responses"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["metric"] == "overlap_mean_rel")
+        .unwrap()["shift"]
+        .as_f64()
+        .unwrap();
+    let base = json["baseline"]["results"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["metric"] == "overlap_mean_rel")
+        .unwrap()["talus"]
+        .as_f64()
+        .unwrap();
+    // Hertz under the same loads: δ ∝ E^(−2/3).
+    let ratio = (base + shift) / base;
+    assert!((ratio - 0.63).abs() < 0.08, "overlap ratio {ratio}");
+    assert!(stdout.contains("Unperturbed run: passes"), "{stdout}");
+    assert!(std::fs::read_to_string(dir.path().join("sensitivity.md"))
+        .unwrap()
+        .contains("youngs_modulus*=2"));
+}
+
+/// `--realization-offset 16`: talus runs cloud 16, which no reference ran
+/// (they hold 0..15), and says so in the summary.
+#[test]
+fn a_realization_offset_runs_clouds_the_references_never_ran() {
+    let o = talus(&[
+        "validate",
+        "--cases",
+        "packing-small",
+        "--engine",
+        "cpu",
+        "--realizations",
+        "1",
+        "--realization-offset",
+        "16",
+        "--json",
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let json: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(json["cases"][0]["first_realization"], 16, "{stdout}");
+    assert_eq!(json["cases"][0]["reference_realizations"], 16, "{stdout}");
+    let phi = json["results"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["metric"] == "phi_central")
+        .unwrap();
+    assert_eq!(phi["realizations"]["talus"].as_array().unwrap().len(), 1);
+    assert_eq!(phi["realizations"]["yade"].as_array().unwrap().len(), 16);
+    assert_eq!(o.status.code(), Some(0), "{stdout}");
+}

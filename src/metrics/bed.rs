@@ -182,6 +182,20 @@ mod tests {
     }
 
     #[test]
+    fn the_free_surface_is_the_mean_top_of_the_highest_twentieth() {
+        // 100 spheres of r = 0.5 at z = 0 .. 99: the top 5 are z = 95 .. 99,
+        // tops 95.5 .. 99.5, mean 97.5; in any order.
+        let mut spheres: Vec<Sphere> = (0..100)
+            .map(|k| Sphere::at_rest(Vec3::new(0.0, 0.0, k as f64), 0.5))
+            .collect();
+        spheres.reverse();
+        assert_eq!(free_surface_m(&spheres), Some(97.5));
+        // Fewer than 20 spheres: the highest one.
+        assert_eq!(free_surface_m(&spheres[..3]), Some(99.5));
+        assert_eq!(free_surface_m(&[]), None);
+    }
+
+    #[test]
     fn a_simple_cubic_lattice_has_six_neighbours_inside() {
         // 6 × 6 × 6 spheres of r = 0.5 at unit spacing, compressed by 1 %.
         let mut spheres = Vec::new();

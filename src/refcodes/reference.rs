@@ -576,6 +576,17 @@ pub fn load_in(scenario: &Scenario, code: Code, storage: Storage) -> Result<Refe
             again.clone(),
         )));
     }
+    if meta.realization != scenario.realization {
+        return Err(Error::Input(InputError::key(
+            &meta_file,
+            "realization",
+            format!(
+                "says realization {}, but this folder holds realization {}",
+                meta.realization, scenario.realization
+            ),
+            again,
+        )));
+    }
     let series_file = dir.join(storage.file_name("series.csv"));
     let samples = read_series(&series_file)?;
     let final_spheres = read_spheres_with_ids(

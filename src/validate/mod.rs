@@ -435,6 +435,22 @@ fn prepare(
         }
         scenarios.push(scenario);
     }
+    // A perturbation the scenario's rules refuse stops the run here, before
+    // anything runs.
+    if let Some(perturbation) = options.perturbation {
+        Scenario::load_edited(
+            &path,
+            LoadOptions {
+                force_dt: true,
+                ..LoadOptions::default()
+            },
+            |t| perturbation.edit(t),
+        )
+        .map_err(|mut e| {
+            e.message = format!("--perturb {perturbation}: {}", e.message);
+            e
+        })?;
+    }
     let talus_realizations = if rules.is_ensemble() {
         let n = options.realizations.unwrap_or(rules.realizations);
         let first = options.realization_offset;
