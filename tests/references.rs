@@ -54,7 +54,7 @@ fn every_stored_reference_is_current_and_complete() {
         let storage = reference::Storage::of(rules.realizations);
         for code in Code::ALL {
             let mut clouds = std::collections::BTreeSet::new();
-            for k in 0..rules.realizations {
+            for k in 0..rules.stored(code) {
                 let s = talus::scenario::Scenario::load(
                     &common::reference_scenario(case),
                     talus::scenario::LoadOptions {
@@ -90,7 +90,7 @@ fn every_stored_reference_is_current_and_complete() {
             }
             assert_eq!(
                 clouds.len(),
-                rules.realizations as usize,
+                rules.stored(code) as usize,
                 "{case}/{}: every realization starts from a cloud of its own",
                 code.name()
             );

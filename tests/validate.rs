@@ -46,6 +46,18 @@ fn lowered_friction_on_packing_poly_fails_the_gate_and_junit_names_the_metric() 
     // among the failures, named in the JUnit file.
     assert!(xml.contains("<failure message=\"phi_central:"), "{xml}");
     assert!(stdout.contains("FAIL"), "{stdout}");
+    // The same run unperturbed passes: the failure is the perturbation's.
+    let o = talus(&[
+        "validate",
+        "--cases",
+        "packing-poly",
+        "--engine",
+        "cpu",
+        "--realizations",
+        "1",
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "unperturbed: {stdout}");
 }
 
 /// φ of the central box by counting random points inside spheres: 4e6
