@@ -277,22 +277,19 @@ pub fn validate(
         let mut wall_time_s = 0.0;
         let total = p.talus_realizations.len() as u64;
         for (i, &k) in p.talus_realizations.iter().enumerate() {
-            let plain = Scenario::load(
-                &p.path,
-                LoadOptions {
-                    realization: k,
-                    ..LoadOptions::default()
-                },
-            )?;
+            let load = LoadOptions {
+                realization: k,
+                ..LoadOptions::default()
+            };
             let run_scenario = match options.perturbation {
-                None => plain,
+                None => Scenario::load(&p.path, load)?,
                 Some(perturbation) => Scenario::load_edited(
                     &p.path,
+                    // A deliberate change may cross the time-step check
+                    // that guards a user's own scenario.
                     LoadOptions {
-                        realization: k,
-                        // A deliberate change may cross the time-step
-                        // check that guards a user's own scenario.
                         force_dt: true,
+                        ..load
                     },
                     |t| perturbation.edit(t),
                 )?,
