@@ -20,21 +20,30 @@ fn talus(args: &[&str]) -> std::process::Output {
         .unwrap()
 }
 
-#[test]
-fn lowered_friction_on_packing_poly_fails_the_gate_and_junit_names_the_metric() {
-    let dir = tempfile::tempdir().unwrap();
-    let junit = dir.path().join("junit.xml");
-    let o = talus(&[
+/// One talus realization of packing-poly on the CPU engine, judged
+/// against the stored ones with the LIGGGHTS ensemble's spread (talus's
+/// side and YADE's single run borrow it).
+fn validate_packing_poly_once(extra: &[&str]) -> std::process::Output {
+    let mut args = vec![
         "validate",
         "--cases",
         "packing-poly",
         "--engine",
         "cpu",
-        "--perturb",
-        "friction=0.1",
-        // One run against the 16 stored: judged with the references' spread.
         "--realizations",
         "1",
+    ];
+    args.extend_from_slice(extra);
+    talus(&args)
+}
+
+#[test]
+fn lowered_friction_on_packing_poly_fails_the_gate_and_junit_names_the_metric() {
+    let dir = tempfile::tempdir().unwrap();
+    let junit = dir.path().join("junit.xml");
+    let o = validate_packing_poly_once(&[
+        "--perturb",
+        "friction=0.1",
         "--junit",
         junit.to_str().unwrap(),
     ]);
@@ -47,15 +56,7 @@ fn lowered_friction_on_packing_poly_fails_the_gate_and_junit_names_the_metric() 
     assert!(xml.contains("<failure message=\"phi_central:"), "{xml}");
     assert!(stdout.contains("FAIL"), "{stdout}");
     // The same run unperturbed passes: the failure is the perturbation's.
-    let o = talus(&[
-        "validate",
-        "--cases",
-        "packing-poly",
-        "--engine",
-        "cpu",
-        "--realizations",
-        "1",
-    ]);
+    let o = validate_packing_poly_once(&[]);
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert_eq!(o.status.code(), Some(0), "unperturbed: {stdout}");
 }

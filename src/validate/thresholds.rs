@@ -90,14 +90,6 @@ pub enum Rule {
     },
 }
 
-impl Rule {
-    pub fn theory(&self) -> Option<(f64, f64)> {
-        match *self {
-            Rule::Single { theory, .. } | Rule::Ensemble { theory, .. } => theory,
-        }
-    }
-}
-
 /// The suite's false-alarm rate when thresholds.toml states none.
 pub const DEFAULT_FALSE_ALARM_RATE: f64 = 0.01;
 
