@@ -956,7 +956,8 @@ struct SensitivityArgs {
     references: Option<PathBuf>,
     #[arg(long)]
     threads: Option<usize>,
-    /// Write sensitivity.md and sensitivity.json here.
+    /// Write sensitivity.md, sensitivity.json and the unperturbed run's
+    /// report with the table (index.html) here.
     #[arg(long)]
     out: Option<PathBuf>,
 }
@@ -992,9 +993,12 @@ fn sensitivity(a: SensitivityArgs) -> Result<()> {
             })
             .collect::<Result<_>>()?,
     };
-    if let Some(dir) = &a.out {
-        std::fs::create_dir_all(dir).map_err(|e| talus::error::Error::io(dir, e))?;
-    }
+    // Held to the end, as validate holds its report folder.
+    let _lock = a
+        .out
+        .as_deref()
+        .map(|dir| output::lock::FolderLock::acquire(dir, "sensitivity"))
+        .transpose()?;
     let options = validation::Options {
         reference_dir,
         found_by,
@@ -1009,11 +1013,12 @@ fn sensitivity(a: SensitivityArgs) -> Result<()> {
             .expect("valid template")
             .progress_chars("=> "),
     );
-    let result = validation::sensitivity::run(&options, &perturbations, &|what, step, steps| {
-        bar.set_message(what.to_string());
-        bar.set_length(steps);
-        bar.set_position(step);
-    })?;
+    let (result, baseline_runs) =
+        validation::sensitivity::run(&options, &perturbations, &|what, step, steps| {
+            bar.set_message(what.to_string());
+            bar.set_length(steps);
+            bar.set_position(step);
+        })?;
     bar.finish_and_clear();
     let table = validation::sensitivity::table_markdown(&result);
     print!("{table}");
@@ -1021,10 +1026,7 @@ fn sensitivity(a: SensitivityArgs) -> Result<()> {
         output::write_atomically(&dir.join("sensitivity.md"), |w| {
             std::io::Write::write_all(w, table.as_bytes())
         })?;
-        let json = serde_json::to_string_pretty(&result)?;
-        output::write_atomically(&dir.join("sensitivity.json"), |w| {
-            std::io::Write::write_all(w, json.as_bytes())
-        })?;
+        talus::report::write(dir, &result.baseline, &baseline_runs, None, Some(&result))?;
     }
     Ok(())
 }
@@ -1072,7 +1074,7 @@ fn validate_locked(a: ValidateArgs) -> Result<ExitCode> {
             .as_deref()
             .map(validation::history::read)
             .transpose()?;
-        talus::report::write(dir, &summary, &runs, history.as_ref())?;
+        talus::report::write(dir, &summary, &runs, history.as_ref(), None)?;
     }
     if let Some(file) = &a.junit {
         let xml = talus::report::junit::junit_xml(&summary);
@@ -1165,13 +1167,14 @@ fn bench(plan: &benchmark::BenchPlan, out: Option<&Path>, threads: Option<usize>
         names.dedup();
         let curves = names
             .iter()
-            .map(|name| talus::report::plots::Curve {
-                name: name.clone(),
-                points: rows
-                    .iter()
-                    .filter(|r| &format!("{} {:?} {}", r.engine, r.psd, r.grid) == name)
-                    .map(|r| (r.n as f64, r.sphere_steps_per_s))
-                    .collect(),
+            .map(|name| {
+                talus::report::plots::Curve::line(
+                    name.clone(),
+                    rows.iter()
+                        .filter(|r| &format!("{} {:?} {}", r.engine, r.psd, r.grid) == name)
+                        .map(|r| (r.n as f64, r.sphere_steps_per_s))
+                        .collect(),
+                )
             })
             .collect();
         talus::report::plots::line_plot(

@@ -254,7 +254,21 @@ fn the_report_has_real_plots_renders_in_chromium_and_re_renders() {
         "the page rendered with content"
     );
 
-    // Re-render from the saved folder alone.
+    // packing-small's curves are drawn as ensembles: every engine's mean
+    // and band, saved for the re-render.
+    let bands = std::fs::read_to_string(report.join("data/packing-small/bands.csv")).unwrap();
+    for engine in ["cpu", "liggghts", "yade"] {
+        for curve in ["kinetic_energy", "phi_profile"] {
+            assert!(
+                bands.contains(&format!("\n{engine},{curve},")),
+                "bands.csv has {engine}'s {curve}"
+            );
+        }
+    }
+    assert!(bands.contains("\ncpu,phi_profile,2,"), "talus ran 2");
+
+    // Re-render from the saved folder alone: the same pictures.
+    let drawn: Vec<Vec<u8>> = pngs.iter().map(|p| std::fs::read(p).unwrap()).collect();
     for p in &pngs {
         std::fs::remove_file(p).unwrap();
     }
@@ -266,8 +280,12 @@ fn the_report_has_real_plots_renders_in_chromium_and_re_renders() {
         history.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    for p in &pngs {
-        assert!(p.exists(), "{} re-rendered", p.display());
+    for (p, before) in pngs.iter().zip(&drawn) {
+        assert!(
+            std::fs::read(p).is_ok_and(|now| &now == before),
+            "{} re-rendered as drawn",
+            p.display()
+        );
     }
     assert_eq!(
         std::fs::read_to_string(report.join("index.html")).unwrap(),
@@ -445,6 +463,21 @@ fn sensitivity_finds_a_doubled_youngs_modulus_in_the_overlaps() {
     assert!(std::fs::read_to_string(dir.path().join("sensitivity.md"))
         .unwrap()
         .contains("youngs_modulus*=2"));
+    // The folder is also the unperturbed run's report, with the table; a
+    // re-render keeps it, and a validate report written there drops it.
+    let page = || std::fs::read_to_string(dir.path().join("index.html")).unwrap();
+    let with_table = page();
+    assert!(
+        with_table.contains("<h2 id=\"sensitivity\">")
+            && with_table.contains("<th>youngs_modulus*=2</th>")
+            && with_table.contains("<td class=\"fail\"><b>"),
+        "{with_table}"
+    );
+    assert!(dir.path().join("packing-small_phi_profile.png").exists());
+    std::fs::remove_file(dir.path().join("index.html")).unwrap();
+    let o = talus(&["report", dir.path().to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(page(), with_table);
 }
 
 /// `--realization-offset 16`: talus runs cloud 16, which no reference ran

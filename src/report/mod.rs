@@ -19,17 +19,30 @@ use crate::refcodes::reference;
 use crate::scenario::{sphere_mass_kg, LoadOptions, Scenario};
 use crate::spheres::{self, Sphere};
 use crate::validate::case_metrics::{final_walls, Metric};
+use crate::validate::curves::{self, CurveKind};
 use crate::validate::history::History;
+use crate::validate::sensitivity::{self, Sensitivity};
 use crate::validate::thresholds::Thresholds;
 use crate::validate::{CaseRuns, Summary, Verdict};
 use plots::{Curve, LinePlot};
 
+/// An ensemble case's curves as mean and band, beside each engine's folder
+/// under `data/<case>/`.
+const BANDS_FILE: &str = "bands.csv";
+
+/// A `talus sensitivity` run's table, in the folder of its unperturbed run.
+const SENSITIVITY_FILE: &str = "sensitivity.json";
+
 /// Writes data, plots, `summary.json` and `index.html` into `dir`.
+/// `sensitivity`: the table of a `talus sensitivity` run whose unperturbed
+/// run this is (saved as sensitivity.json, shown on the page; without one a
+/// previous run's is removed).
 pub fn write(
     dir: &Path,
     summary: &Summary,
     runs: &[CaseRuns],
     history: Option<&History>,
+    sensitivity: Option<&Sensitivity>,
 ) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     // index.html is written last: until then a previous report's page must
@@ -50,6 +63,28 @@ pub fn write(
             })?;
             if !record.trajectories.is_empty() {
                 output::write_trajectories(&data.join("trajectories.csv"), &record.trajectories)?;
+            }
+        }
+        if !run.bands.is_empty() {
+            curves::write(
+                &dir.join("data").join(&run.case).join(BANDS_FILE),
+                &run.bands,
+            )?;
+        }
+    }
+    let sensitivity_file = dir.join(SENSITIVITY_FILE);
+    match sensitivity {
+        Some(table) => {
+            let json = serde_json::to_string_pretty(table).expect("the table serialises");
+            output::write_atomically(&sensitivity_file, |w| {
+                std::io::Write::write_all(w, json.as_bytes())
+            })?;
+        }
+        None => {
+            if let Err(e) = std::fs::remove_file(&sensitivity_file) {
+                if e.kind() != std::io::ErrorKind::NotFound {
+                    return Err(Error::io(&sensitivity_file, e));
+                }
             }
         }
     }
@@ -121,11 +156,18 @@ pub fn rerender(dir: &Path, history: Option<&History>) -> Result<Summary> {
                 },
             ));
         }
+        let bands_file = dir.join("data").join(&case.case).join(BANDS_FILE);
+        let bands = if bands_file.exists() {
+            curves::read(&bands_file)?
+        } else {
+            Vec::new()
+        };
         runs.push(CaseRuns {
             case: case.case.clone(),
             scenario,
             thresholds: rules,
             records,
+            bands,
         });
     }
     render(dir, &summary, &runs, history)?;
@@ -139,6 +181,20 @@ fn render(
     history: Option<&History>,
 ) -> Result<()> {
     let mut sections = String::new();
+    let sensitivity_file = dir.join(SENSITIVITY_FILE);
+    if sensitivity_file.exists() {
+        let text = std::fs::read_to_string(&sensitivity_file)
+            .map_err(|e| Error::io(&sensitivity_file, e))?;
+        let table: Sensitivity = serde_json::from_str(&text).map_err(|e| {
+            Error::Input(crate::error::InputError::line(
+                &sensitivity_file,
+                e.line() as u64,
+                e.to_string(),
+                "run `talus sensitivity --out DIR` again, or remove the file",
+            ))
+        })?;
+        sections.push_str(&sensitivity_html(&table));
+    }
     for run in runs {
         let mut images = case_plots(dir, run)?;
         images.extend(ensemble_plots(dir, summary, &run.case)?);
@@ -184,6 +240,42 @@ fn render(
     output::write_atomically(&dir.join("index.html"), |w| {
         std::io::Write::write_all(w, page.as_bytes())
     })
+}
+
+/// The sensitivity table as an HTML section (bold: validate fails).
+fn sensitivity_html(s: &Sensitivity) -> String {
+    let t = sensitivity::table(s);
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "<h2 id=\"sensitivity\">Sensitivity</h2>\n<p>{}</p>\n<table>",
+        html(&t.caption)
+    );
+    let header: String = t
+        .header
+        .iter()
+        .map(|h| format!("<th>{}</th>", html(h)))
+        .collect();
+    let _ = writeln!(out, "<tr>{header}</tr>");
+    for row in &t.rows {
+        let cells: String = row
+            .iter()
+            .map(|(text, failed)| {
+                if *failed {
+                    format!("<td class=\"fail\"><b>{}</b></td>", html(text))
+                } else {
+                    format!("<td>{}</td>", html(text))
+                }
+            })
+            .collect();
+        let _ = writeln!(out, "<tr>{cells}</tr>");
+    }
+    let _ = writeln!(out, "</table>\n<ul>");
+    for v in &t.verdicts {
+        let _ = writeln!(out, "<li>{}</li>", html(v));
+    }
+    let _ = writeln!(out, "</ul>\n<p>{}</p>", html(&t.closing));
+    out
 }
 
 fn html(s: &str) -> String {
@@ -321,14 +413,11 @@ fn ensemble_plots(dir: &Path, summary: &Summary, case: &str) -> Result<Vec<(Stri
             (2.0, "liggghts", &values.liggghts),
             (3.0, "yade", &values.yade),
         ] {
-            curves.push(Curve {
-                name: format!("{name} ({} runs)", v.len()),
-                points: strip(x, v),
-            });
-            curves.push(Curve {
-                name: format!("{name} mean"),
-                points: mean_line(x, v),
-            });
+            curves.push(Curve::line(
+                format!("{name} ({} runs)", v.len()),
+                strip(x, v),
+            ));
+            curves.push(Curve::line(format!("{name} mean"), mean_line(x, v)));
         }
         let file = format!("{case}-{}-realizations.png", r.metric);
         let title = format!(
@@ -381,9 +470,27 @@ fn case_plots(dir: &Path, run: &CaseRuns) -> Result<Vec<(String, String)>> {
     let curves = |f: &dyn Fn(&RunRecord) -> Vec<(f64, f64)>| -> Vec<Curve> {
         run.records
             .iter()
-            .map(|(name, r)| Curve {
-                name: name.clone(),
-                points: f(r),
+            .map(|(name, r)| Curve::line(name.clone(), f(r)))
+            .collect()
+    };
+    // An engine with an ensemble is drawn as its mean and band, not as its
+    // first realization.
+    let banded = |kind: CurveKind, single: Vec<Curve>| -> Vec<Curve> {
+        single
+            .into_iter()
+            .map(|c| {
+                match run
+                    .bands
+                    .iter()
+                    .find(|b| b.kind == kind && b.engine == c.name)
+                {
+                    Some(b) => Curve {
+                        name: format!("{} mean ± σ of {} runs", b.engine, b.realizations),
+                        points: b.points.iter().map(|p| (p.x, p.mean)).collect(),
+                        spread: b.points.iter().map(|p| (p.x, p.lo, p.hi)).collect(),
+                    },
+                    None => c,
+                }
             })
             .collect()
     };
@@ -398,12 +505,15 @@ fn case_plots(dir: &Path, run: &CaseRuns) -> Result<Vec<(String, String)>> {
                     x_label: "t (s)",
                     y_label: "kinetic energy (J)",
                     log_y: true,
-                    curves: curves(&|r| {
-                        r.samples
-                            .iter()
-                            .map(|s| (s.t_s, s.kinetic_energy_j()))
-                            .collect()
-                    }),
+                    curves: banded(
+                        CurveKind::KineticEnergy,
+                        curves(&|r| {
+                            r.samples
+                                .iter()
+                                .map(|s| (s.t_s, s.kinetic_energy_j()))
+                                .collect()
+                        }),
+                    ),
                     band: None,
                     markers: false,
                 },
@@ -462,13 +572,12 @@ fn case_plots(dir: &Path, run: &CaseRuns) -> Result<Vec<(String, String)>> {
                         x_label: "z (m)",
                         y_label: "packing fraction",
                         log_y: false,
-                        curves: beds
-                            .iter()
-                            .map(|(name, b, _)| Curve {
-                                name: name.clone(),
-                                points: b.profile.clone(),
-                            })
-                            .collect(),
+                        curves: banded(
+                            CurveKind::PhiProfile,
+                            beds.iter()
+                                .map(|(name, b, _)| Curve::line(name.clone(), b.profile.clone()))
+                                .collect(),
+                        ),
                         band: None,
                         markers: false,
                     },
@@ -508,14 +617,14 @@ fn case_plots(dir: &Path, run: &CaseRuns) -> Result<Vec<(String, String)>> {
             "{case}: discharged mass against time; Beverloo W = C ρ_b √g (D − k d)^2.5 with C = 0.58, k = 1.5, D = {:.1} mm (hydraulic diameter), ρ_b = 0.6 ρ: {:.4} kg/s",
             hydraulic * 1e3, beverloo
         ), &|p| {
-            let mut c = curves(&|r| r.samples.iter().map(|s| (s.t_s, s.discharged_kg)).collect());
+            let mut c = banded(
+                CurveKind::DischargedMass,
+                curves(&|r| r.samples.iter().map(|s| (s.t_s, s.discharged_kg)).collect()),
+            );
             if let Some(f) = fit {
                 let (t0, t1) = f.window_s;
                 let m0 = f.rate_kg_s * t0 + f.intercept_kg;
-                c.push(Curve {
-                    name: "Beverloo".into(),
-                    points: vec![(t0, m0), (t1, m0 + beverloo * (t1 - t0))],
-                });
+                c.push(Curve::line("Beverloo", vec![(t0, m0), (t1, m0 + beverloo * (t1 - t0))]));
             }
             plots::line_plot(
                 p,
@@ -540,15 +649,15 @@ fn case_plots(dir: &Path, run: &CaseRuns) -> Result<Vec<(String, String)>> {
         emit("impact_force", format!("{case}: sphere 2 on the floor: contact force (m dv/dt) against overlap, and Hertz F = 4/3 E* √r δ^1.5"), &|p| {
             let mut c = curves(&|rec| wall_force_overlap(rec, mass));
             let peak = c.iter().flat_map(|c| c.points.iter().map(|p| p.0)).fold(0.0, f64::max);
-            c.push(Curve {
-                name: "Hertz".into(),
-                points: (0..=50)
+            c.push(Curve::line(
+                "Hertz",
+                (0..=50)
                     .map(|k| {
                         let d = peak * k as f64 / 50.0;
                         (d, 4.0 / 3.0 * e_star * r.sqrt() * d.powf(1.5))
                     })
                     .collect(),
-            });
+            ));
             plots::line_plot(
                 p,
                 &LinePlot {
@@ -624,10 +733,7 @@ fn trend_plots(dir: &Path, summary: &Summary, history: &History) -> Result<Vec<(
                 x_label: "run",
                 y_label: &format!("{} ({})", r.metric, r.unit),
                 log_y: false,
-                curves: vec![Curve {
-                    name: summary.engine.clone(),
-                    points,
-                }],
+                curves: vec![Curve::line(summary.engine.clone(), points)],
                 band,
                 markers: true,
             },

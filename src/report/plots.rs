@@ -52,6 +52,19 @@ pub fn colour(engine: &str) -> RGBColor {
 pub struct Curve {
     pub name: String,
     pub points: Vec<(f64, f64)>,
+    /// (x, lower, upper): an ensemble's band around the curve, shaded in
+    /// its colour (empty: none).
+    pub spread: Vec<(f64, f64, f64)>,
+}
+
+impl Curve {
+    pub fn line(name: impl Into<String>, points: Vec<(f64, f64)>) -> Curve {
+        Curve {
+            name: name.into(),
+            points,
+            spread: Vec::new(),
+        }
+    }
 }
 
 pub struct LinePlot<'a> {
@@ -93,7 +106,12 @@ pub fn line_plot(path: &Path, plot: &LinePlot) -> Result<()> {
     let points: Vec<(f64, f64)> = plot
         .curves
         .iter()
-        .flat_map(|c| c.points.iter().copied())
+        .flat_map(|c| {
+            c.points
+                .iter()
+                .copied()
+                .chain(c.spread.iter().flat_map(|&(x, lo, hi)| [(x, lo), (x, hi)]))
+        })
         .filter(|p| p.0.is_finite() && keep(p.1))
         .chain(
             plot.band
@@ -183,6 +201,21 @@ where
     }
     for c in &plot.curves {
         let colour = colour(&c.name);
+        let outline: Vec<(f64, f64)> = c
+            .spread
+            .iter()
+            .map(|&(x, _, hi)| (x, hi))
+            .chain(c.spread.iter().rev().map(|&(x, lo, _)| (x, lo)))
+            .filter(|p| keep(p.1))
+            .collect();
+        if outline.len() >= 3 {
+            chart
+                .draw_series(std::iter::once(Polygon::new(
+                    outline,
+                    colour.mix(0.2).filled(),
+                )))
+                .map_err(|e| e.to_string())?;
+        }
         let points: Vec<(f64, f64)> = c.points.iter().copied().filter(|p| keep(p.1)).collect();
         let drawn = if plot.markers {
             chart
@@ -236,10 +269,7 @@ pub fn histogram(
                 points.push((lo + k as f64 * width, fraction));
                 points.push((lo + (k + 1) as f64 * width, fraction));
             }
-            Curve {
-                name: name.clone(),
-                points,
-            }
+            Curve::line(name.clone(), points)
         })
         .collect();
     line_plot(

@@ -4,6 +4,7 @@
 //! gives a verdict per metric (DESIGN.md's comparison rule).
 
 pub mod case_metrics;
+pub mod curves;
 pub mod history;
 pub mod perturbation;
 pub mod sensitivity;
@@ -188,6 +189,9 @@ pub struct CaseRuns {
     /// (engine name, record): talus first, then LIGGGHTS and YADE; of an
     /// ensemble, each code's first realization.
     pub records: Vec<(String, RunRecord)>,
+    /// An ensemble case's curves as mean and band, per engine with two
+    /// realizations or more.
+    pub bands: Vec<curves::Band>,
 }
 
 pub struct Options {
@@ -338,10 +342,23 @@ pub fn validate(
                 Rule::Ensemble { .. } => judge_ensemble(case, metric, rule, &t, &y, &l, alpha),
             });
         }
+        let bands = curves::bands(
+            &p.scenarios[0],
+            &[
+                (
+                    talus_records[0].engine.clone(),
+                    talus_records.iter().collect(),
+                ),
+                ("liggghts".to_string(), p.liggghts.iter().collect()),
+                ("yade".to_string(), p.yade.iter().collect()),
+            ],
+            sampling.map(|b| (b, p.rules.slab_m)),
+        );
         runs.push(CaseRuns {
             case: case.clone(),
             scenario: p.scenarios[0].clone(),
             thresholds: p.rules.clone(),
+            bands,
             records: vec![
                 (
                     talus_records[0].engine.clone(),

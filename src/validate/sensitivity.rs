@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use super::perturbation::{Change, Perturbation, Property};
 use super::statistics::{minimum_detectable_effect, Summary as Stats};
-use super::{validate, MetricResult, Options, Summary, Verdict};
+use super::{validate, CaseRuns, MetricResult, Options, Summary, Verdict};
 use crate::error::Result;
 
 /// The perturbations of issue #22: friction and restitution ×0.8 and ×1.2,
@@ -43,8 +43,8 @@ pub struct Response {
     /// on the log scale).
     pub shift: f64,
     /// The shift over the standard error of the difference of the two
-    /// talus ensembles.
-    pub shift_se: f64,
+    /// talus ensembles (None: one realization each, no standard error).
+    pub shift_se: Option<f64>,
     pub failed: bool,
 }
 
@@ -71,18 +71,19 @@ pub struct Sensitivity {
     pub wall_time_s: f64,
 }
 
-/// Runs the unperturbed ensemble cases, then each perturbation.
+/// Runs the unperturbed ensemble cases, then each perturbation; returns
+/// the table's data and the unperturbed runs (for a report).
 pub fn run(
     options: &Options,
     perturbations: &[Perturbation],
     progress: &(dyn Fn(&str, u64, u64) + Sync),
-) -> Result<Sensitivity> {
+) -> Result<(Sensitivity, Vec<CaseRuns>)> {
     let started = std::time::Instant::now();
     let plain = Options {
         perturbation: None,
         ..options.clone_setup()
     };
-    let (baseline, _) = validate(&plain, &|case, step, steps| {
+    let (baseline, baseline_runs) = validate(&plain, &|case, step, steps| {
         progress(&format!("unperturbed {case}"), step, steps)
     })?;
     let limits = baseline
@@ -116,19 +117,22 @@ pub fn run(
                 case: r.case.clone(),
                 metric: r.metric.clone(),
                 shift,
-                shift_se: shift / se,
+                shift_se: (se > 0.0 && se.is_finite()).then(|| shift / se),
                 failed: r.verdict == Verdict::Fail,
             });
         }
         detected_by.push((label, failed));
     }
-    Ok(Sensitivity {
-        baseline,
-        limits,
-        responses,
-        detected_by,
-        wall_time_s: started.elapsed().as_secs_f64(),
-    })
+    Ok((
+        Sensitivity {
+            baseline,
+            limits,
+            responses,
+            detected_by,
+            wall_time_s: started.elapsed().as_secs_f64(),
+        },
+        baseline_runs,
+    ))
 }
 
 fn limits_of(r: &MetricResult, alpha: f64) -> Option<Limits> {
@@ -152,13 +156,22 @@ fn limits_of(r: &MetricResult, alpha: f64) -> Option<Limits> {
     })
 }
 
-/// The table, as Markdown (also what the command prints).
-pub fn table_markdown(s: &Sensitivity) -> String {
+/// The table's content, for the Markdown the command prints and the
+/// report's HTML.
+pub struct Table {
+    pub caption: String,
+    pub header: Vec<String>,
+    /// (text, bold: validate fails the metric) per cell.
+    pub rows: Vec<Vec<(String, bool)>>,
+    /// Per perturbation: which metrics detected it.
+    pub verdicts: Vec<String>,
+    pub closing: String,
+}
+
+pub fn table(s: &Sensitivity) -> Table {
     let perturbations: Vec<&str> = s.detected_by.iter().map(|(p, _)| p.as_str()).collect();
-    let mut t = String::new();
-    let _ = writeln!(
-        t,
-        "Observed shift of talus's mean in standard errors of the shift (**bold**: validate fails the metric); detectable: the shift of talus's mean, down / up, that the gate detects with 95 % probability (α_m = {:.2e}, from the unperturbed run's {} realizations per case).\n",
+    let caption = format!(
+        "Observed shift of talus's mean in standard errors of the shift (bold: validate fails the metric); detectable: the shift of talus's mean, down / up, that the gate detects with 95 % probability (α_m = {:.2e}, from the unperturbed run's {} realizations per case).",
         s.baseline.alpha_per_metric,
         s.baseline
             .cases
@@ -167,62 +180,66 @@ pub fn table_markdown(s: &Sensitivity) -> String {
             .collect::<Vec<_>>()
             .join(", ")
     );
-    let _ = writeln!(
-        t,
-        "| case | metric | talus mean | detectable down / up | {} |",
-        perturbations.join(" | ")
-    );
-    let _ = writeln!(t, "|---|---|---|---|{}", "---|".repeat(perturbations.len()));
-    for l in &s.limits {
-        let relative = |d: f64| {
-            if l.log_scale {
-                format!("×{:.2}", d.exp())
+    let mut header: Vec<String> = ["case", "metric", "talus mean", "detectable down / up"]
+        .map(String::from)
+        .to_vec();
+    header.extend(perturbations.iter().map(|p| p.to_string()));
+    let rows = s
+        .limits
+        .iter()
+        .map(|l| {
+            let relative = |d: f64| {
+                if l.log_scale {
+                    format!("×{:.2}", d.exp())
+                } else {
+                    format!("{d:.2e} ({:.1} %)", 100.0 * d / l.talus_mean.abs())
+                }
+            };
+            let mean = if l.log_scale {
+                format!("{:.3e} {}", l.talus_mean.exp(), l.unit)
             } else {
-                format!("{d:.2e} ({:.1} %)", 100.0 * d / l.talus_mean.abs())
-            }
-        };
-        let mean = if l.log_scale {
-            format!("{:.3e} {}", l.talus_mean.exp(), l.unit)
-        } else {
-            format!("{:.4e} {}", l.talus_mean, l.unit)
-        };
-        let cells: Vec<String> = perturbations
-            .iter()
-            .map(|p| {
+                format!("{:.4e} {}", l.talus_mean, l.unit)
+            };
+            let mut row = vec![
+                (l.case.clone(), false),
+                (l.metric.clone(), false),
+                (mean, false),
+                (
+                    format!(
+                        "{} / {}",
+                        relative(l.detectable_down),
+                        relative(l.detectable_up)
+                    ),
+                    false,
+                ),
+            ];
+            row.extend(perturbations.iter().map(|p| {
                 s.responses
                     .iter()
                     .find(|r| r.perturbation == *p && r.case == l.case && r.metric == l.metric)
-                    .map_or("n/a".into(), |r| {
-                        if r.failed {
-                            format!("**{:+.1}**", r.shift_se)
-                        } else {
-                            format!("{:+.1}", r.shift_se)
-                        }
+                    .map_or(("n/a".into(), false), |r| {
+                        let text = r
+                            .shift_se
+                            .map_or("n/a (no SE)".into(), |z| format!("{z:+.1}"));
+                        (text, r.failed)
                     })
-            })
-            .collect();
-        let _ = writeln!(
-            t,
-            "| {} | {} | {} | {} / {} | {} |",
-            l.case,
-            l.metric,
-            mean,
-            relative(l.detectable_down),
-            relative(l.detectable_up),
-            cells.join(" | ")
-        );
-    }
-    let _ = writeln!(t);
-    for (p, failed) in &s.detected_by {
-        if failed.is_empty() {
-            let _ = writeln!(t, "- `{p}`: **not detected** (no metric fails)");
-        } else {
-            let _ = writeln!(t, "- `{p}`: detected by {}", failed.join(", "));
-        }
-    }
-    let _ = writeln!(
-        t,
-        "\nUnperturbed run: {}; {:.0} s in all.",
+            }));
+            row
+        })
+        .collect();
+    let verdicts = s
+        .detected_by
+        .iter()
+        .map(|(p, failed)| {
+            if failed.is_empty() {
+                format!("{p}: not detected (no metric fails)")
+            } else {
+                format!("{p}: detected by {}", failed.join(", "))
+            }
+        })
+        .collect();
+    let closing = format!(
+        "Unperturbed run: {}; {:.0} s in all.",
         if s.baseline.passed() {
             "passes"
         } else {
@@ -230,5 +247,39 @@ pub fn table_markdown(s: &Sensitivity) -> String {
         },
         s.wall_time_s
     );
+    Table {
+        caption,
+        header,
+        rows,
+        verdicts,
+        closing,
+    }
+}
+
+/// The table as Markdown (what the command prints and writes).
+pub fn table_markdown(s: &Sensitivity) -> String {
+    let table = table(s);
+    let mut t = String::new();
+    let _ = writeln!(t, "{}\n", table.caption);
+    let _ = writeln!(t, "| {} |", table.header.join(" | "));
+    let _ = writeln!(t, "|{}", "---|".repeat(table.header.len()));
+    for row in &table.rows {
+        let cells: Vec<String> = row
+            .iter()
+            .map(|(text, bold)| {
+                if *bold {
+                    format!("**{text}**")
+                } else {
+                    text.clone()
+                }
+            })
+            .collect();
+        let _ = writeln!(t, "| {} |", cells.join(" | "));
+    }
+    let _ = writeln!(t);
+    for v in &table.verdicts {
+        let _ = writeln!(t, "- {v}");
+    }
+    let _ = writeln!(t, "\n{}", table.closing);
     t
 }
