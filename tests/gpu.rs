@@ -479,7 +479,9 @@ fn impacts_match_hertz_on_the_gpu() {
     common::impact::check_elastic_pair(&elastic, &record);
     common::impact::check_elastic_wall(&elastic, &record);
     let damped = common::load(&common::reference_scenario("collision-pair"));
-    common::impact::check_damped(&damped, &common::run_gpu(&damped).unwrap());
+    let record = common::run_gpu(&damped).unwrap();
+    common::impact::check_damped(&damped, &record);
+    common::impact::check_damped_contact_times(&damped, &record);
 }
 
 /// The relaxation model on the GPU, as its CPU test: the head-on approach

@@ -29,10 +29,12 @@ fn yade_elastic_impacts_match_hertz() {
     impact::check_elastic_wall(&s, &r.record);
 }
 
+/// LIGGGHTS runs the damped law talus runs: the same contact times.
 #[test]
-fn liggghts_damped_impacts_restitute_e() {
+fn liggghts_damped_impacts_restitute_e_and_last_the_damped_hertz_time() {
     let (s, r) = stored("collision-pair", Code::Liggghts);
     impact::check_damped(&s, &r.record);
+    impact::check_damped_contact_times(&s, &r.record);
 }
 
 #[test]

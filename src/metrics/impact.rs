@@ -1,7 +1,7 @@
 //! Head-on impacts from trajectories: contact time and peak overlap from the
 //! overlap's zero crossings, restitution from the separation speed, and the
-//! Hertz theory for e = 1: t_c = 2.868 (m*²/(R* E*² v))^(1/5),
-//! δ_max = (15 m* v²/(16 E* √R*))^(2/5).
+//! Hertz theory for e = 1: δ_max = (15 m* v²/(16 E* √R*))^(2/5) and
+//! t_c = C δ_max / v, C = 2 ∫₀¹ (1 − x^(5/2))^(−1/2) dx.
 
 use crate::engine::driver::TrajectoryPoint;
 use crate::spheres::Sphere;
@@ -68,18 +68,57 @@ pub fn first_impact(history: &[(f64, f64)]) -> Option<Impact> {
     })
 }
 
+/// C = 2 ∫₀¹ (1 − x^(5/2))^(−1/2) dx = (4/5) Γ(2/5) Γ(1/2) / Γ(9/10): the
+/// elastic Hertz contact lasts C δ_max / v. (The textbook 2.868 is C ×
+/// (15/16)^(2/5) rounded, 1e-4 short.)
+pub const HERTZ_CONTACT_TIME_FACTOR: f64 = 2.943_275_184_324_705;
+
 /// Hertz's elastic impact of effective mass m*, radius R*, modulus E*, at
 /// closing speed v.
 pub fn hertz_impact(m_eff: f64, r_eff: f64, e_eff: f64, v: f64) -> Impact {
+    let peak_overlap_m = (15.0 * m_eff * v * v / (16.0 * e_eff * r_eff.sqrt())).powf(0.4);
     Impact {
-        contact_time_s: 2.868 * (m_eff * m_eff / (r_eff * e_eff * e_eff * v)).powf(0.2),
-        peak_overlap_m: (15.0 * m_eff * v * v / (16.0 * e_eff * r_eff.sqrt())).powf(0.4),
+        contact_time_s: HERTZ_CONTACT_TIME_FACTOR * peak_overlap_m / v,
+        peak_overlap_m,
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_contact_time_factor_is_the_integral_it_is_defined_by() {
+        // x = 1 − u² takes the 1/√ singularity at x = 1 away:
+        // C = 2 ∫₀¹ 2u / √(1 − (1 − u²)^(5/2)) du, smooth (2/√2.5 at u = 0).
+        let f = |u: f64| {
+            if u == 0.0 {
+                4.0 / 2.5f64.sqrt()
+            } else {
+                4.0 * u / (1.0 - (1.0 - u * u).powf(2.5)).sqrt()
+            }
+        };
+        let n = 20_000;
+        let h = 1.0 / n as f64;
+        let simpson: f64 = (0..=n)
+            .map(|k| {
+                let w = if k == 0 || k == n {
+                    1.0
+                } else if k % 2 == 1 {
+                    4.0
+                } else {
+                    2.0
+                };
+                w * f(k as f64 * h)
+            })
+            .sum::<f64>()
+            * h
+            / 3.0;
+        assert!(
+            (simpson - HERTZ_CONTACT_TIME_FACTOR).abs() < 1e-9,
+            "{simpson} against {HERTZ_CONTACT_TIME_FACTOR}"
+        );
+    }
 
     #[test]
     fn a_half_sine_overlap_lasts_its_half_period() {

@@ -1,6 +1,6 @@
 //! Head-on impacts against Hertz theory (no fitted numbers): contact time
-//! t_c = 2.868 (m*²/(R* E*² v))^(1/5) and peak overlap
-//! δ_max = (15 m* v²/(16 E* √R*))^(2/5) for e = 1; restitution = e for e = 0.5.
+//! t_c = 2.9433 δ_max / v and peak overlap δ_max = (15 m* v²/(16 E* √R*))^(2/5)
+//! for e = 1; restitution = e for e = 0.5.
 //! The reference cases hold a sphere pair (ids 0, 1) closing at 1 m/s along x
 //! and a sphere (id 2) falling on the floor z = 0 at 1 m/s. Shared by the
 //! CPU and GPU engines' tests.
@@ -87,6 +87,77 @@ pub fn check_elastic_wall(s: &Scenario, record: &RunRecord) {
         1.0,
         1e-3,
         "wall restitution (e = 1)",
+    );
+}
+
+/// The damped Hertz impact of LIGGGHTS' law (what talus runs), integrated
+/// here apart from any engine: m* δ'' = −(4/3) E* √R* δ^(3/2) − γ δ' with
+/// γ = −2 √(5/6) β √(S_n m*), S_n = 2 E* √(R* δ), β = ln e / √(ln² e + π²),
+/// from first touch at closing speed v until δ returns to 0 (RK4 with
+/// h = 1 ns, the end by linear interpolation; h = 0.5 ns changes t_c by
+/// < 1e-8 relative). Returns (contact time, restitution).
+pub fn damped_hertz(m_eff: f64, r_eff: f64, e_eff: f64, e: f64, v: f64) -> (f64, f64) {
+    let ln_e = e.ln();
+    let beta = ln_e / (ln_e * ln_e + std::f64::consts::PI.powi(2)).sqrt();
+    let acceleration = |d: f64, u: f64| {
+        if d <= 0.0 {
+            return 0.0;
+        }
+        let s_n = 2.0 * e_eff * (r_eff * d).sqrt();
+        let gamma = -2.0 * (5.0f64 / 6.0).sqrt() * beta * (s_n * m_eff).sqrt();
+        (-4.0 / 3.0 * e_eff * r_eff.sqrt() * d.powf(1.5) - gamma * u) / m_eff
+    };
+    let h = 1e-9;
+    let (mut d, mut u, mut t) = (0.0f64, v, 0.0f64);
+    loop {
+        let (k1d, k1u) = (u, acceleration(d, u));
+        let (k2d, k2u) = (
+            u + 0.5 * h * k1u,
+            acceleration(d + 0.5 * h * k1d, u + 0.5 * h * k1u),
+        );
+        let (k3d, k3u) = (
+            u + 0.5 * h * k2u,
+            acceleration(d + 0.5 * h * k2d, u + 0.5 * h * k2u),
+        );
+        let (k4d, k4u) = (u + h * k3u, acceleration(d + h * k3d, u + h * k3u));
+        let dn = d + h / 6.0 * (k1d + 2.0 * k2d + 2.0 * k3d + k4d);
+        let un = u + h / 6.0 * (k1u + 2.0 * k2u + 2.0 * k3u + k4u);
+        if dn <= 0.0 && t > 0.0 {
+            let f = d / (d - dn);
+            return (t + f * h, -(u + f * (un - u)) / v);
+        }
+        (d, u, t) = (dn, un, t + h);
+        assert!(t < 1.0, "the damped contact ends");
+    }
+}
+
+/// The damped contact times (pair and wall) of LIGGGHTS' law, for the
+/// collision-pair scenario.
+pub fn damped_theory(s: &Scenario) -> (f64, f64) {
+    let (e_star, mass) = material(s);
+    let e = s.particle_material.restitution;
+    let pair = damped_hertz(mass / 2.0, s.spheres[0].radius_m / 2.0, e_star, e, 1.0);
+    let wall = damped_hertz(mass, s.spheres[2].radius_m, e_star, e, 1.0);
+    (pair.0, wall.0)
+}
+
+/// The e = 0.5 contacts last what LIGGGHTS' damped Hertz law gives, within
+/// 0.5 % (YADE's viscous damping is another law: about 1 % longer).
+pub fn check_damped_contact_times(s: &Scenario, record: &RunRecord) {
+    let (pair, wall) = damped_theory(s);
+    let measured_pair = impact(&overlaps(record, pair_overlap, &[0, 1]));
+    let measured_wall = impact(&overlaps(record, wall_overlap, &[2]));
+    within(
+        measured_pair.contact_time_s,
+        pair,
+        5e-3,
+        "damped pair contact time",
+    );
+    within(
+        measured_wall.contact_time_s,
+        wall,
+        5e-3,
+        "damped wall contact time",
     );
 }
 
