@@ -138,6 +138,10 @@ enum Command {
         #[arg(long)]
         history: Option<PathBuf>,
     },
+    /// List the GPU adapters found and open the one the GPU engine would
+    /// use (exit 2 if none, or if TALUS_REQUIRE_GPU=discrete and it is not
+    /// a discrete GPU).
+    Devices,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -242,6 +246,7 @@ impl Command {
                 jobs,
             } => reference(&case, code, np, realization, jobs),
             Command::Report { dir, history } => report(&dir, history.as_deref()),
+            Command::Devices => devices(),
             Command::Bench {
                 engines,
                 n,
@@ -270,6 +275,18 @@ impl Command {
             }
         }
     }
+}
+
+fn devices() -> Result<()> {
+    let found = talus::engine::gpu::context::list_adapters();
+    println!("adapters found: {}", found.len());
+    for line in &found {
+        println!("  {line}");
+    }
+    let ctx = GpuContext::new()?;
+    println!("the GPU engine opens: {}", ctx.describe());
+    println!("  {}", ctx.describe_limits());
+    Ok(())
 }
 
 fn load(path: &Path, force: bool) -> Result<Scenario> {

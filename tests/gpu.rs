@@ -567,7 +567,7 @@ fn gpu_engine_without_an_adapter_says_how_to_get_one() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     // No DX12 adapter exists on Linux: the request finds nothing.
-    let output = Command::new(env!("CARGO_BIN_EXE_talus"))
+    let output = Command::new(common::talus_bin())
         .env("WGPU_BACKEND", "dx12")
         .args(["run", "--engine", "gpu", "--out"])
         .arg(&out)
@@ -720,7 +720,7 @@ fn a_gpu_that_does_not_finish_in_time_is_an_error_not_a_hang() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_talus"))
+    let o = std::process::Command::new(common::talus_bin())
         .args(["run", "--engine", "gpu", "--out"])
         .arg(dir.path().join("out"))
         .arg(common::reference_scenario("packing-small"))
@@ -994,7 +994,7 @@ fn a_discrete_gpu_requirement_refuses_a_cpu_adapter_and_names_it() {
     };
     let discrete = ctx.adapter.device_type == wgpu::DeviceType::DiscreteGpu;
     let dir = tempfile::tempdir().unwrap();
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_talus"))
+    let out = std::process::Command::new(common::talus_bin())
         .env("TALUS_REQUIRE_GPU", "discrete")
         .args(["run", "--engine", "gpu", "--out"])
         .arg(dir.path().join("out"))
@@ -1032,7 +1032,7 @@ fn lowered_dispatch_and_binding_limits_give_the_default_results() {
     common::overlapping_cloud(dir.path());
     let run = |name: &str, env: &[(&str, &str)]| -> Vec<Vec<f64>> {
         let out = dir.path().join(name);
-        let mut command = std::process::Command::new(env!("CARGO_BIN_EXE_talus"));
+        let mut command = std::process::Command::new(common::talus_bin());
         for (k, v) in env {
             command.env(k, v);
         }

@@ -136,11 +136,8 @@ pub fn band_of(curves: &[Vec<(f64, f64)>], log: bool) -> Vec<BandPoint> {
     let Some(grid) = curves.iter().max_by_key(|c| c.len()) else {
         return Vec::new();
     };
-    let (forward, back): (fn(f64) -> f64, fn(f64) -> f64) = if log {
-        (f64::ln, f64::exp)
-    } else {
-        (|y| y, |y| y)
-    };
+    let forward = |y: f64| if log { y.ln() } else { y };
+    let back = |y: f64| if log { y.exp() } else { y };
     grid.iter()
         .filter_map(|&(x, _)| {
             let values: Vec<f64> = curves

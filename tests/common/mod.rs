@@ -10,8 +10,24 @@ use talus::engine::driver::{self, RunRecord};
 use talus::scenario::distribution::SeededRng;
 use talus::scenario::{LoadOptions, Scenario};
 
+/// The repository the tests read their scenarios from: `TALUS_REPO` where
+/// the test binary runs away from its build (a packed folder on a GPU
+/// machine, scripts/gpu-pack), else the one it was built in.
 pub fn repo() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
+    static REPO: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    REPO.get_or_init(|| match std::env::var_os("TALUS_REPO") {
+        Some(dir) => PathBuf::from(dir),
+        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")),
+    })
+}
+
+/// The talus binary the command-line tests run: `TALUS_BIN` in a packed
+/// folder, else the one cargo built beside the tests.
+pub fn talus_bin() -> PathBuf {
+    match std::env::var_os("TALUS_BIN") {
+        Some(bin) => PathBuf::from(bin),
+        None => PathBuf::from(env!("CARGO_BIN_EXE_talus")),
+    }
 }
 
 pub fn reference_scenario(case: &str) -> PathBuf {

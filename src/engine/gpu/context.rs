@@ -117,6 +117,29 @@ pub struct GpuContext {
 /// that is not a discrete GPU (a CPU device such as lavapipe).
 pub const REQUIRE_VARIABLE: &str = "TALUS_REQUIRE_GPU";
 
+/// Every adapter wgpu finds on the backends of `WGPU_BACKEND`, one line
+/// each: name, backend, device type, driver and the buffer limits it
+/// offers.
+pub fn list_adapters() -> Vec<String> {
+    let instance = wgpu::Instance::new(instance_descriptor());
+    pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()))
+        .iter()
+        .map(|a| {
+            let (info, limits) = (a.get_info(), a.limits());
+            format!(
+                "{} ({:?}, {:?}; {} {}): storage binding up to {} B, buffer up to {} B",
+                info.name,
+                info.backend,
+                info.device_type,
+                info.driver,
+                info.driver_info,
+                limits.max_storage_buffer_binding_size,
+                limits.max_buffer_size
+            )
+        })
+        .collect()
+}
+
 impl GpuContext {
     /// The adapter named by `WGPU_ADAPTER_NAME` (a substring, any case) or
     /// the default high-performance one, on the backends of `WGPU_BACKEND`.
@@ -302,6 +325,23 @@ impl GpuContext {
             format!("; {}", a.driver_info)
         };
         format!("{} ({:?}, {:?}{driver})", a.name, a.backend, a.device_type)
+    }
+
+    /// What talus took from the adapter: the storage-binding and buffer
+    /// limits it runs under, whether the state is in texels and the stages
+    /// are timed.
+    pub fn describe_limits(&self) -> String {
+        format!(
+            "storage binding {} B, buffer {} B, state {}, timestamps {}",
+            self.limits.max_storage_buffer_binding_size,
+            self.limits.max_buffer_size,
+            if self.state_texels {
+                "in texels"
+            } else {
+                "in buffers"
+            },
+            if self.timestamps { "on" } else { "off" },
+        )
     }
 
     /// Waits for the queue; an error if the device was lost meanwhile or
