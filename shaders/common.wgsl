@@ -23,12 +23,15 @@ struct Params {
     extra: vec4<f32>,            // count-below z (m), remove-below z (m), Hooke characteristic velocity (m/s), relaxation factor
 }
 
-// kind: 0 half-space (a = point, b = normal), 1 plate with a circular hole
-// (a = centre, b.x = radius), 2 plate with a rectangular hole (a = centre,
-// b.xy = half sizes), 3 surface of revolution (a = centre x, centre y,
-// bottom z, bottom radius; b.xy = top z, top radius).
+// kind: 0 half-space (anchor = a point, b = normal), 1 plate with a
+// circular hole (anchor = centre, b.x = radius), 2 plate with a rectangular
+// hole (anchor = centre, b.xy = half sizes), 3 surface of revolution
+// (anchor = the axis at the bottom, a.w = bottom radius; b.xy = height, top
+// radius). The anchor is a home cell (anchor_cell) and an offset from its
+// centre (a.xyz), as a sphere's position: see from_anchor.
 struct Wall {
     kind_enabled: vec4<u32>,     // kind, enabled, unused, unused
+    anchor_cell: vec4<i32>,      // the anchor's home cell, unused
     a: vec4<f32>,
     b: vec4<f32>,
     pair: vec4<f32>,             // sphere-wall E* (Pa), G* (Pa), beta, friction
@@ -98,6 +101,14 @@ fn absolute_position(p: Params, cell: vec3<i32>, offset: vec3<f32>) -> vec3<f32>
 fn separation(p: Params, cell_i: vec3<i32>, offset_i: vec3<f32>, cell_j: vec3<i32>,
               offset_j: vec3<f32>) -> vec3<f32> {
     return vec3<f32>(cell_i - cell_j) * p.domain_min_cell.w + (offset_i - offset_j);
+}
+
+// A sphere's position (home cell, offset) relative to a wall's anchor,
+// formed as `separation` forms a pair's: from small cell differences and
+// offsets, never from absolute f32 coordinates (whose ulp is 1 µm at 10 m
+// from the origin, against overlaps of micrometres).
+fn from_anchor(p: Params, wall: Wall, cell: vec3<i32>, offset: vec3<f32>) -> vec3<f32> {
+    return separation(p, cell, offset, wall.anchor_cell.xyz, wall.a.xyz);
 }
 
 struct Homed {
@@ -172,7 +183,7 @@ fn kinematics(normal: vec3<f32>, overlap: f32, relative_velocity: vec3<f32>, rol
 
 // physics/contact.rs: sphere_wall (the sphere-sphere case is in contacts.wgsl,
 // where both spheres' state is at hand).
-fn sphere_wall(x: vec3<f32>, v: vec3<f32>, w: vec3<f32>, r: f32, m: f32, normal: vec3<f32>,
+fn sphere_wall(v: vec3<f32>, w: vec3<f32>, r: f32, m: f32, normal: vec3<f32>,
                distance: f32) -> Kinematics {
     let overlap = r - distance;
     let lever = r - 0.5 * overlap;
@@ -266,18 +277,19 @@ fn has_wall_kind(kind: u32) -> bool {
     return (WALL_KINDS & (1u << kind)) != 0u;
 }
 
-// physics/walls.rs: WallGeometry::proximity. Returns (normal, distance);
-// distance >= reach means no contact. The kinds the scenario lacks are
-// compiled out (WALL_KINDS).
-fn wall_proximity(wall: Wall, x: vec3<f32>, reach: f32) -> vec4<f32> {
+// physics/walls.rs: WallGeometry::proximity of the point `rel` from the
+// wall's anchor (from_anchor). Returns (normal, distance); distance >=
+// reach means no contact. The kinds the scenario lacks are compiled out
+// (WALL_KINDS).
+fn wall_proximity(wall: Wall, rel: vec3<f32>, reach: f32) -> vec4<f32> {
     let kind = wall.kind_enabled.x;
     let none = vec4<f32>(0.0, 0.0, 0.0, reach);
     if (has_wall_kind(0u) && kind == 0u) {
         let n = wall.b.xyz;
-        return vec4<f32>(n, dot(x - wall.a.xyz, n));
+        return vec4<f32>(n, dot(rel, n));
     }
     if ((has_wall_kind(1u) || has_wall_kind(2u)) && (kind == 1u || kind == 2u)) {
-        let offset = x - wall.a.xyz;
+        let offset = rel;
         var nearest = vec3<f32>(offset.xy, 0.0);
         if (has_wall_kind(1u) && kind == 1u) {
             let radius = wall.b.x;
@@ -310,19 +322,18 @@ fn wall_proximity(wall: Wall, x: vec3<f32>, reach: f32) -> vec4<f32> {
     if (!has_wall_kind(3u)) {
         return none;
     }
-    let dxy = x.xy - wall.a.xy;
+    let dxy = rel.xy;
     let rho = length(dxy);
     var radial = vec3<f32>(1.0, 0.0, 0.0);
     if (rho > 0.0) {
         radial = vec3<f32>(dxy / rho, 0.0);
     }
     let ar = wall.a.w;
-    let az = wall.a.z;
     let sr = wall.b.y - ar;
-    let sz = wall.b.x - az;
-    let s = clamp(((rho - ar) * sr + (x.z - az) * sz) / (sr * sr + sz * sz), 0.0, 1.0);
+    let sz = wall.b.x;
+    let s = clamp(((rho - ar) * sr + rel.z * sz) / (sr * sr + sz * sz), 0.0, 1.0);
     let nr = rho - (ar + s * sr);
-    let nz = x.z - (az + s * sz);
+    let nz = rel.z - s * sz;
     let distance = sqrt(nr * nr + nz * nz);
     if (distance == 0.0) {
         return none;

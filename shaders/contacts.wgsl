@@ -140,11 +140,11 @@ fn sphere_contact(me: Me, v_i: vec4<f32>, w_i: vec4<f32>, entry: vec4<u32>, k: u
     return Pending(c, params.sphere_pair, spring_of(entry), me.row + k, j, 0.5);
 }
 
-fn wall_contact(me: Me, v_i: vec4<f32>, w_i: vec4<f32>, x: vec3<f32>, w: u32) -> Pending {
+fn wall_contact(me: Me, v_i: vec4<f32>, w_i: vec4<f32>, w: u32) -> Pending {
     let r_i = me.offset_r.w;
     let wall = walls[w];
-    let prox = wall_proximity(wall, x, r_i);
-    let c = sphere_wall(x, v_i.xyz, w_i.xyz, r_i, 1.0 / v_i.w, prox.xyz, prox.w);
+    let prox = wall_proximity(wall, from_anchor(params, wall, me.cell, me.offset_r.xyz), r_i);
+    let c = sphere_wall(v_i.xyz, w_i.xyz, r_i, 1.0 / v_i.w, prox.xyz, prox.w);
     let slot = me.row + params.sizes.y + w;
     return Pending(c, wall.pair, spring_of(history[slot]), slot, 0u, 1.0);
 }
@@ -197,7 +197,6 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     // every `if` body, see VERLET_LIST.)
     let in_play = home.w == ACTIVE;
     let me = Me(i, pos_r_of(i), home.xyz, history_row(i));
-    let x = absolute_position(params, home.xyz, me.offset_r.xyz);
     let r_i = me.offset_r.w;
     let gravity_n = select(vec3<f32>(0.0), params.gravity_dt.xyz / vel_im_of(i).w, in_play);
     var acc = Accumulator(gravity_n, vec3<f32>(0.0), 0.0, 0.0);
@@ -287,7 +286,8 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         var touching = false;
         if ((near[w / 32u] & (1u << (w % 32u))) != 0u) {
             let wall = walls[w];
-            touching = wall.kind_enabled.y != 0u && wall_proximity(wall, x, r_i).w < r_i;
+            let rel = from_anchor(params, wall, me.cell, me.offset_r.xyz);
+            touching = wall.kind_enabled.y != 0u && wall_proximity(wall, rel, r_i).w < r_i;
         }
         if (touching) {
             wall_bits[w / 32u] |= 1u << (w % 32u);
@@ -314,7 +314,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
             let word = select(1u, 0u, wall_bits.x != 0u);
             let w = 32u * word + countTrailingZeros(wall_bits[word]);
             wall_bits[word] &= wall_bits[word] - 1u;
-            p = wall_contact(me, v_i, w_i, x, w);
+            p = wall_contact(me, v_i, w_i, w);
         }
         let r = respond(CONTACT_LAW, p.pair, p.c, p.shear_old, params.gravity_dt.w,
                         params.switches.y != 0u, params.extra.z);

@@ -43,10 +43,12 @@ var<private> params: Params;
 // less than half the skin before the next build.
 fn near_wall_bits(built: vec3<f32>, r: f32) -> vec2<u32> {
     var bits = vec2<u32>(0u);
-    let x = params.domain_min_cell.xyz + built;
     let reach = r + params.domain_max.w;
     for (var w = 0u; w < N_WALLS; w++) {
-        if (wall_proximity(walls[w], x, reach).w < reach) {
+        // From the domain's corner, not by cells: within the skin's margin.
+        let wall = walls[w];
+        let anchor = from_domain_min(params, wall.anchor_cell.xyz, wall.a.xyz);
+        if (wall_proximity(wall, built - anchor, reach).w < reach) {
             bits[w / 32u] |= 1u << (w % 32u);
         }
     }

@@ -98,7 +98,6 @@ fn visit_cell(i: u32, cell: u32, acc: ptr<function, Overlaps>) {
 // Overlap displacements of sphere i from its neighbours and the walls.
 fn overlaps(i: u32) {
     let home = cell_status[i].xyz;
-    let x = absolute_position(params, home, pos_r[i].xyz);
     let r = pos_r[i].w;
     var acc = Overlaps(vec3<f32>(0.0), 0.0, 0u);
     let c = clamp(home, vec3<i32>(0), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));
@@ -117,7 +116,7 @@ fn overlaps(i: u32) {
         if (wall.kind_enabled.y == 0u) {
             continue;
         }
-        let prox = wall_proximity(wall, x, r);
+        let prox = wall_proximity(wall, from_anchor(params, wall, home, pos_r[i].xyz), r);
         if (prox.w < r) {
             acc.displacement += prox.xyz * (r - prox.w);
             acc.overlap_max = max(acc.overlap_max, (r - prox.w) / r);

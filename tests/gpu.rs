@@ -391,51 +391,89 @@ fn a_sphere_that_leaves_in_contact_keeps_no_partner() {
 /// a kind compiled out by mistake leaves its spheres with their weight only.
 #[test]
 fn every_wall_kind_presses_on_spheres_as_on_the_cpu() {
-    const WALLS: [(&str, &str); 5] = [
-        ("floor", "kind = \"plane\"\npoint_m = [0.0, 0.0, -0.01]\nnormal = [0.0, 0.0, 1.0]"),
+    walls_press_as_on_the_cpu(0.0);
+}
+
+/// The same scene 10 m from the origin: a wall's distance is formed from
+/// cell differences and offsets, as a pair's, not from absolute f32
+/// coordinates (whose ulp there, 1 µm, is 0.2 % of these overlaps and
+/// fails the 1e-4 bound).
+#[test]
+fn walls_ten_metres_from_the_origin_press_as_on_the_cpu() {
+    walls_press_as_on_the_cpu(10.0);
+}
+
+fn walls_press_as_on_the_cpu(shift_m: f64) {
+    let (x, z) = (|v: f64| v + shift_m, |v: f64| v + shift_m);
+    let walls: [(&str, String); 5] = [
+        (
+            "floor",
+            format!("kind = \"plane\"\npoint_m = [{}, {}, {}]\nnormal = [0.0, 0.0, 1.0]", x(0.0), x(0.0), z(-0.01)),
+        ),
         (
             "rectangle",
-            "kind = \"plane\"\npoint_m = [0.0, 0.0, 0.02]\nnormal = [0.0, 0.0, 1.0]\nhole = { kind = \"rectangle\", size_x_m = 0.01, size_y_m = 0.01 }",
+            format!("kind = \"plane\"\npoint_m = [{}, {}, {}]\nnormal = [0.0, 0.0, 1.0]\nhole = {{ kind = \"rectangle\", size_x_m = 0.01, size_y_m = 0.01 }}", x(0.0), x(0.0), z(0.02)),
         ),
         (
             "circle",
-            "kind = \"plane\"\npoint_m = [0.0, 0.0, 0.05]\nnormal = [0.0, 0.0, 1.0]\nhole = { kind = \"circle\", radius_m = 0.006 }",
+            format!("kind = \"plane\"\npoint_m = [{}, {}, {}]\nnormal = [0.0, 0.0, 1.0]\nhole = {{ kind = \"circle\", radius_m = 0.006 }}", x(0.0), x(0.0), z(0.05)),
         ),
         (
             "cone",
-            "kind = \"cone\"\ncenter_xy_m = [0.0, 0.0]\nz_bottom_m = 0.07\nradius_bottom_m = 0.01\nz_top_m = 0.09\nradius_top_m = 0.03",
+            format!("kind = \"cone\"\ncenter_xy_m = [{}, {}]\nz_bottom_m = {}\nradius_bottom_m = 0.01\nz_top_m = {}\nradius_top_m = 0.03", x(0.0), x(0.0), z(0.07), z(0.09)),
         ),
         (
             "cylinder",
-            "kind = \"cylinder\"\ncenter_xy_m = [0.0, 0.0]\nradius_m = 0.04\nz_min_m = 0.0\nz_max_m = 0.1",
+            format!("kind = \"cylinder\"\ncenter_xy_m = [{}, {}]\nradius_m = 0.04\nz_min_m = {}\nz_max_m = {}", x(0.0), x(0.0), z(0.0), z(0.1)),
         ),
     ];
     // Two spheres on each plate (on the solid part, and in the hole
     // against its rim), one on each other wall; r = 2 mm, none touching
     // another.
-    let spheres = "x_m,y_m,z_m,r_m\n0.0,0.02,-0.0085,0.002\n0.008,0.0,0.0215,0.002\n-0.0045,0.0,0.02,0.002\n0.0075,0.0,0.0515,0.002\n-0.0055,0.0,0.05,0.002\n0.0185,0.0,0.08,0.002\n0.0385,0.0,0.01,0.002\n";
+    let spheres: String = [
+        (0.0, 0.02, -0.0085),
+        (0.008, 0.0, 0.0215),
+        (-0.0045, 0.0, 0.02),
+        (0.0075, 0.0, 0.0515),
+        (-0.0055, 0.0, 0.05),
+        (0.0185, 0.0, 0.08),
+        (0.0385, 0.0, 0.01),
+    ]
+    .iter()
+    .map(|&(px, py, pz)| format!("{},{},{},0.002\n", x(px), x(py), z(pz)))
+    .collect();
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("spheres.csv"), spheres).unwrap();
-    let subsets: Vec<Vec<usize>> = (0..WALLS.len())
+    std::fs::write(
+        dir.path().join("spheres.csv"),
+        format!("x_m,y_m,z_m,r_m\n{spheres}"),
+    )
+    .unwrap();
+    let subsets: Vec<Vec<usize>> = (0..walls.len())
         .map(|w| vec![w])
-        .chain([(0..WALLS.len()).collect()])
+        .chain([(0..walls.len()).collect()])
         .collect();
     // All of them also behind 30 planes a metre away, which put the last
     // three past the first word of each sphere's near-wall bits (32 walls).
     let far_planes = (0..30)
-        .map(|k| format!("[[walls]]\nname = \"far-{k}\"\n[walls.shape]\nkind = \"plane\"\npoint_m = [0.0, 0.0, -1.0]\nnormal = [0.0, 0.0, 1.0]\n"))
+        .map(|k| format!("[[walls]]\nname = \"far-{k}\"\n[walls.shape]\nkind = \"plane\"\npoint_m = [{}, {}, {}]\nnormal = [0.0, 0.0, 1.0]\n", x(0.0), x(0.0), z(-1.0)))
         .collect::<String>();
     let cases = subsets
         .into_iter()
         .map(|subset| (subset, String::new()))
-        .chain([((0..WALLS.len()).collect(), far_planes)]);
+        .chain([((0..walls.len()).collect(), far_planes)]);
     for (subset, before) in cases {
-        let mut text = String::from(
-            "name = \"walls\"\ngravity_m_s2 = [0.0, 0.0, -9.81]\n[domain]\nmin_m = [-0.05, -0.05, -0.02]\nmax_m = [0.05, 0.05, 0.11]\n[materials.standard]\ndensity_kg_m3 = 2500.0\nyoungs_modulus_pa = 5.0e6\npoisson_ratio = 0.3\nrestitution = 0.5\nfriction = 0.5\n[particles]\nmaterial = \"standard\"\nfile = \"spheres.csv\"\nmax_initial_overlap = 10.0\n",
+        let mut text = format!(
+            "name = \"walls\"\ngravity_m_s2 = [0.0, 0.0, -9.81]\n[domain]\nmin_m = [{}, {}, {}]\nmax_m = [{}, {}, {}]\n[materials.standard]\ndensity_kg_m3 = 2500.0\nyoungs_modulus_pa = 5.0e6\npoisson_ratio = 0.3\nrestitution = 0.5\nfriction = 0.5\n[particles]\nmaterial = \"standard\"\nfile = \"spheres.csv\"\nmax_initial_overlap = 10.0\n",
+            x(-0.05),
+            x(-0.05),
+            z(-0.02),
+            x(0.05),
+            x(0.05),
+            z(0.11)
         );
         text += &before;
         for &w in &subset {
-            let (name, shape) = WALLS[w];
+            let (name, shape) = &walls[w];
             text += &format!("[[walls]]\nname = \"{name}\"\n[walls.shape]\n{shape}\n");
         }
         text += "[run]\ndt_s = 2.0e-5\nduration_s = 2.0e-5\n[run.model]\nkind = \"hertz-mindlin\"\n[output]\nsample_interval_s = 2.0e-5\n";
@@ -447,7 +485,7 @@ fn every_wall_kind_presses_on_spheres_as_on_the_cpu() {
         };
         let cpu = CpuEngine::new(&s).unwrap();
         let (gpu_forces, cpu_forces) = (gpu.forces_n().unwrap(), cpu.forces_n());
-        let mut names: Vec<&str> = subset.iter().map(|&w| WALLS[w].0).collect();
+        let mut names: Vec<&str> = subset.iter().map(|&w| walls[w].0).collect();
         if !before.is_empty() {
             names.insert(0, "30 far planes");
         }
@@ -457,7 +495,8 @@ fn every_wall_kind_presses_on_spheres_as_on_the_cpu() {
             let error = (g - c).norm();
             assert!(
                 error <= 1e-4 * c.norm(),
-                "walls {names:?}, sphere {i}: GPU {g:?}, CPU {c:?}"
+                "shift {shift_m} m, walls {names:?}, sphere {i}: GPU {g:?}, CPU {c:?}, relative error {:.2e}",
+                error / c.norm()
             );
             pressed += (c.norm() > 10.0 * weight_n) as usize;
         }
@@ -1080,4 +1119,151 @@ fn lowered_dispatch_and_binding_limits_give_the_default_results() {
     // f32 positions of a 60 mm cloud carry ~4e-9 m; 100 steps of contacts
     // with another summation order stay far below a micrometre.
     assert!(worst[0] < 1e-6 && worst[1] < 1e-3, "{worst:?}");
+}
+
+/// A dense bed for 2000 steps (0.04 s) on the GPU against the CPU, on both
+/// grids, with the state in texels and in buffers: packing-small's settled
+/// bed (LIGGGHTS' realization 0 final state, 1000 spheres in some 2200
+/// contacts) under gravity, still creeping. The bound is derived, not
+/// fitted: the CPU run again from a start nudged by 3e-8 m per sphere in
+/// random directions (100 f32 ulps of a position offset, ε·cell ≈ 3e-10
+/// m). The GPU's positions (root mean square), forces and springs (the
+/// largest differences) must differ from the CPU's by less than that run's
+/// do, with the same contacts sphere by sphere. Measured on lavapipe, the
+/// GPU against a 1e-8 m nudge: positions 1.3e-8 m against 1.5e-8, forces
+/// 1.8e-6 N against 6.6e-6, springs 1.2e-8 m against 4.2e-7: the GPU's f32
+/// keeps the bed about as a 1e-8 m error of the start would. A spring
+/// reset or mis-scaled, a missed contact or a wrong force differ by the
+/// spring itself (1e-5 m) or a weight (8e-4 N).
+#[test]
+fn a_dense_bed_holds_as_on_the_cpu_over_two_thousand_steps() {
+    use talus::refcodes::reference::{self, Storage};
+    use talus::refcodes::Code;
+    const STEPS: usize = 2000;
+    type Row = Vec<(u32, Vec3)>;
+    struct State {
+        positions: Vec<Vec3>,
+        forces: Vec<Vec3>,
+        springs: Vec<Row>,
+    }
+    /// The root mean square difference of positions (m), the largest of
+    /// forces (N) and springs (m). (A position's largest difference is one
+    /// sphere slipping at a different step in either run.)
+    fn difference(a: &State, b: &State) -> [f64; 3] {
+        let most = |v: &mut dyn Iterator<Item = f64>| v.fold(0.0, f64::max);
+        let squares: f64 = a
+            .positions
+            .iter()
+            .zip(&b.positions)
+            .map(|(x, y)| (x - y).norm_squared())
+            .sum();
+        [
+            (squares / a.positions.len() as f64).sqrt(),
+            most(&mut a.forces.iter().zip(&b.forces).map(|(x, y)| (x - y).norm())),
+            most(
+                &mut a
+                    .springs
+                    .iter()
+                    .zip(&b.springs)
+                    .flat_map(|(x, y)| x.iter().zip(y).map(|((_, p), (_, q))| (p - q).norm())),
+            ),
+        ]
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let bed = common::load(&common::reference_scenario("packing-small"));
+    let settled = reference::load_in(&bed, Code::Liggghts, Storage::Ensemble)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .record
+        .final_state
+        .spheres;
+    let file = std::fs::File::create(dir.path().join("spheres.csv")).unwrap();
+    talus::spheres::write_csv(file, &settled).unwrap();
+    let path = common::variant(
+        "packing-small",
+        dir.path(),
+        &[
+            (
+                "count = 1000\nseed = 1\ndistribution = { kind = \"uniform\", min_m = 0.0016, max_m = 0.0024 }\n[particles.insertion]\nregion_min_m = [-0.02, -0.02, 0.01]\nregion_max_m = [0.02, 0.02, 0.09]",
+                "file = \"spheres.csv\"",
+            ),
+            ("duration_s = 0.8", "duration_s = 0.04"),
+        ],
+    );
+    let mut s = common::load(&path);
+    let run_cpu = |s: &Scenario| -> State {
+        let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
+        pool.install(|| {
+            let mut cpu = CpuEngine::new(s).unwrap();
+            for _ in 0..STEPS {
+                cpu.step().unwrap();
+            }
+            let positions = cpu
+                .spheres()
+                .unwrap()
+                .iter()
+                .map(|(_, b)| b.position_m)
+                .collect();
+            State {
+                positions,
+                forces: cpu.forces_n(),
+                springs: cpu.history_by_id(),
+            }
+        })
+    };
+    let cpu = run_cpu(&s);
+    let contacts: usize = cpu.springs.iter().map(Vec::len).sum();
+    assert!(contacts > 4000, "a dense bed: {contacts} contact ends");
+    let mut nudged = s.clone();
+    let mut rng = SeededRng::new(7);
+    for b in &mut nudged.spheres {
+        let mut d = || rng.uniform_in(-1.0, 1.0);
+        b.position_m += Vec3::new(d(), d(), d()).normalize() * 3e-8;
+    }
+    let bound = difference(&run_cpu(&nudged), &cpu);
+    eprintln!("CPU from a start nudged by 3e-8 m: {bound:?} (positions m, forces N, springs m)");
+    let mut compared = 0;
+    for grid in [GridKind::LinkedList, GridKind::Sorted] {
+        s.run.grid = grid;
+        for texels in [false, true] {
+            let Some(mut gpu) = common::gpu_engine_with_texels(&s, texels) else {
+                continue;
+            };
+            let what = format!("{} grid, texels {texels}", grid.name());
+            for _ in 0..STEPS {
+                gpu.step().unwrap();
+            }
+            let ids: Vec<usize> = gpu.spheres().unwrap().iter().map(|(i, _)| *i).collect();
+            assert_eq!(
+                ids,
+                (0..s.spheres.len()).collect::<Vec<_>>(),
+                "{what}: every sphere kept"
+            );
+            let state = State {
+                positions: gpu
+                    .spheres()
+                    .unwrap()
+                    .iter()
+                    .map(|(_, b)| b.position_m)
+                    .collect(),
+                forces: gpu.forces_n().unwrap(),
+                springs: gpu.history_by_id().unwrap(),
+            };
+            for (i, (g, c)) in state.springs.iter().zip(&cpu.springs).enumerate() {
+                let partners = |row: &Row| row.iter().map(|(p, _)| *p).collect::<Vec<_>>();
+                assert_eq!(partners(g), partners(c), "{what}: sphere {i}'s contacts");
+            }
+            let found = difference(&state, &cpu);
+            eprintln!("{what}: GPU against CPU {found:?}");
+            for (k, name) in ["positions", "forces", "springs"].iter().enumerate() {
+                assert!(
+                    found[k] < bound[k],
+                    "{what}: {name} differ by {:.2e}, a 3e-8 m nudge by {:.2e}",
+                    found[k],
+                    bound[k]
+                );
+            }
+            compared += 1;
+        }
+    }
+    assert!(compared >= 2, "both grids ran");
 }

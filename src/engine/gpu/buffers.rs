@@ -6,7 +6,7 @@ use wgpu::util::DeviceExt;
 
 use super::context::{GpuContext, GpuError};
 use super::kernel::groups;
-use super::params::{GpuParams, GpuWall};
+use super::params::{CellFrame, GpuParams, GpuWall};
 use crate::physics::Vec3;
 use crate::scenario::{sphere_mass_kg, GridKind, Scenario};
 
@@ -392,37 +392,6 @@ pub fn neighbour_slots(contact_slots: usize) -> usize {
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
 struct Vec4([f32; 4]);
-
-/// Where positions are measured from on the device: the domain's minimum
-/// corner and the cell edge, as the f32 values the kernels use.
-#[derive(Debug, Clone, Copy)]
-pub struct CellFrame {
-    pub origin_m: Vec3,
-    pub cell_m: f64,
-}
-
-impl CellFrame {
-    pub fn new(params: &GpuParams) -> Self {
-        let d = params.domain_min_cell;
-        CellFrame {
-            origin_m: Vec3::new(d[0] as f64, d[1] as f64, d[2] as f64),
-            cell_m: d[3] as f64,
-        }
-    }
-
-    /// Home cell and offset from its centre (see common.wgsl).
-    pub fn split(&self, x: &Vec3) -> ([i32; 4], Vec3) {
-        let cell = ((x - self.origin_m) / self.cell_m).map(f64::floor);
-        let centre = self.origin_m + (cell.add_scalar(0.5)) * self.cell_m;
-        ([cell.x as i32, cell.y as i32, cell.z as i32, 0], x - centre)
-    }
-
-    pub fn join(&self, cell: &[i32; 4], offset: &[f32; 4]) -> Vec3 {
-        let c = Vec3::new(cell[0] as f64, cell[1] as f64, cell[2] as f64);
-        let o = Vec3::new(offset[0] as f64, offset[1] as f64, offset[2] as f64);
-        self.origin_m + c.add_scalar(0.5) * self.cell_m + o
-    }
-}
 
 /// Sphere ids in grid-cell order (by id within a cell), the slots they are
 /// uploaded to: the spheres a workgroup's threads hold are then neighbours,

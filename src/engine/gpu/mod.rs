@@ -26,9 +26,9 @@ pub mod reorder_history;
 
 use bytemuck::Pod;
 
-use self::buffers::{CellFrame, GpuData};
+use self::buffers::GpuData;
 use self::context::{GpuContext, GpuError};
-use self::params::{GpuParams, GpuWall};
+use self::params::{CellFrame, GpuParams, GpuWall};
 use super::cpu::grid::CellGrid;
 use super::{Engine, Sample};
 use crate::error::{Error, Result};
@@ -144,6 +144,7 @@ impl GpuEngine {
                     &w.geometry,
                     &PairMaterial::between(pm, &w.material, &w.material),
                     w.enabled,
+                    &CellFrame::new(&params),
                 )
             })
             .collect();

@@ -7,6 +7,7 @@ use bytemuck::{Pod, Zeroable};
 use crate::physics::contact::ContactLaw;
 use crate::physics::material::PairMaterial;
 use crate::physics::walls::{Hole, WallGeometry};
+use crate::physics::Vec3;
 use crate::scenario::{Model, Scenario};
 
 #[repr(C)]
@@ -86,37 +87,81 @@ fn pair_vec(p: &PairMaterial) -> [f32; 4] {
     ]
 }
 
+/// Where positions are measured from on the device: the domain's minimum
+/// corner and the cell edge, as the f32 values the kernels use.
+#[derive(Debug, Clone, Copy)]
+pub struct CellFrame {
+    pub origin_m: Vec3,
+    pub cell_m: f64,
+}
+
+impl CellFrame {
+    pub fn new(params: &GpuParams) -> Self {
+        let d = params.domain_min_cell;
+        CellFrame {
+            origin_m: Vec3::new(d[0] as f64, d[1] as f64, d[2] as f64),
+            cell_m: d[3] as f64,
+        }
+    }
+
+    /// Home cell and offset from its centre (see common.wgsl).
+    pub fn split(&self, x: &Vec3) -> ([i32; 4], Vec3) {
+        let cell = ((x - self.origin_m) / self.cell_m).map(f64::floor);
+        let centre = self.origin_m + (cell.add_scalar(0.5)) * self.cell_m;
+        ([cell.x as i32, cell.y as i32, cell.z as i32, 0], x - centre)
+    }
+
+    pub fn join(&self, cell: &[i32; 4], offset: &[f32; 4]) -> Vec3 {
+        let c = Vec3::new(cell[0] as f64, cell[1] as f64, cell[2] as f64);
+        let o = Vec3::new(offset[0] as f64, offset[1] as f64, offset[2] as f64);
+        self.origin_m + c.add_scalar(0.5) * self.cell_m + o
+    }
+}
+
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuWall {
     /// Kind (see common.wgsl), enabled, unused, unused.
     pub kind_enabled: [u32; 4],
+    /// The home cell of the wall's anchor point (`a`'s position), in the
+    /// frame of the spheres' cells; w unused.
+    pub anchor_cell: [i32; 4],
+    /// The anchor's offset from that cell's centre (xyz), and a length.
     pub a: [f32; 4],
     pub b: [f32; 4],
     /// Sphere–wall E*, G*, β, friction.
     pub pair: [f32; 4],
 }
 
-const _: () = assert!(std::mem::size_of::<GpuWall>() == 64);
+const _: () = assert!(std::mem::size_of::<GpuWall>() == 80);
 
 impl GpuWall {
-    pub fn new(geometry: &WallGeometry, pair: &PairMaterial, enabled: bool) -> Self {
+    /// A wall's anchor (a half-space's point, a plate's centre, a surface
+    /// of revolution's axis at its bottom) is stored as a home cell and an
+    /// offset, as a sphere's position: the kernels form a sphere's position
+    /// relative to it from cell differences and offsets (common.wgsl
+    /// `from_anchor`), exact where absolute f32 coordinates would round a
+    /// wall overlap to 1 µm at 10 m from the origin.
+    pub fn new(
+        geometry: &WallGeometry,
+        pair: &PairMaterial,
+        enabled: bool,
+        frame: &CellFrame,
+    ) -> Self {
         let f = |v: f64| v as f32;
-        let (kind, a, b) = match *geometry {
+        let (kind, anchor, a_w, b) = match *geometry {
             WallGeometry::HalfSpace { point_m, normal } => (
                 0,
-                [f(point_m.x), f(point_m.y), f(point_m.z), 0.0],
+                point_m,
+                0.0,
                 [f(normal.x), f(normal.y), f(normal.z), 0.0],
             ),
-            WallGeometry::HoledPlate { center_m, hole } => {
-                let a = [f(center_m.x), f(center_m.y), f(center_m.z), 0.0];
-                match hole {
-                    Hole::Circle { radius_m } => (1, a, [f(radius_m), 0.0, 0.0, 0.0]),
-                    Hole::Rectangle { half_x_m, half_y_m } => {
-                        (2, a, [f(half_x_m), f(half_y_m), 0.0, 0.0])
-                    }
+            WallGeometry::HoledPlate { center_m, hole } => match hole {
+                Hole::Circle { radius_m } => (1, center_m, 0.0, [f(radius_m), 0.0, 0.0, 0.0]),
+                Hole::Rectangle { half_x_m, half_y_m } => {
+                    (2, center_m, 0.0, [f(half_x_m), f(half_y_m), 0.0, 0.0])
                 }
-            }
+            },
             WallGeometry::Revolution {
                 center_xy_m,
                 z_bottom_m,
@@ -125,18 +170,17 @@ impl GpuWall {
                 radius_top_m,
             } => (
                 3,
-                [
-                    f(center_xy_m[0]),
-                    f(center_xy_m[1]),
-                    f(z_bottom_m),
-                    f(radius_bottom_m),
-                ],
-                [f(z_top_m), f(radius_top_m), 0.0, 0.0],
+                Vec3::new(center_xy_m[0], center_xy_m[1], z_bottom_m),
+                radius_bottom_m,
+                // Its height, not the top's z: every length is relative.
+                [f(z_top_m - z_bottom_m), f(radius_top_m), 0.0, 0.0],
             ),
         };
+        let (anchor_cell, offset) = frame.split(&anchor);
         GpuWall {
             kind_enabled: [kind, enabled as u32, 0, 0],
-            a,
+            anchor_cell,
+            a: [f(offset.x), f(offset.y), f(offset.z), f(a_w)],
             b,
             pair: pair_vec(pair),
         }
