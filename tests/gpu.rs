@@ -1267,3 +1267,69 @@ fn a_dense_bed_holds_as_on_the_cpu_over_two_thousand_steps() {
     }
     assert!(compared >= 2, "both grids ran");
 }
+
+/// The WGSL contact law where a pair only just touches: found touching by
+/// dot(Δ, Δ) < (ri + rj)², a pair's overlap radius_sum − sqrt(dot) comes
+/// out slightly negative where sqrt is not exactly rounded (Vulkan allows a
+/// few ulp; NVIDIA's fast path and Metal's fast math use them), and the
+/// Hertz law's sqrt(R* δ) was then a NaN force stored in the history.
+/// Lavapipe's sqrt is exact, so the kernel is handed such overlaps
+/// directly: from one ulp of a 4 mm radius sum (2.3e-10 m) to 1e-7 m, the
+/// force, torque, spring and energy are finite, and there is no force (a
+/// contact without overlap carries none). Fails without common.wgsl's
+/// max(overlap, 0).
+#[test]
+fn the_wgsl_contact_law_is_finite_at_a_slightly_negative_overlap() {
+    use talus::engine::gpu::kernel::{Binding, KernelFamily};
+    let Some(ctx) = common::gpu() else {
+        return;
+    };
+    const OVERLAPS: [f32; 4] = [-2.3e-10, -1e-9, -1e-8, -1e-7];
+    let source = format!(
+        r#"
+@group(0) @binding(0) var<storage, read_write> out: array<vec4<f32>>;
+const OVERLAPS = array<f32, 4>({}, {}, {}, {});
+@compute @workgroup_size(1)
+fn grazing() {{
+    // E*, G*, beta (e = 0.5), friction; R* = 1 mm, m* = 4e-5 kg.
+    let pair = vec4<f32>(2.747e6, 1.0e6, -0.2155, 0.5);
+    for (var k = 0u; k < 4u; k++) {{
+        let c = kinematics(vec3<f32>(0.0, 0.0, 1.0), OVERLAPS[k], vec3<f32>(0.01, 0.0, -0.1),
+                           vec3<f32>(0.0), 2.0e-3, 1.0e-3, 4.0e-5);
+        let r = respond(LAW_HERTZ_MINDLIN, pair, c, vec3<f32>(1.0e-7, 0.0, 0.0), 2.0e-5, true, 0.0);
+        out[3u * k] = vec4<f32>(r.force, r.elastic_energy);
+        out[3u * k + 1u] = vec4<f32>(r.torque, 0.0);
+        out[3u * k + 2u] = vec4<f32>(r.shear, 0.0);
+    }}
+}}
+"#,
+        OVERLAPS[0], OVERLAPS[1], OVERLAPS[2], OVERLAPS[3]
+    );
+    let family = KernelFamily::new(&ctx.device, "grazing", &source, &[Binding::ReadWrite])
+        .unwrap_or_else(|e| panic!("{e}"));
+    let pipeline = family.pipeline(&ctx.device, "grazing", &[]).unwrap();
+    let out = storage(&ctx, "grazing out", &[0f32; 48]);
+    let group = family.bind(&ctx.device, &[&out]);
+    let mut encoder = ctx.device.create_command_encoder(&Default::default());
+    {
+        let mut pass = encoder.begin_compute_pass(&Default::default());
+        pass.set_pipeline(&pipeline);
+        pass.set_bind_group(0, &group, &[]);
+        pass.dispatch_workgroups(1, 1, 1);
+    }
+    ctx.queue.submit([encoder.finish()]);
+    let bytes = ctx.read(&[(&out, 48 * 4)]).unwrap();
+    let values: &[f32] = bytemuck::cast_slice(&bytes[0]);
+    for (k, overlap) in OVERLAPS.iter().enumerate() {
+        let row = &values[12 * k..12 * k + 12];
+        assert!(
+            row.iter().all(|v| v.is_finite()),
+            "overlap {overlap:e}: force, energy, torque, spring {row:?}"
+        );
+        assert!(
+            row[..4].iter().all(|&v| v == 0.0),
+            "overlap {overlap:e}: no overlap, no force: {:?}",
+            &row[..4]
+        );
+    }
+}
