@@ -71,13 +71,17 @@ fn negative_radius_in_a_distribution() {
 }
 
 #[test]
-fn negative_radius_in_a_sphere_file() {
+fn a_missing_sphere_file_is_named() {
     refused(
         "collision-pair",
         &[("file = \"spheres.csv\"", "file = \"bad.csv\"")],
         "bad.csv",
         "No such file",
     );
+}
+
+#[test]
+fn negative_radius_in_a_sphere_file() {
     let dir = tempfile::tempdir().unwrap();
     let scenario = common::variant("collision-pair", dir.path(), &[]);
     let csv = std::fs::read_to_string(dir.path().join("spheres.csv")).unwrap();

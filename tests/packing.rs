@@ -125,9 +125,12 @@ fn packing_poly_settles_and_writes_every_output() {
         "CPU engine: packing fraction {phi:.4} in the central box, {} contacts",
         run.value("n_contacts")
     );
+    // LIGGGHTS' 16 stored realizations of this pour give φ = 0.5956, σ =
+    // 0.0037 between them (docs/validation.md): one talus realization lies
+    // within 4σ unless the physics changed (the bound was (0.5, 0.7), 30σ).
     assert!(
-        (0.5..0.7).contains(&phi),
-        "a poured polydisperse bed: φ = {phi}"
+        (phi - 0.5956).abs() <= 4.0 * 0.0037,
+        "a poured polydisperse bed: φ = {phi}, LIGGGHTS 0.5956 ± 0.0037"
     );
 }
 
