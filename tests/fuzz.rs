@@ -102,9 +102,15 @@ fn config() -> Config {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(1000);
+    // A failure's seed is saved beside this file, in
+    // tests/fuzz.proptest-regressions (commit it: every later run replays it
+    // first), and printed with the failing input; the cases are otherwise
+    // drawn afresh each run.
     Config {
         cases,
-        failure_persistence: Some(Box::new(FileFailurePersistence::Off)),
+        failure_persistence: Some(Box::new(FileFailurePersistence::WithSource(
+            "proptest-regressions",
+        ))),
         ..Config::default()
     }
 }
