@@ -39,12 +39,12 @@ fn hooke_impacts_follow_the_damped_linear_oscillator() {
             let e_star = m.youngs_modulus_pa / (2.0 * (1.0 - m.poisson_ratio.powi(2)));
             let mass = m.density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * 0.002f64.powi(3);
             for (m_eff, r_eff, n) in [(mass / 2.0, 0.001_f64, 0), (mass, 0.002, 1)] {
-                // LIGGGHTS' Hooke stiffness for v_c = 1 m/s, and the oscillator's
+                // LIGGGHTS' Hooke stiffness is the one whose elastic impact at
+                // v_c (1 m/s here) reaches Hertz's peak overlap: ½ kn δ² =
+                // ½ m* v_c² with δ = Hertz's δ_max. Then the oscillator's
                 // damped half period with ζ² = ln²e / (ln²e + π²).
-                let kn = 16.0 / 15.0
-                    * r_eff.sqrt()
-                    * e_star
-                    * (15.0 * m_eff / (16.0 * r_eff.sqrt() * e_star)).powf(0.2);
+                let hertz = talus::metrics::impact::hertz_impact(m_eff, r_eff, e_star, 1.0);
+                let kn = m_eff / hertz.peak_overlap_m.powi(2);
                 let ln_e = f64::ln(e);
                 let zeta_sq = ln_e * ln_e / (ln_e * ln_e + std::f64::consts::PI.powi(2));
                 let t_c = std::f64::consts::PI / ((kn / m_eff) * (1.0 - zeta_sq)).sqrt();

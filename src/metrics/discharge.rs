@@ -83,8 +83,9 @@ mod tests {
 
     #[test]
     fn beverloo_of_a_20_mm_orifice() {
-        // (20 − 6) mm opening: 0.58 · 1500 · √9.81 · 0.014^2.5.
+        // (20 − 1.5 · 4) mm opening: 0.58 · 1500 · √9.81 · 0.014^2.5 =
+        // 870 · 3.132092 · 2.319103e-5, worked by hand.
         let w = beverloo_kg_s(1500.0, 9.81, 0.02, 0.004);
-        assert!((w - 0.58 * 1500.0 * 9.81f64.sqrt() * 0.014f64.powf(2.5)).abs() < 1e-15);
+        assert!((w / 0.0631937 - 1.0).abs() < 2e-6, "{w}");
     }
 }

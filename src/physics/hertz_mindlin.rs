@@ -66,7 +66,7 @@ mod tests {
     #[test]
     fn normal_force_is_hertz() {
         let pair = PairMaterial {
-            effective_youngs_pa: 2.0e6,
+            effective_youngs_pa: 3.0e6,
             effective_shear_pa: 1.0e6,
             restitution: 1.0,
             friction: 0.0,
@@ -74,7 +74,7 @@ mod tests {
         };
         let c = ContactKinematics {
             normal: Vec3::z(),
-            overlap_m: 1e-4,
+            overlap_m: 1e-5,
             normal_speed_m_s: 0.0,
             tangential_velocity_m_s: Vec3::zeros(),
             lever_arm_m: 1e-3,
@@ -82,9 +82,8 @@ mod tests {
             effective_mass_kg: 1e-4,
         };
         let k = coefficients(&pair, &c);
-        // F = 4/3 E* √R* δ^1.5 = 4/3 · 2e6 · √1e-3 · 1e-6.
-        let hertz = 4.0 / 3.0 * 2.0e6 * 1e-3_f64.sqrt() * 1e-6;
-        approx::assert_relative_eq!(k.kn * c.overlap_m, hertz, max_relative = 1e-12);
+        // F = 4/3 E* √R* δ^1.5 = 4/3 · 3e6 · 10^−1.5 · 10^−7.5 = 4e-3 N.
+        approx::assert_relative_eq!(k.kn * c.overlap_m, 4.0e-3, max_relative = 1e-12);
         assert_eq!(k.gamma_n, 0.0);
     }
 }
