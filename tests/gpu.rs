@@ -1122,7 +1122,8 @@ fn lowered_dispatch_and_binding_limits_give_the_default_results() {
 }
 
 /// A dense bed for 2000 steps (0.04 s) on the GPU against the CPU, on both
-/// grids, with the state in texels and in buffers: packing-small's settled
+/// grids, with the state in texels and in buffers, and the CPU's sorted
+/// grid against its linked lists: packing-small's settled
 /// bed (LIGGGHTS' realization 0 final state, 1000 spheres in some 2200
 /// contacts) under gravity, still creeping. The bound is derived, not
 /// fitted: the CPU run again from a start nudged by 3e-8 m per sphere in
@@ -1221,6 +1222,30 @@ fn a_dense_bed_holds_as_on_the_cpu_over_two_thousand_steps() {
     }
     let bound = difference(&run_cpu(&nudged), &cpu);
     eprintln!("CPU from a start nudged by 3e-8 m: {bound:?} (positions m, forces N, springs m)");
+    // The CPU's sorted grid against its linked lists: the same contacts
+    // summed in another order (issue 24 item 6).
+    let mut sorted = s.clone();
+    sorted.run.grid = GridKind::Sorted;
+    let cpu_sorted = run_cpu(&sorted);
+    let found = difference(&cpu_sorted, &cpu);
+    eprintln!("CPU sorted grid against linked lists: {found:?}");
+    for (i, (a, b)) in cpu_sorted.springs.iter().zip(&cpu.springs).enumerate() {
+        let partners = |row: &Row| row.iter().map(|(p, _)| *p).collect::<Vec<_>>();
+        assert_eq!(
+            partners(a),
+            partners(b),
+            "CPU sorted grid: sphere {i}'s contacts"
+        );
+    }
+    // In f64 (ε = 1.1e-16): measured 3e-17 m, 8e-15 N, 4e-17 m; a nudge of
+    // 1e-12 m would move the bed by some 1e-12 m (linear below 3e-8).
+    let f64_bound = [1e-12, 1e-9, 1e-12];
+    for k in 0..3 {
+        assert!(
+            found[k] < f64_bound[k],
+            "CPU sorted grid: {found:?} against {f64_bound:?}"
+        );
+    }
     let mut compared = 0;
     for grid in [GridKind::LinkedList, GridKind::Sorted] {
         s.run.grid = grid;
