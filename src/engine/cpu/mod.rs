@@ -308,7 +308,16 @@ impl CpuEngine {
         // The Verlet list's length depends on the state: 16 partners is a
         // dense bed with the default skin (a pour in free fall lists ~2).
         let list = NeighbourList::bytes_per_sphere(16);
-        state + load + history + walls + grid + list
+        // A re-sort by cell (order.rs) copies one table at a time besides
+        // its keys, order and inverse: at most the wall springs' rows or
+        // the history's used slots, all of them in the worst case. (Left
+        // out, the estimate fell 14 % below the peak allocated by building
+        // the engine on a settled bed: tests/memory.rs.)
+        let wall_rows = scenario.walls.len().max(1) * std::mem::size_of::<Vec3>();
+        let history_rows = scenario.run.max_contacts_per_particle
+            * (std::mem::size_of::<u32>() + std::mem::size_of::<Vec3>());
+        let reorder = wall_rows.max(history_rows) + 3 * 4;
+        state + load + history + walls + grid + list + reorder
     }
 
     /// Bytes the engine's tables take for the scenario: every sphere's rows
