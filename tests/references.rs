@@ -45,7 +45,8 @@ fn yade_damped_impacts_restitute_e() {
 
 /// Every case's stored runs: K realizations per code for an ensemble case
 /// (thresholds.toml's `realizations`), each made from its own initial cloud
-/// (realization k's), complete to the scenario's end.
+/// (realization k's; its t = 0 row has that cloud's energies), complete to
+/// the scenario's end.
 #[test]
 fn every_stored_reference_is_current_and_complete() {
     let thresholds = talus::validate::thresholds::Thresholds::load(
@@ -87,6 +88,36 @@ fn every_stored_reference_is_current_and_complete() {
                     expected_rows,
                     "{case}/{}",
                     code.name()
+                );
+                // Its t = 0 row is the cloud talus gave it (initial.csv):
+                // the same spheres, potential and kinetic energy.
+                let first = &r.record.samples[0];
+                let density = s.particle_material.density_kg_m3;
+                let mass = |b: &talus::spheres::Sphere| {
+                    talus::scenario::sphere_mass_kg(b.radius_m, density)
+                };
+                let pe: f64 = s
+                    .spheres
+                    .iter()
+                    .map(|b| -mass(b) * s.gravity_m_s2.dot(&(b.position_m - s.domain.min_m)))
+                    .sum();
+                let ke: f64 = s
+                    .spheres
+                    .iter()
+                    .map(|b| 0.5 * mass(b) * b.velocity_m_s.norm_squared())
+                    .sum();
+                let what = format!("{case}/{} #{k} at t = 0", code.name());
+                assert_eq!(first.t_s, 0.0, "{what}");
+                assert_eq!(first.n_spheres as usize, s.spheres.len(), "{what}");
+                assert!(
+                    (first.pe_grav_j - pe).abs() <= 1e-5 * pe.abs() + 1e-15,
+                    "{what}: potential energy {} J, the cloud's {pe} J",
+                    first.pe_grav_j
+                );
+                assert!(
+                    (first.ke_trans_j - ke).abs() <= 1e-5 * ke + 1e-12,
+                    "{what}: kinetic energy {} J, the cloud's {ke} J",
+                    first.ke_trans_j
                 );
                 clouds.insert(m.initial_csv_sha256.clone());
             }
