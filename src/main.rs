@@ -497,11 +497,15 @@ fn run(start: Start, threads: Option<usize>, checkpoint_every: u64) -> Result<Ex
             output::write_initial(&out, &scenario)?;
         }
         stepping.store(true, std::sync::atomic::Ordering::Relaxed);
+        let mut written = 0u64;
         let hooks = driver::Hooks {
             progress: &mut |step| bar.set_position(step),
             checkpoint_every_samples: checkpoint_every,
             checkpoint: &mut |p, engine| {
-                checkpoint::write(&out, &identity, p, &engine.save_state()?)
+                checkpoint::write(&out, &identity, p, &engine.save_state()?)?;
+                written += 1;
+                checkpoint::inject_fault(written);
+                Ok(())
             },
         };
         driver::run_from(&scenario, engine.as_mut(), progress, hooks)

@@ -27,13 +27,26 @@ fn run_to_end(args: &[&str]) -> std::process::Output {
     out
 }
 
+/// Runs `talus run` with a fault after its `n`th checkpoint
+/// (`checkpoint::FAULT_VARIABLE`): `abort` ends it there as a kill would.
+fn run_until_abort(args: &[&str], n: u64) {
+    let o = talus()
+        .args(args)
+        .env(checkpoint::FAULT_VARIABLE, format!("{n},abort"))
+        .output()
+        .unwrap();
+    assert!(
+        !o.status.success(),
+        "talus {args:?} ended before its checkpoint {n}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
 /// When to kill a run.
 #[derive(Debug, Clone, Copy)]
 enum Kill {
     /// This long after the start.
     After(Duration),
-    /// This long after its first checkpoint appeared in `out`.
-    AfterFirstCheckpoint(Duration),
 }
 
 /// Starts `talus run` writing to `out`, kills it with SIGKILL at `when`, and
@@ -47,19 +60,14 @@ fn run_and_kill(args: &[&str], out: &Path, when: Kill) -> bool {
         .spawn()
         .unwrap();
     let started = Instant::now();
-    let mut checkpoint_seen: Option<Instant> = None;
     loop {
         if let Some(status) = child.try_wait().unwrap() {
             let stderr = std::fs::read_to_string(&log).unwrap_or_default();
             assert!(status.success(), "talus {args:?} failed: {stderr}");
             return false;
         }
-        if checkpoint_seen.is_none() && out.join(checkpoint::FILE_NAME).exists() {
-            checkpoint_seen = Some(Instant::now());
-        }
         let due = match when {
             Kill::After(d) => started.elapsed() >= d,
-            Kill::AfterFirstCheckpoint(d) => checkpoint_seen.is_some_and(|t| t.elapsed() >= d),
         };
         if due {
             break;
@@ -144,30 +152,36 @@ fn killed_cpu_runs_resume_to_the_bit_identical_result() {
     let mut resumed = 0;
     for attempt in 0..3 {
         let uniform = rng.next_u32() as f64 / u32::MAX as f64;
-        // A random moment inside the run (start-up included), or one that
-        // surely has a checkpoint to resume from.
-        let when = if attempt == 0 {
-            Kill::After(duration.mul_f64(0.05 + 0.9 * uniform))
-        } else {
-            Kill::AfterFirstCheckpoint(Duration::from_secs_f64(uniform))
-        };
-        let context = format!("seed {seed}, attempt {attempt}: killed at {when:?}");
+        // A random moment inside the run (start-up included), or just
+        // after a checkpoint chosen at random (the run aborts there: no
+        // race with the machine's speed).
         let out = dir.path().join(format!("killed-{attempt}"));
         let out_s = out.to_str().unwrap();
-        let killed = run_and_kill(
-            &[
-                "run",
-                "--engine",
-                "cpu",
-                "--checkpoint-every",
-                "5",
-                "--out",
-                out_s,
-                scenario,
-            ],
-            &out,
-            when,
-        );
+        let args = [
+            "run",
+            "--engine",
+            "cpu",
+            "--checkpoint-every",
+            "5",
+            "--out",
+            out_s,
+            scenario,
+        ];
+        let (killed, context) = if attempt == 0 {
+            let when = Kill::After(duration.mul_f64(0.05 + 0.9 * uniform));
+            (
+                run_and_kill(&args, &out, when),
+                format!("seed {seed}, attempt {attempt}: killed at {when:?}"),
+            )
+        } else {
+            // packing-small: 81 samples, a checkpoint every 5.
+            let n = 1 + (uniform * 15.0) as u64;
+            run_until_abort(&args, n);
+            (
+                true,
+                format!("seed {seed}, attempt {attempt}: aborted after checkpoint {n}"),
+            )
+        };
         if !out.exists() {
             continue; // killed before the folder was made: nothing to check
         }
@@ -190,7 +204,7 @@ fn killed_cpu_runs_resume_to_the_bit_identical_result() {
             resumed += 1;
         }
     }
-    assert!(resumed >= 1, "seed {seed}: no attempt was killed mid-run");
+    assert!(resumed >= 2, "seed {seed}: the aborted attempts resumed");
 }
 
 #[test]
@@ -255,42 +269,53 @@ fn resume_refuses_a_finished_run_a_changed_scenario_and_a_cut_checkpoint() {
     run_to_end(&["run", "--resume", out_s]);
 
     // A fresh run into a used folder first removes the old run's
-    // checkpoint and run.toml, so neither stands beside its new files.
+    // checkpoint and run.toml, so neither stands beside its new files:
+    // held after its first checkpoint (a fault that waits), the new run's
+    // folder has its own checkpoint and no run.toml.
     checkpoint::write(&out, &identity, &progress, &state).unwrap();
+    let old_checkpoint = std::fs::read(out.join(checkpoint::FILE_NAME)).unwrap();
     let mut fresh = talus()
         .args([
             "run",
             "--engine",
             "cpu",
             "--checkpoint-every",
-            "0",
+            "1",
             "--out",
             out_s,
             scenario_s,
         ])
+        .env(checkpoint::FAULT_VARIABLE, "1,hang")
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
     let started = Instant::now();
-    while out.join("run.toml").exists() || out.join(checkpoint::FILE_NAME).exists() {
+    while out.join("run.toml").exists()
+        || std::fs::read(out.join(checkpoint::FILE_NAME)).ok().as_ref() == Some(&old_checkpoint)
+        || !out.join(checkpoint::FILE_NAME).exists()
+    {
         assert!(
             started.elapsed().as_secs() < 60,
-            "the old run's files stayed"
+            "the old run's files stayed, or no checkpoint of the new run came"
         );
+        assert!(fresh.try_wait().unwrap().is_none(), "the held run ended");
         std::thread::sleep(Duration::from_millis(2));
     }
-    // Meanwhile the folder is locked: a resume is refused.
+    // Meanwhile the folder is locked: a resume is refused, whatever the
+    // machine's speed (the run waits at its fault).
     let second = talus().args(["run", "--resume", out_s]).output().unwrap();
     let stderr = String::from_utf8_lossy(&second.stderr);
-    if fresh.try_wait().unwrap().is_none() {
-        assert_eq!(second.status.code(), Some(2), "{stderr}");
-        assert!(
-            stderr.contains("being written by another talus"),
-            "{stderr}"
-        );
-    }
-    assert!(fresh.wait().unwrap().success());
+    assert_eq!(second.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("being written by another talus"),
+        "{stderr}"
+    );
+    // Killed there, it leaves a checkpoint that resumes to the end.
+    fresh.kill().unwrap();
+    fresh.wait().unwrap();
+    run_to_end(&["run", "--resume", out_s]);
+    assert!(out.join("run.toml").exists() && !out.join(checkpoint::FILE_NAME).exists());
 }
 
 #[test]
@@ -318,7 +343,9 @@ fn killed_gpu_run_resumes_to_the_same_result() {
     ]);
     let out = dir.path().join("killed");
     let out_s = out.to_str().unwrap();
-    let killed = run_and_kill(
+    // Aborted just after its second checkpoint (of 8000 steps, sampled
+    // every step: one every 200 samples), however fast the GPU.
+    run_until_abort(
         &[
             "run",
             "--engine",
@@ -329,10 +356,9 @@ fn killed_gpu_run_resumes_to_the_same_result() {
             out_s,
             scenario_s,
         ],
-        &out,
-        Kill::AfterFirstCheckpoint(Duration::from_millis(300)),
+        2,
     );
-    assert!(killed, "the GPU run ended before the kill");
+    assert!(out.join(checkpoint::FILE_NAME).exists());
     let n = common::load(&scenario).spheres.len();
     assert_no_half_written_file(&out, n, "gpu");
     run_to_end(&["run", "--resume", out_s]);

@@ -151,6 +151,34 @@ pub struct Checkpoint {
     pub engine: EngineState,
 }
 
+/// `TALUS_FAULT_AFTER_CHECKPOINT=N,abort` ends the process at once with
+/// status 134 (nothing unwinds or is cleaned up, as after a kill; no core
+/// file) just after the run's Nth checkpoint is written; `N,hang` makes it wait there, holding its folder, until killed.
+/// For the tests of resume and of the folder lock: a fault at a known
+/// point, where a kill after a delay depended on the machine's speed.
+pub const FAULT_VARIABLE: &str = "TALUS_FAULT_AFTER_CHECKPOINT";
+
+/// Called by `talus run` after each checkpoint it writes (`written`: how
+/// many so far).
+pub fn inject_fault(written: u64) {
+    let Ok(value) = std::env::var(FAULT_VARIABLE) else {
+        return;
+    };
+    let Some((n, what)) = value.split_once(',') else {
+        return;
+    };
+    if n.trim().parse::<u64>().ok() != Some(written) {
+        return;
+    }
+    match what.trim() {
+        "abort" => std::process::exit(134),
+        "hang" => loop {
+            std::thread::sleep(std::time::Duration::from_secs(3600));
+        },
+        _ => {}
+    }
+}
+
 /// Writes `dir/checkpoint.bin` atomically.
 pub fn write(
     dir: &Path,
