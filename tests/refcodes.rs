@@ -197,3 +197,28 @@ fn truncated_and_malformed_reference_files_are_named_with_their_line() {
         "{e}"
     );
 }
+
+/// The elastic impacts exported now and run by the real LIGGGHTS and YADE
+/// in this test (the stored references only show what an older exporter
+/// wrote): both codes reproduce Hertz's contact time and peak overlap for
+/// the pair and the floor (tests/common/impact.rs).
+#[test]
+fn elastic_impacts_exported_now_match_hertz_in_liggghts_and_yade() {
+    let dir = tempfile::tempdir().unwrap();
+    let source = common::repo().join("reference/collision-pair-elastic");
+    for name in ["scenario.toml", "spheres.csv"] {
+        std::fs::copy(source.join(name), dir.path().join(name)).unwrap();
+    }
+    let o = talus(
+        &["reference", dir.path().to_str().unwrap(), "--code", "all"],
+        None,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = common::load(&dir.path().join("scenario.toml"));
+    for code in [Code::Liggghts, Code::Yade] {
+        let r = reference::load(&s, code).unwrap_or_else(|e| panic!("{e}"));
+        eprintln!("{}:", code.name());
+        common::impact::check_elastic_pair(&s, &r.record);
+        common::impact::check_elastic_wall(&s, &r.record);
+    }
+}
