@@ -1138,8 +1138,6 @@ fn lowered_dispatch_and_binding_limits_give_the_default_results() {
 /// spring itself (1e-5 m) or a weight (8e-4 N).
 #[test]
 fn a_dense_bed_holds_as_on_the_cpu_over_two_thousand_steps() {
-    use talus::refcodes::reference::{self, Storage};
-    use talus::refcodes::Code;
     const STEPS: usize = 2000;
     type Row = Vec<(u32, Vec3)>;
     struct State {
@@ -1171,26 +1169,7 @@ fn a_dense_bed_holds_as_on_the_cpu_over_two_thousand_steps() {
         ]
     }
     let dir = tempfile::tempdir().unwrap();
-    let bed = common::load(&common::reference_scenario("packing-small"));
-    let settled = reference::load_in(&bed, Code::Liggghts, Storage::Ensemble)
-        .unwrap_or_else(|e| panic!("{e}"))
-        .record
-        .final_state
-        .spheres;
-    let file = std::fs::File::create(dir.path().join("spheres.csv")).unwrap();
-    talus::spheres::write_csv(file, &settled).unwrap();
-    let path = common::variant(
-        "packing-small",
-        dir.path(),
-        &[
-            (
-                "count = 1000\nseed = 1\ndistribution = { kind = \"uniform\", min_m = 0.0016, max_m = 0.0024 }\n[particles.insertion]\nregion_min_m = [-0.02, -0.02, 0.01]\nregion_max_m = [0.02, 0.02, 0.09]",
-                "file = \"spheres.csv\"",
-            ),
-            ("duration_s = 0.8", "duration_s = 0.04"),
-        ],
-    );
-    let mut s = common::load(&path);
+    let mut s = common::settled_bed(dir.path(), "duration_s = 0.04");
     let run_cpu = |s: &Scenario| -> State {
         let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
         pool.install(|| {

@@ -11,8 +11,6 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use talus::engine::cpu::CpuEngine;
 use talus::engine::Engine;
-use talus::refcodes::reference::{self, Storage};
-use talus::refcodes::Code;
 
 struct Counting;
 
@@ -60,23 +58,7 @@ static ALLOCATOR: Counting = Counting;
 #[test]
 fn the_cpu_memory_estimate_covers_what_the_engine_allocates() {
     let dir = tempfile::tempdir().unwrap();
-    let bed = common::load(&common::reference_scenario("packing-small"));
-    let settled = reference::load_in(&bed, Code::Liggghts, Storage::Ensemble)
-        .unwrap_or_else(|e| panic!("{e}"))
-        .record
-        .final_state
-        .spheres;
-    let file = std::fs::File::create(dir.path().join("spheres.csv")).unwrap();
-    talus::spheres::write_csv(file, &settled).unwrap();
-    let path = common::variant(
-        "packing-small",
-        dir.path(),
-        &[(
-            "count = 1000\nseed = 1\ndistribution = { kind = \"uniform\", min_m = 0.0016, max_m = 0.0024 }\n[particles.insertion]\nregion_min_m = [-0.02, -0.02, 0.01]\nregion_max_m = [0.02, 0.02, 0.09]",
-            "file = \"spheres.csv\"",
-        )],
-    );
-    let s = common::load(&path);
+    let s = common::settled_bed(dir.path(), "duration_s = 0.8");
     // One worker, started before counting: its own set-up is not the
     // engine's.
     let pool = rayon::ThreadPoolBuilder::new()

@@ -189,6 +189,32 @@ pub fn overlapping_pairs(
     (overlapping, borderline)
 }
 
+/// packing-small's settled bed (LIGGGHTS' realization 0 final state: 1000
+/// spheres, some 2200 contacts) as the spheres of a packing-small variant
+/// written into `dir`, with its `duration_s = 0.8` replaced by `duration`.
+pub fn settled_bed(dir: &Path, duration: &str) -> Scenario {
+    use talus::refcodes::reference::{self, Storage};
+    let bed = load(&reference_scenario("packing-small"));
+    let settled = reference::load_in(&bed, talus::refcodes::Code::Liggghts, Storage::Ensemble)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .record
+        .final_state
+        .spheres;
+    let file = std::fs::File::create(dir.join("spheres.csv")).unwrap();
+    talus::spheres::write_csv(file, &settled).unwrap();
+    load(&variant(
+        "packing-small",
+        dir,
+        &[
+            (
+                "count = 1000\nseed = 1\ndistribution = { kind = \"uniform\", min_m = 0.0016, max_m = 0.0024 }\n[particles.insertion]\nregion_min_m = [-0.02, -0.02, 0.01]\nregion_max_m = [0.02, 0.02, 0.09]",
+                "file = \"spheres.csv\"",
+            ),
+            ("duration_s = 0.8", duration),
+        ],
+    ))
+}
+
 /// packing-poly cut to its first 0.3 s: the bed forming, contacts
 /// appearing and vanishing, hundreds of neighbour-list builds.
 pub fn bed_forming(dir: &Path) -> Scenario {
