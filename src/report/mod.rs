@@ -98,16 +98,10 @@ pub fn write(
 /// Re-reads a report folder written by `write` (the scenarios and
 /// thresholds from where the run found them) and renders it again.
 pub fn rerender(dir: &Path, history: Option<&History>) -> Result<Summary> {
-    let file = dir.join("summary.json");
-    let text = std::fs::read_to_string(&file).map_err(|e| Error::io(&file, e))?;
-    let summary: Summary = serde_json::from_str(&text).map_err(|e| {
-        Error::Input(crate::error::InputError::line(
-            &file,
-            e.line() as u64,
-            e.to_string(),
-            "restore the file, or run `talus validate --report` again",
-        ))
-    })?;
+    let summary: Summary = read_json(
+        &dir.join("summary.json"),
+        "restore the file, or run `talus validate --report` again",
+    )?;
     let mut runs = Vec::new();
     for case in &summary.cases {
         let path = PathBuf::from(&case.scenario);
@@ -183,16 +177,10 @@ fn render(
     let mut sections = String::new();
     let sensitivity_file = dir.join(SENSITIVITY_FILE);
     if sensitivity_file.exists() {
-        let text = std::fs::read_to_string(&sensitivity_file)
-            .map_err(|e| Error::io(&sensitivity_file, e))?;
-        let table: Sensitivity = serde_json::from_str(&text).map_err(|e| {
-            Error::Input(crate::error::InputError::line(
-                &sensitivity_file,
-                e.line() as u64,
-                e.to_string(),
-                "run `talus sensitivity --out DIR` again, or remove the file",
-            ))
-        })?;
+        let table: Sensitivity = read_json(
+            &sensitivity_file,
+            "run `talus sensitivity --out DIR` again, or remove the file",
+        )?;
         sections.push_str(&sensitivity_html(&table));
     }
     for run in runs {
@@ -276,6 +264,20 @@ fn sensitivity_html(s: &Sensitivity) -> String {
     }
     let _ = writeln!(out, "</ul>\n<p>{}</p>", html(&t.closing));
     out
+}
+
+/// A JSON file of the report folder; a malformed one is an input error at
+/// its line, with `fix`.
+fn read_json<T: serde::de::DeserializeOwned>(file: &Path, fix: &str) -> Result<T> {
+    let text = std::fs::read_to_string(file).map_err(|e| Error::io(file, e))?;
+    serde_json::from_str(&text).map_err(|e| {
+        Error::Input(crate::error::InputError::line(
+            file,
+            e.line() as u64,
+            e.to_string(),
+            fix,
+        ))
+    })
 }
 
 fn html(s: &str) -> String {
