@@ -103,16 +103,23 @@ fn motion(record: &RunRecord) -> Vec<(f64, f64, f64, f64)> {
         .collect()
 }
 
-/// The least-squares a of x(t) = x0 + v0 t + a t²/2 over the samples.
-fn fitted_acceleration(m: &[(f64, f64, f64, f64)]) -> f64 {
-    // Velocity against time, least squares: its slope is a.
-    let n = m.len() as f64;
-    let (st, sv) = m.iter().fold((0.0, 0.0), |(a, b), p| (a + p.0, b + p.2));
-    let (mt, mv) = (st / n, sv / n);
-    let (num, den) = m.iter().fold((0.0, 0.0), |(a, b), p| {
-        (a + (p.0 - mt) * (p.2 - mv), b + (p.0 - mt).powi(2))
+/// The least-squares line y = slope · t + intercept through (t, y).
+fn line_fit(points: impl Iterator<Item = (f64, f64)> + Clone) -> (f64, f64) {
+    let n = points.clone().count() as f64;
+    let (st, sy) = points
+        .clone()
+        .fold((0.0, 0.0), |(a, b), p| (a + p.0, b + p.1));
+    let (mt, my) = (st / n, sy / n);
+    let (num, den) = points.fold((0.0, 0.0), |(a, b), p| {
+        (a + (p.0 - mt) * (p.1 - my), b + (p.0 - mt).powi(2))
     });
-    num / den
+    let slope = num / den;
+    (slope, my - slope * mt)
+}
+
+/// The acceleration: the slope of v_x(t) over the samples.
+fn fitted_acceleration(m: &[(f64, f64, f64, f64)]) -> f64 {
+    line_fit(m.iter().map(|p| (p.0, p.2))).0
 }
 
 fn incline(theta_deg: f64) -> Vec3 {
@@ -160,8 +167,7 @@ fn a_sphere_on_a_steep_incline_slides_at_g_sin_minus_mu_cos() {
         let late: Vec<_> = m.iter().copied().filter(|p| p.0 >= 0.005).collect();
         let a = fitted_acceleration(&late);
         // ω r grows at α r = 5/2 μ g cos θ.
-        let spin: Vec<_> = late.iter().map(|p| (p.0, 0.0, p.3, 0.0)).collect();
-        let alpha_r = fitted_acceleration(&spin);
+        let alpha_r = line_fit(late.iter().map(|p| (p.0, p.3))).0;
         eprintln!(
             "{engine}: a = {a:.4} m/s² (theory {expected:.4}), α r = {alpha_r:.4} (theory {spin_up:.4})"
         );
@@ -196,13 +202,8 @@ fn a_sphere_thrown_without_spin_slides_then_rolls_at_five_sevenths_of_its_speed(
         let v_end = rolling.iter().sum::<f64>() / rolling.len() as f64;
         // The slip speed u = v − ω r falls at 7/2 μ g while sliding: where
         // its fitted line reaches 0 is when the slip ends, t*.
-        let slip: Vec<_> = sliding.iter().map(|p| (p.0, 0.0, p.2 - p.3, 0.0)).collect();
-        let du = fitted_acceleration(&slip);
-        let n = slip.len() as f64;
-        let (mean_t, mean_u) = slip
-            .iter()
-            .fold((0.0, 0.0), |(a, b), p| (a + p.0 / n, b + p.2 / n));
-        let stick = mean_t - mean_u / du;
+        let (du, u0) = line_fit(sliding.iter().map(|p| (p.0, p.2 - p.3)));
+        let stick = -u0 / du;
         // And after it the sphere rolls: no slip beyond 1 % of v₀.
         let slipping_late = m
             .iter()
