@@ -1034,19 +1034,32 @@ fn sensitivity(a: SensitivityArgs) -> Result<()> {
             .expect("valid template")
             .progress_chars("=> "),
     );
-    let (result, baseline_runs) =
-        validation::sensitivity::run(&options, &perturbations, &|what, step, steps| {
+    let write_table = |dir: &std::path::Path, s: &validation::sensitivity::Sensitivity| {
+        let table = validation::sensitivity::table_markdown(s);
+        output::write_atomically(&dir.join("sensitivity.md"), |w| {
+            std::io::Write::write_all(w, table.as_bytes())
+        })
+    };
+    let (result, baseline_runs) = validation::sensitivity::run(
+        &options,
+        &perturbations,
+        &|what, step, steps| {
             bar.set_message(what.to_string());
             bar.set_length(steps);
             bar.set_position(step);
-        })?;
+        },
+        &mut |so_far| {
+            if let Some(dir) = &a.out {
+                write_table(dir, so_far)?;
+            }
+            Ok(())
+        },
+    )?;
     bar.finish_and_clear();
     let table = validation::sensitivity::table_markdown(&result);
     print!("{table}");
     if let Some(dir) = &a.out {
-        output::write_atomically(&dir.join("sensitivity.md"), |w| {
-            std::io::Write::write_all(w, table.as_bytes())
-        })?;
+        write_table(dir, &result)?;
         talus::report::write(dir, &result.baseline, &baseline_runs, None, Some(&result))?;
     }
     Ok(())

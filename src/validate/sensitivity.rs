@@ -68,15 +68,22 @@ pub struct Sensitivity {
     pub responses: Vec<Response>,
     /// Per perturbation: the metrics that failed.
     pub detected_by: Vec<(String, Vec<String>)>,
+    /// How many perturbations the run was asked for: more than
+    /// `detected_by` holds while it is still running.
+    #[serde(default)]
+    pub planned: usize,
     pub wall_time_s: f64,
 }
 
 /// Runs the unperturbed ensemble cases, then each perturbation; returns
-/// the table's data and the unperturbed runs (for a report).
+/// the table's data and the unperturbed runs (for a report). `finished`
+/// sees the table so far after each perturbation, so that a run of hours
+/// stopped part way leaves what it measured.
 pub fn run(
     options: &Options,
     perturbations: &[Perturbation],
     progress: &(dyn Fn(&str, u64, u64) + Sync),
+    finished: &mut dyn FnMut(&Sensitivity) -> Result<()>,
 ) -> Result<(Sensitivity, Vec<CaseRuns>)> {
     let started = std::time::Instant::now();
     let plain = Options {
@@ -91,8 +98,14 @@ pub fn run(
         .iter()
         .filter_map(|r| limits_of(r, baseline.alpha_per_metric))
         .collect();
-    let mut responses = Vec::new();
-    let mut detected_by = Vec::new();
+    let mut sensitivity = Sensitivity {
+        baseline,
+        limits,
+        responses: Vec::new(),
+        detected_by: Vec::new(),
+        planned: perturbations.len(),
+        wall_time_s: 0.0,
+    };
     for p in perturbations {
         let o = Options {
             perturbation: Some(*p),
@@ -103,7 +116,7 @@ pub fn run(
             progress(&format!("{label} {case}"), step, steps)
         })?;
         let mut failed = Vec::new();
-        for (r, b) in perturbed.results.iter().zip(&baseline.results) {
+        for (r, b) in perturbed.results.iter().zip(&sensitivity.baseline.results) {
             if r.verdict == Verdict::Fail {
                 failed.push(format!("{}/{}", r.case, r.metric));
             }
@@ -112,7 +125,7 @@ pub fn run(
             };
             let shift = e.talus.mean - be.talus.mean;
             let se = (e.talus.se().powi(2) + be.talus.se().powi(2)).sqrt();
-            responses.push(Response {
+            sensitivity.responses.push(Response {
                 perturbation: label.clone(),
                 case: r.case.clone(),
                 metric: r.metric.clone(),
@@ -121,18 +134,12 @@ pub fn run(
                 failed: r.verdict == Verdict::Fail,
             });
         }
-        detected_by.push((label, failed));
+        sensitivity.detected_by.push((label, failed));
+        sensitivity.wall_time_s = started.elapsed().as_secs_f64();
+        finished(&sensitivity)?;
     }
-    Ok((
-        Sensitivity {
-            baseline,
-            limits,
-            responses,
-            detected_by,
-            wall_time_s: started.elapsed().as_secs_f64(),
-        },
-        baseline_runs,
-    ))
+    sensitivity.wall_time_s = started.elapsed().as_secs_f64();
+    Ok((sensitivity, baseline_runs))
 }
 
 fn limits_of(r: &MetricResult, alpha: f64) -> Option<Limits> {
@@ -238,8 +245,17 @@ pub fn table(s: &Sensitivity) -> Table {
             }
         })
         .collect();
+    let partial = if s.detected_by.len() < s.planned {
+        format!(
+            " PARTIAL: {} of {} perturbations done so far.",
+            s.detected_by.len(),
+            s.planned
+        )
+    } else {
+        String::new()
+    };
     let closing = format!(
-        "Unperturbed run: {}; {:.0} s in all.",
+        "Unperturbed run: {}; {:.0} s in all.{partial}",
         if s.baseline.passed() {
             "passes"
         } else {
