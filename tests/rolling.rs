@@ -188,8 +188,9 @@ fn a_sphere_thrown_without_spin_slides_then_rolls_at_five_sevenths_of_its_speed(
     let v0 = 0.1;
     let s = scenario(dir.path(), Vec3::new(0.0, 0.0, -G), v0, 0.02);
     let t_star = 2.0 * v0 / (7.0 * MU * G);
-    for (engine, record) in on_every_engine(&s) {
-        let m = motion(&record);
+    let runs = on_every_engine(&s);
+    for (engine, record) in &runs {
+        let m = motion(record);
         // Sliding: v falls at μ g until t*.
         let sliding: Vec<_> = m
             .iter()
@@ -240,5 +241,21 @@ fn a_sphere_thrown_without_spin_slides_then_rolls_at_five_sevenths_of_its_speed(
             slipping_late < 0.01 * v0,
             "{engine}: still slipping at {slipping_late}"
         );
+    }
+    // The two engines sample by sample, through the capped phase and the
+    // sticking that follows it (a spring the GPU did not cap in its history
+    // would keep the friction at μ m g after t*).
+    if let [(_, cpu), (_, gpu)] = &runs[..] {
+        let (cpu, gpu) = (motion(cpu), motion(gpu));
+        assert_eq!(cpu.len(), gpu.len());
+        let worst = cpu
+            .iter()
+            .zip(&gpu)
+            .map(|(c, g)| (c.2 - g.2).abs().max((c.3 - g.3).abs()))
+            .fold(0.0, f64::max);
+        eprintln!("cpu and gpu differ by at most {worst:.2e} m/s in v and ω r");
+        // 2.6e-6 m/s measured (f32 against f64 over 2000 steps); the
+        // uncapped history gives 5.7e-3 by the end.
+        assert!(worst < 2e-4 * v0, "cpu and gpu differ by {worst} m/s");
     }
 }
