@@ -222,3 +222,133 @@ fn elastic_impacts_exported_now_match_hertz_in_liggghts_and_yade() {
         common::impact::check_elastic_wall(&s, &r.record);
     }
 }
+
+/// The curved walls, exported now and run by the real LIGGGHTS and YADE:
+/// elastic spheres (e = 1, μ = 0, no gravity) thrown at the inside of a
+/// cylinder (r = 20 mm) and of a cone (radius 8 → 25 mm over z −15 → 5 mm)
+/// must leave reflected about the wall's normal, v' = v − 2 (v·n) n: the
+/// exported meshes sit where talus's analytic walls are, facing the same
+/// way. (Their restitution at e < 1 differs: docs/exports.md.)
+#[test]
+fn curved_walls_exported_reflect_spheres_in_liggghts_and_yade() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("spheres.csv"),
+        "id,x_m,y_m,z_m,r_m,vx_m_s,vy_m_s,vz_m_s\n\
+         0,0.0165,0.0,0.06,0.002,1.0,0.0,0.0\n\
+         1,0.0,0.0125,-0.006,0.002,0.0,0.0,-1.0\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("scenario.toml"),
+        r#"name = "curved-walls"
+gravity_m_s2 = [0.0, 0.0, 0.0]
+[domain]
+min_m = [-0.03, -0.03, -0.02]
+max_m = [0.03, 0.03, 0.1]
+[materials.standard]
+density_kg_m3 = 2500.0
+youngs_modulus_pa = 5.0e6
+poisson_ratio = 0.3
+restitution = 1.0
+friction = 0.0
+[particles]
+material = "standard"
+file = "spheres.csv"
+[[walls]]
+name = "cylinder"
+[walls.shape]
+kind = "cylinder"
+center_xy_m = [0.0, 0.0]
+radius_m = 0.02
+z_min_m = 0.03
+z_max_m = 0.09
+[[walls]]
+name = "cone"
+[walls.shape]
+kind = "cone"
+center_xy_m = [0.0, 0.0]
+z_bottom_m = -0.015
+radius_bottom_m = 0.008
+z_top_m = 0.005
+radius_top_m = 0.025
+[run]
+dt_s = 5.0e-7
+duration_s = 0.008
+[run.model]
+kind = "hertz-mindlin"
+[output]
+sample_interval_s = 0.001
+"#,
+    )
+    .unwrap();
+    let o = talus(
+        &["reference", dir.path().to_str().unwrap(), "--code", "all"],
+        None,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = common::load(&dir.path().join("scenario.toml"));
+    // The cone's inward normal where sphere 1 meets it: the radius grows
+    // 17 mm over 20 mm of height.
+    let slope = 17.0 / 20.0;
+    let n = talus::physics::Vec3::new(0.0, -1.0, slope).normalize();
+    let v = talus::physics::Vec3::new(0.0, 0.0, -1.0);
+    let cone_expected = v - 2.0 * v.dot(&n) * n;
+    let cylinder_expected = talus::physics::Vec3::new(-1.0, 0.0, 0.0);
+    let talus_run = common::run_cpu(&s);
+    let mut runs = vec![("talus", talus_run.final_state.spheres.clone())];
+    for code in [Code::Liggghts, Code::Yade] {
+        let r = reference::load(&s, code).unwrap_or_else(|e| panic!("{e}"));
+        runs.push((code.name(), r.record.final_state.spheres.clone()));
+    }
+    for (who, spheres) in &runs {
+        for (id, expected) in [(0, cylinder_expected), (1, cone_expected)] {
+            let sphere = spheres
+                .iter()
+                .find(|(i, _)| *i == id)
+                .unwrap_or_else(|| panic!("{who}: sphere {id} missing"))
+                .1;
+            let got = sphere.velocity_m_s;
+            let talus_at = runs[0]
+                .1
+                .iter()
+                .find(|(i, _)| *i == id)
+                .unwrap()
+                .1
+                .position_m;
+            let apart_m = (sphere.position_m - talus_at).norm();
+            let angle_deg = got.angle(&expected).to_degrees();
+            eprintln!(
+                "{who}: sphere {id} leaves at {:?} m/s, reflection {:?}: {angle_deg:.2}° apart, speed {:.4}, ends {:.3} mm from talus's sphere",
+                got.as_slice(),
+                expected.as_slice(),
+                got.norm(),
+                1e3 * apart_m
+            );
+            // Elastic: the speed comes back whole in every code (1e-8
+            // measured).
+            assert!(
+                (got.norm() - 1.0).abs() < 1e-3,
+                "{who}: sphere {id} speed {}",
+                got.norm()
+            );
+            // talus's walls are analytic; a 128-gon's facet normals are
+            // 2.8° apart, so a mesh may turn the rebound by up to 1.4°
+            // (LIGGGHTS 0.02°, YADE 0.62° measured); a cone exported with
+            // a slope 10 % off turns it by 3°.
+            let limit_deg = if *who == "talus" { 0.01 } else { 1.5 };
+            assert!(
+                angle_deg < limit_deg,
+                "{who}: sphere {id} {angle_deg}° off the reflection"
+            );
+            // Where it ends (8 ms, 6 mm of travel): 0.15–0.21 mm from
+            // talus measured (the meshes' several facets make a stiffer,
+            // shorter contact); a wall exported 0.25 mm out of place
+            // moves it by 0.5 mm.
+            assert!(
+                apart_m < 5e-4,
+                "{who}: sphere {id} ends {apart_m} m from talus's"
+            );
+        }
+    }
+}
