@@ -232,7 +232,7 @@ struct Response {
     elastic_energy: f32,
 }
 
-// physics/contact.rs: ContactLaw::respond with tangential_history.rs.
+// physics/law.rs: ContactLaw::respond with tangential_history.rs.
 fn respond(law: u32, pair: vec4<f32>, c: Kinematics, shear_old: vec3<f32>, dt: f32,
            update_history: bool, characteristic_velocity: f32) -> Response {
     let k = coefficients(law, pair, c, characteristic_velocity);

@@ -120,8 +120,8 @@ pub enum Error {
     /// holds what was sampled up to the stop, for a partial series.
     #[error("numerically unsafe, run stopped: {violation}")]
     Unstable {
-        violation: crate::engine::safety::Violation,
-        record: Box<crate::engine::driver::RunRecord>,
+        violation: crate::record::Violation,
+        record: Box<crate::record::RunRecord>,
     },
     /// The machine cannot hold the run.
     #[error("{message} (fix: {fix})")]

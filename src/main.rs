@@ -391,7 +391,7 @@ fn run(start: Start, threads: Option<usize>, checkpoint_every: u64) -> Result<Ex
                     .display()
                     .to_string(),
                 scenario_sha256: s.file_sha256.clone(),
-                initial_csv_sha256: output::sha256_hex(&output::initial_csv_bytes(&s)),
+                initial_csv_sha256: talus::io::sha256_hex(&output::initial_csv_bytes(&s)),
                 engine: if gpu.is_some() { "gpu" } else { "cpu" }.to_string(),
                 grid: s.run.grid,
                 force_dt: force,
@@ -421,7 +421,7 @@ fn run(start: Start, threads: Option<usize>, checkpoint_every: u64) -> Result<Ex
                     s.file_sha256
                 );
             }
-            let initial = output::sha256_hex(&output::initial_csv_bytes(&s));
+            let initial = talus::io::sha256_hex(&output::initial_csv_bytes(&s));
             if initial != id.initial_csv_sha256 {
                 anyhow::bail!(
                     "{}: its spheres changed since the run in {} started (initial.csv sha256 {} then, {initial} now) (fix: restore the sphere file, or start the run again)",
@@ -702,7 +702,7 @@ fn reference(
         .clamp(1, work.len());
     let report = |scenario: &Scenario,
                   code: Code,
-                  record: &talus::engine::driver::RunRecord,
+                  record: &talus::record::RunRecord,
                   meta: &stored::ReferenceMeta| {
         let last = record.samples.last().expect("a reference samples its end");
         println!(
@@ -1036,7 +1036,7 @@ fn sensitivity(a: SensitivityArgs) -> Result<()> {
     );
     let write_table = |dir: &std::path::Path, s: &validation::sensitivity::Sensitivity| {
         let table = validation::sensitivity::table_markdown(s);
-        output::write_atomically(&dir.join("sensitivity.md"), |w| {
+        talus::io::write_atomically(&dir.join("sensitivity.md"), |w| {
             std::io::Write::write_all(w, table.as_bytes())
         })
     };
@@ -1112,7 +1112,7 @@ fn validate_locked(a: ValidateArgs) -> Result<ExitCode> {
     }
     if let Some(file) = &a.junit {
         let xml = talus::report::junit::junit_xml(&summary);
-        output::write_atomically(file, |w| std::io::Write::write_all(w, xml.as_bytes()))?;
+        talus::io::write_atomically(file, |w| std::io::Write::write_all(w, xml.as_bytes()))?;
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
@@ -1188,10 +1188,10 @@ fn bench(plan: &benchmark::BenchPlan, out: Option<&Path>, threads: Option<usize>
     if let Some(dir) = out {
         std::fs::create_dir_all(dir).map_err(|e| talus::error::Error::io(dir, e))?;
         let csv = benchmark::csv(&rows);
-        output::write_atomically(&dir.join("bench.csv"), |w| {
+        talus::io::write_atomically(&dir.join("bench.csv"), |w| {
             std::io::Write::write_all(w, csv.as_bytes())
         })?;
-        output::write_atomically(&dir.join("bench.md"), |w| {
+        talus::io::write_atomically(&dir.join("bench.md"), |w| {
             std::io::Write::write_all(w, table.as_bytes())
         })?;
         let mut names: Vec<String> = rows
@@ -1247,7 +1247,7 @@ fn report(dir: &Path, history: Option<&Path>) -> Result<()> {
     Ok(())
 }
 
-fn summarize(s: &Scenario, r: &driver::RunRecord, out: &Path) {
+fn summarize(s: &Scenario, r: &talus::record::RunRecord, out: &Path) {
     let last = r.samples.last().expect("a run samples its end");
     let n = s.spheres.len();
     let removed = n as u64 - last.n_spheres - last.n_lost;

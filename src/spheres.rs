@@ -13,27 +13,8 @@ use std::io::Write;
 use std::path::Path;
 
 use crate::error::{InputError, Location};
+use crate::physics::sphere::Sphere;
 use crate::physics::Vec3;
-
-/// A sphere's full state, SI units.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Sphere {
-    pub position_m: Vec3,
-    pub radius_m: f64,
-    pub velocity_m_s: Vec3,
-    pub angular_velocity_rad_s: Vec3,
-}
-
-impl Sphere {
-    pub fn at_rest(position_m: Vec3, radius_m: f64) -> Self {
-        Sphere {
-            position_m,
-            radius_m,
-            velocity_m_s: Vec3::zeros(),
-            angular_velocity_rad_s: Vec3::zeros(),
-        }
-    }
-}
 
 pub const HEADER: [&str; 11] = [
     "id", "x_m", "y_m", "z_m", "r_m", "vx_m_s", "vy_m_s", "vz_m_s", "wx_rad_s", "wy_rad_s",

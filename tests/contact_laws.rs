@@ -5,7 +5,7 @@
 
 mod common;
 
-use talus::engine::driver::RunRecord;
+use talus::record::RunRecord;
 use talus::scenario::Scenario;
 
 /// Runs of a scenario on every engine available.
@@ -21,7 +21,7 @@ const HOOKE: &str = "kind = \"hooke\"\ncharacteristic_velocity_m_s = 1.0";
 
 /// First contact start and end from the sample rows (no interpolation: the
 /// rows are one time step apart, 1/1000 of a contact).
-fn contact_interval(record: &RunRecord, count: impl Fn(&talus::engine::Sample) -> u64) -> f64 {
+fn contact_interval(record: &RunRecord, count: impl Fn(&talus::record::Sample) -> u64) -> f64 {
     let s = &record.samples;
     let start = s.iter().position(|x| count(x) > 0).unwrap();
     let end = start + s[start..].iter().position(|x| count(x) == 0).unwrap();

@@ -4,7 +4,7 @@
 
 mod common;
 
-use talus::engine::Sample;
+use talus::record::Sample;
 
 fn max_relative_drift(samples: &[Sample]) -> f64 {
     let e0 = samples[0].total_energy_j();

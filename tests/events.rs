@@ -8,8 +8,9 @@ mod common;
 
 use talus::engine::checkpoint::EngineState;
 use talus::engine::cpu::CpuEngine;
-use talus::engine::driver::{self, Hooks, Progress, RunRecord};
+use talus::engine::driver::{self, Hooks, Progress};
 use talus::engine::Engine;
+use talus::record::RunRecord;
 use talus::scenario::Scenario;
 
 const GATE: &str = "[[walls]]\nname = \"gate\"\n[walls.shape]\nkind = \"plane\"\npoint_m = [0.0, 0.0, 0.0]\nnormal = [0.0, 0.0, 1.0]\n";

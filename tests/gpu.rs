@@ -11,7 +11,8 @@ use talus::engine::cpu::CpuEngine;
 use talus::engine::gpu::buffers::storage;
 use talus::engine::gpu::prefix_sum::{exclusive_scan, WgPrefixSum};
 use talus::engine::Engine;
-use talus::physics::contact::{self, Body, ContactLaw};
+use talus::physics::contact::{self, Body};
+use talus::physics::law::ContactLaw;
 use talus::physics::material::PairMaterial;
 use talus::physics::Vec3;
 use talus::scenario::distribution::SeededRng;
@@ -253,8 +254,8 @@ fn max_position_difference(s: &Scenario, steps: u64, texels: Option<bool>) -> Op
 
 /// The largest distance between a sphere's positions in two engines.
 fn largest_position_difference(
-    a: &[(usize, talus::spheres::Sphere)],
-    b: &[(usize, talus::spheres::Sphere)],
+    a: &[(usize, talus::physics::sphere::Sphere)],
+    b: &[(usize, talus::physics::sphere::Sphere)],
 ) -> f64 {
     assert_eq!(a.len(), b.len());
     a.iter()
@@ -881,7 +882,7 @@ fn samples_hold_the_state_of_their_own_time() {
     );
     // Closer to the CPU row of its own time than to the one a sample
     // before, summed over the series: what a one-sample lag reverses.
-    let distance = |cpu_rows: &[talus::engine::Sample]| -> f64 {
+    let distance = |cpu_rows: &[talus::record::Sample]| -> f64 {
         gpu.samples[1..]
             .iter()
             .zip(cpu_rows)

@@ -46,7 +46,7 @@ fn both_grids_find_every_contact_of_an_overlapping_cloud() {
     }
 }
 
-fn run_with_threads(s: &Scenario, threads: usize) -> Vec<(usize, talus::spheres::Sphere)> {
+fn run_with_threads(s: &Scenario, threads: usize) -> Vec<(usize, talus::physics::sphere::Sphere)> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()

@@ -22,7 +22,7 @@
 
 mod common;
 
-use talus::engine::driver::RunRecord;
+use talus::record::RunRecord;
 use talus::scenario::Scenario;
 
 const R: f64 = 0.002;
@@ -85,8 +85,11 @@ trajectory_ids = [0]
     common::load(&path)
 }
 
-/// (t, v_x, v_z, ω_y) at every sample.
-fn motion(record: &RunRecord) -> Vec<(f64, f64, f64, f64)> {
+/// (t, v_x, v_z, ω_y) at one sample.
+type State = (f64, f64, f64, f64);
+
+/// The state at every sample.
+fn motion(record: &RunRecord) -> Vec<State> {
     record
         .trajectories
         .iter()
@@ -102,7 +105,7 @@ fn motion(record: &RunRecord) -> Vec<(f64, f64, f64, f64)> {
         .collect()
 }
 
-fn runs(s: &Scenario) -> Vec<(&'static str, Vec<(f64, f64, f64, f64)>)> {
+fn runs(s: &Scenario) -> Vec<(&'static str, Vec<State>)> {
     let mut runs = vec![("cpu", motion(&common::run_cpu(s)))];
     if let Some(record) = common::run_gpu(s) {
         runs.push(("gpu", motion(&record)));

@@ -20,7 +20,7 @@ fn talus(args: &[&str], path: Option<&str>) -> std::process::Output {
     c.output().unwrap()
 }
 
-fn check_tiny(dir: &Path, code: Code) -> talus::engine::Sample {
+fn check_tiny(dir: &Path, code: Code) -> talus::record::Sample {
     let s = common::load(&dir.join("scenario.toml"));
     let r = reference::load(&s, code).unwrap_or_else(|e| panic!("{e}"));
     let samples = &r.record.samples;

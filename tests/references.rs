@@ -93,7 +93,7 @@ fn every_stored_reference_is_current_and_complete() {
                 // the same spheres, potential and kinetic energy.
                 let first = &r.record.samples[0];
                 let density = s.particle_material.density_kg_m3;
-                let mass = |b: &talus::spheres::Sphere| {
+                let mass = |b: &talus::physics::sphere::Sphere| {
                     talus::scenario::sphere_mass_kg(b.radius_m, density)
                 };
                 let pe: f64 = s

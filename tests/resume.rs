@@ -236,7 +236,7 @@ fn resume_refuses_a_finished_run_a_changed_scenario_and_a_cut_checkpoint() {
             .display()
             .to_string(),
         scenario_sha256: loaded.file_sha256.clone(),
-        initial_csv_sha256: talus::output::sha256_hex(&talus::output::initial_csv_bytes(&loaded)),
+        initial_csv_sha256: talus::io::sha256_hex(&talus::output::initial_csv_bytes(&loaded)),
         engine: "cpu".into(),
         grid: talus::scenario::GridKind::LinkedList,
         force_dt: false,

@@ -14,8 +14,8 @@
 
 mod common;
 
-use talus::engine::driver::RunRecord;
 use talus::physics::Vec3;
+use talus::record::RunRecord;
 use talus::scenario::Scenario;
 
 const R: f64 = 0.002;

@@ -28,7 +28,7 @@ fn insertion_is_the_same_for_any_thread_count() {
 fn insertion_fingerprint_is_stable_across_machines() {
     let s = common::load(&common::reference_scenario("packing-poly"));
     let csv = talus::output::initial_csv_bytes(&s);
-    let fingerprint = talus::output::sha256_hex(&csv);
+    let fingerprint = talus::io::sha256_hex(&csv);
     assert_eq!(
         fingerprint,
         include_str!("packing-poly-initial.sha256").trim()

@@ -63,7 +63,11 @@ fn lowered_friction_on_packing_poly_fails_the_gate_and_junit_names_the_metric() 
 
 /// φ of the central box by counting random points inside spheres: 4e6
 /// points give a standard error of 2.5e-4 at φ = 0.6.
-fn monte_carlo_packing_fraction(spheres: &[talus::spheres::Sphere], lo: Vec3, hi: Vec3) -> f64 {
+fn monte_carlo_packing_fraction(
+    spheres: &[talus::physics::sphere::Sphere],
+    lo: Vec3,
+    hi: Vec3,
+) -> f64 {
     let cell = 0.005;
     let key = |x: &Vec3| {
         (

@@ -20,7 +20,7 @@ use sha2::{Digest, Sha256};
 
 use super::driver::Progress;
 use crate::error::{Error, InputError, Location, Result};
-use crate::output::write_atomically;
+use crate::io::write_atomically;
 use crate::physics::Vec3;
 
 const MAGIC: &[u8; 8] = b"TALUSCK2";

@@ -7,40 +7,10 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use super::safety::{self, Limits};
-use super::{Engine, Sample};
+use super::Engine;
 use crate::error::{Error, Result};
+use crate::record::{RunRecord, Sample, Snapshot, TrajectoryPoint};
 use crate::scenario::Scenario;
-use crate::spheres::Sphere;
-
-/// One sphere's state at one sample time (trajectories.csv).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct TrajectoryPoint {
-    pub t_s: f64,
-    pub id: usize,
-    pub sphere: Sphere,
-}
-
-/// The state of all spheres at a time.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Snapshot {
-    pub step: u64,
-    pub t_s: f64,
-    pub spheres: Vec<(usize, Sphere)>,
-}
-
-/// Everything a run produced.
-#[derive(Debug, Clone)]
-pub struct RunRecord {
-    pub engine: String,
-    pub device: String,
-    pub samples: Vec<Sample>,
-    pub snapshots: Vec<Snapshot>,
-    pub final_state: Snapshot,
-    pub trajectories: Vec<TrajectoryPoint>,
-    /// Steps run (fewer than the scenario's when the run was stopped).
-    pub steps: u64,
-    pub wall_time_s: f64,
-}
 
 /// The loop's progress at a step whose events, sample and snapshot are
 /// done (what a checkpoint holds besides the engine).

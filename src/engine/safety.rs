@@ -14,36 +14,13 @@
 //! of any pour of more than a few hundred spheres, so each sample read every
 //! sphere back.
 
-use super::{Engine, Sample};
+use super::Engine;
 use crate::error::Result;
 use crate::metrics::contacts::Contacts;
 use crate::physics::timestep::MAX_RAYLEIGH_FRACTION;
 use crate::physics::walls::WallGeometry;
+use crate::record::{Sample, Violation};
 use crate::scenario::Scenario;
-
-/// Default of `run.max_overlap_per_radius`: overlaps beyond this fraction
-/// of the smaller radius stop a run.
-pub const MAX_OVERLAP_PER_RADIUS: f64 = 0.5;
-
-/// What stopped a run.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Violation {
-    pub t_s: f64,
-    /// The scenario id of the sphere, when one can be named.
-    pub sphere: Option<usize>,
-    pub what: String,
-    pub likely_cause: String,
-}
-
-impl std::fmt::Display for Violation {
-    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-        match self.sphere {
-            Some(id) => write!(f, "sphere {id} at t = {:.6e} s: {}", self.t_s, self.what)?,
-            None => write!(f, "at t = {:.6e} s: {}", self.t_s, self.what)?,
-        }
-        write!(f, "; likely cause: {}", self.likely_cause)
-    }
-}
 
 /// The bounds a run is held to.
 #[derive(Debug, Clone, Copy)]

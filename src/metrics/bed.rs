@@ -3,8 +3,8 @@
 
 use super::contacts::Contacts;
 use super::packing::{packing_fraction, sphere_box_volume};
+use crate::physics::sphere::Sphere;
 use crate::physics::Vec3;
-use crate::spheres::Sphere;
 
 /// Mean, median, 95th percentile and maximum of a sample (all 0 if empty).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]

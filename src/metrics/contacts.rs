@@ -3,9 +3,9 @@
 
 use std::collections::HashMap;
 
+use crate::physics::sphere::Sphere;
 use crate::physics::walls::WallGeometry;
 use crate::physics::Vec3;
-use crate::spheres::Sphere;
 
 /// One sphere–sphere contact (indices into the snapshot's sphere list).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -1,7 +1,7 @@
 //! Discharge through an orifice from the series' discharged mass: the flow
 //! rate W by least squares over the steady window, and Beverloo's prediction.
 
-use crate::engine::Sample;
+use crate::record::Sample;
 
 /// The steady window: samples whose discharged mass lies between these
 /// fractions of the final discharged mass. It leaves out the start-up after

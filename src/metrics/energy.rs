@@ -1,6 +1,6 @@
 //! Energy of a run from its series.
 
-use crate::engine::Sample;
+use crate::record::Sample;
 
 /// max |E(t) − E(0)| / E(0) of the total energy (kinetic + gravitational +
 /// elastic), the drift of a conservative run.

@@ -3,8 +3,8 @@
 //! Hertz theory for e = 1: δ_max = (15 m* v²/(16 E* √R*))^(2/5) and
 //! t_c = C δ_max / v, C = 2 ∫₀¹ (1 − x^(5/2))^(−1/2) dx.
 
-use crate::engine::driver::TrajectoryPoint;
-use crate::spheres::Sphere;
+use crate::physics::sphere::Sphere;
+use crate::record::TrajectoryPoint;
 
 /// The overlap of one contact at every sampled time, as (t, δ).
 pub fn overlap_history(

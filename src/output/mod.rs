@@ -5,49 +5,19 @@
 pub mod lock;
 pub mod vtk;
 
-use std::fs::{self, File};
-use std::io::{BufWriter, Write};
+use std::fs;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
-use sha2::{Digest, Sha256};
 
-use crate::engine::driver::{RunRecord, Snapshot, TrajectoryPoint};
-use crate::engine::Sample;
 use crate::error::{Error, Result};
+use crate::io::{sha256_hex, write_atomically};
+use crate::physics::sphere::Sphere;
+use crate::record::Sample;
+use crate::record::{RunRecord, Snapshot, TrajectoryPoint};
 use crate::scenario::Scenario;
-use crate::spheres::{self, Sphere};
-
-/// Writes `path` through a temporary file and an atomic rename.
-pub fn write_atomically(
-    path: &Path,
-    fill: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
-) -> Result<()> {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy())
-        .unwrap_or_default();
-    let temporary = path.with_file_name(format!(".{name}.partial"));
-    let result = (|| {
-        let mut w = BufWriter::new(File::create(&temporary)?);
-        fill(&mut w)?;
-        let file = w.into_inner().map_err(|e| e.into_error())?;
-        file.sync_all()?;
-        fs::rename(&temporary, path)
-    })();
-    result.map_err(|e| {
-        let _ = fs::remove_file(&temporary);
-        Error::io(path, e)
-    })
-}
-
-/// Lower-case hex SHA-256, the fingerprint of provenance records.
-pub fn sha256_hex(bytes: &[u8]) -> String {
-    Sha256::digest(bytes)
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect()
-}
+use crate::spheres;
 
 /// The spheres every engine starts from, as a sphere CSV.
 pub fn initial_spheres(scenario: &Scenario) -> Vec<(usize, Sphere)> {

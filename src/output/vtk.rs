@@ -3,7 +3,7 @@
 
 use std::io::{self, Write};
 
-use crate::engine::driver::Snapshot;
+use crate::record::Snapshot;
 
 pub fn write_polydata<W: Write>(w: &mut W, snapshot: &Snapshot) -> io::Result<()> {
     let n = snapshot.spheres.len();

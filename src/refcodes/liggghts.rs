@@ -14,10 +14,10 @@ use super::script_text::comment;
 use super::state::{check_id, StateDump};
 use super::{mesh, num, write_files, Code, Plan, WallForm};
 use crate::error::{Error, InputError, Result};
-use crate::physics::contact::ContactLaw;
+use crate::physics::law::ContactLaw;
+use crate::physics::sphere::Sphere;
 use crate::physics::Vec3;
 use crate::scenario::{Model, Scenario};
-use crate::spheres::Sphere;
 
 pub const SCRIPT: &str = "in.talus";
 pub const DATA: &str = "spheres.data";

@@ -243,7 +243,7 @@ fn wall_form(scenario: &Scenario, geometry: &WallGeometry) -> Option<WallForm> {
 pub(crate) fn write_files(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     for (name, bytes) in files {
-        crate::output::write_atomically(&dir.join(name), |w| std::io::Write::write_all(w, bytes))?;
+        crate::io::write_atomically(&dir.join(name), |w| std::io::Write::write_all(w, bytes))?;
     }
     Ok(())
 }

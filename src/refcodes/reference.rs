@@ -20,13 +20,15 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use super::{liggghts, state, yade, Code};
-use crate::engine::driver::{RunRecord, Snapshot, TrajectoryPoint};
-use crate::engine::Sample;
 use crate::error::{Error, InputError, Location, Result};
-use crate::output::{self, sha256_hex};
+use crate::io::sha256_hex;
+use crate::output;
+use crate::physics::sphere::Sphere;
 use crate::physics::Vec3;
+use crate::record::Sample;
+use crate::record::{RunRecord, Snapshot, TrajectoryPoint};
 use crate::scenario::Scenario;
-use crate::spheres::{self, Sphere};
+use crate::spheres;
 
 /// Provenance of a stored reference (`meta.toml`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -485,7 +487,7 @@ fn store(dir: &Path, record: &RunRecord, meta: &ReferenceMeta, storage: Storage)
             Storage::Ensemble => gzip(&bytes),
         };
         let file = staging.join(&name);
-        output::write_atomically(&file, |w| w.write_all(&bytes))?;
+        crate::io::write_atomically(&file, |w| w.write_all(&bytes))?;
         meta.files_sha256.insert(name, sha256_hex(&bytes));
     }
     if !record.trajectories.is_empty() {
@@ -496,7 +498,7 @@ fn store(dir: &Path, record: &RunRecord, meta: &ReferenceMeta, storage: Storage)
             .insert("trajectories.csv".to_string(), sha256_hex(&bytes));
     }
     let text = toml::to_string(&meta).expect("reference metadata serialises");
-    output::write_atomically(&staging.join("meta.toml"), |w| w.write_all(text.as_bytes()))?;
+    crate::io::write_atomically(&staging.join("meta.toml"), |w| w.write_all(text.as_bytes()))?;
     if dir.exists() {
         std::fs::rename(dir, &old).map_err(|e| Error::io(dir, e))?;
     }

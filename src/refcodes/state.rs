@@ -2,10 +2,10 @@
 //! `RunRecord` (series, snapshots, trajectories, final state).
 
 use crate::engine::cpu::CpuEngine;
-use crate::engine::driver::{RunRecord, Snapshot, TrajectoryPoint};
 use crate::error::{Error, InputError, Result};
+use crate::physics::sphere::Sphere;
+use crate::record::{RunRecord, Snapshot, TrajectoryPoint};
 use crate::scenario::{escape, Scenario};
-use crate::spheres::Sphere;
 use std::path::Path;
 
 /// Every sphere present at one dumped step, by talus id.

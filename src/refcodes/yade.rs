@@ -17,10 +17,10 @@ use super::script_text::{comment, python_str};
 use super::state::{check_id, StateDump};
 use super::{mesh, num, vec_literal, write_files, Code, Plan, WallForm};
 use crate::error::{Error, InputError, Result};
-use crate::physics::contact::ContactLaw;
+use crate::physics::law::ContactLaw;
+use crate::physics::sphere::Sphere;
 use crate::physics::Vec3;
 use crate::scenario::{Model, Scenario};
-use crate::spheres::Sphere;
 
 pub const SCRIPT: &str = "talus_yade.py";
 pub const STATES: &str = "states.csv";

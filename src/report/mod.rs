@@ -8,16 +8,17 @@ pub mod plots;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use crate::engine::driver::{RunRecord, Snapshot};
 use crate::error::{Error, Result};
 use crate::metrics::bed::SamplingBox;
 use crate::metrics::contacts::Contacts;
 use crate::metrics::{bed, discharge, energy, impact};
 use crate::output;
+use crate::physics::sphere::Sphere;
 use crate::physics::walls::{Hole, WallGeometry};
+use crate::record::{RunRecord, Snapshot};
 use crate::refcodes::reference;
 use crate::scenario::{sphere_mass_kg, LoadOptions, Scenario};
-use crate::spheres::{self, Sphere};
+use crate::spheres;
 use crate::validate::case_metrics::{final_walls, Metric};
 use crate::validate::curves::{self, CurveKind};
 use crate::validate::history::History;
@@ -58,7 +59,7 @@ pub fn write(
             let data = dir.join("data").join(&run.case).join(engine);
             std::fs::create_dir_all(&data).map_err(|e| Error::io(&data, e))?;
             output::write_series(&data.join("series.csv"), &record.samples)?;
-            output::write_atomically(&data.join("final.csv"), |w| {
+            crate::io::write_atomically(&data.join("final.csv"), |w| {
                 spheres::write_csv(w, &record.final_state.spheres)
             })?;
             if !record.trajectories.is_empty() {
@@ -76,7 +77,7 @@ pub fn write(
     match sensitivity {
         Some(table) => {
             let json = serde_json::to_string_pretty(table).expect("the table serialises");
-            output::write_atomically(&sensitivity_file, |w| {
+            crate::io::write_atomically(&sensitivity_file, |w| {
                 std::io::Write::write_all(w, json.as_bytes())
             })?;
         }
@@ -89,7 +90,7 @@ pub fn write(
         }
     }
     let json = serde_json::to_string_pretty(summary).expect("the summary serialises");
-    output::write_atomically(&dir.join("summary.json"), |w| {
+    crate::io::write_atomically(&dir.join("summary.json"), |w| {
         std::io::Write::write_all(w, json.as_bytes())
     })?;
     render(dir, summary, runs, history)
@@ -225,7 +226,7 @@ fn render(
         t = summary.wall_time_s,
         table = table_html(summary),
     );
-    output::write_atomically(&dir.join("index.html"), |w| {
+    crate::io::write_atomically(&dir.join("index.html"), |w| {
         std::io::Write::write_all(w, page.as_bytes())
     })
 }

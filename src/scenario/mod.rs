@@ -12,12 +12,13 @@ pub mod spec;
 use std::path::{Path, PathBuf};
 
 use crate::error::{InputError, Location};
-use crate::physics::contact::ContactLaw;
+use crate::physics::law::ContactLaw;
 use crate::physics::material::Material;
+use crate::physics::sphere::Sphere;
 use crate::physics::timestep::{rayleigh_time_s, MAX_RAYLEIGH_FRACTION};
 use crate::physics::walls::{Hole, WallGeometry};
 use crate::physics::Vec3;
-use crate::spheres::{self, Sphere};
+use crate::spheres;
 use distribution::{SeededRng, SizeDistribution};
 pub use spec::GridKind;
 use spec::*;
@@ -222,7 +223,7 @@ impl Scenario {
         let spec: ScenarioSpec = toml::from_str(&text).map_err(|e| {
             crate::error::toml_error(path, &text, &e, "see the scenario format in README.md")
         })?;
-        let file_sha256 = crate::output::sha256_hex(&bytes);
+        let file_sha256 = crate::io::sha256_hex(&bytes);
         Validator {
             file: path,
             realization: options.realization,
@@ -259,7 +260,7 @@ impl Scenario {
             file: path,
             realization: options.realization,
         }
-        .scenario(spec, crate::output::sha256_hex(&bytes), options)
+        .scenario(spec, crate::io::sha256_hex(&bytes), options)
     }
 
     /// Total mass of the initial spheres, kg.
@@ -1293,7 +1294,7 @@ impl Validator<'_> {
             },
             max_overlap_per_radius: match r.max_overlap_per_radius {
                 Some(v) => self.positive("run.max_overlap_per_radius", v)?,
-                None => crate::engine::safety::MAX_OVERLAP_PER_RADIUS,
+                None => crate::physics::contact::MAX_OVERLAP_PER_RADIUS,
             },
         };
         Ok((settings, steps_per_sample as u64))

@@ -20,7 +20,7 @@
 
 use super::distribution::SeededRng;
 use super::insertion;
-use crate::spheres::Sphere;
+use crate::physics::sphere::Sphere;
 
 /// The most realizations a case may declare (each is a run of every code).
 pub const MAX_REALIZATIONS: u32 = 100;

@@ -2,13 +2,13 @@
 //! record (talus's own, or a stored reference read back), the same code for
 //! every engine.
 
-use crate::engine::driver::RunRecord;
 use crate::metrics::bed::{bed_statistics, BedStatistics, SamplingBox};
 use crate::metrics::contacts::Contacts;
 use crate::metrics::{discharge, energy, impact};
+use crate::physics::sphere::Sphere;
 use crate::physics::Vec3;
+use crate::record::RunRecord;
 use crate::scenario::Scenario;
-use crate::spheres::Sphere;
 
 macro_rules! metrics {
     ($($variant:ident => $name:literal, $unit:literal, $about:literal;)*) => {

@@ -5,11 +5,10 @@
 
 use std::path::Path;
 
-use crate::engine::driver::RunRecord;
 use crate::error::{Error, InputError, Result};
 use crate::metrics::bed::{self, SamplingBox};
 use crate::metrics::contacts::Contacts;
-use crate::output;
+use crate::record::RunRecord;
 use crate::scenario::Scenario;
 use crate::validate::case_metrics::final_walls;
 
@@ -177,7 +176,7 @@ const HEADER: [&str; 7] = ["engine", "curve", "realizations", "x", "mean", "lo",
 
 /// Writes the bands as CSV (for `talus report DIR` to draw them again).
 pub fn write(path: &Path, bands: &[Band]) -> Result<()> {
-    output::write_atomically(path, |w| {
+    crate::io::write_atomically(path, |w| {
         let mut csv = csv::Writer::from_writer(w);
         csv.write_record(HEADER).map_err(std::io::Error::other)?;
         for b in bands {

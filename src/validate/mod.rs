@@ -16,12 +16,13 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::engine::cpu::CpuEngine;
-use crate::engine::driver::{self, RunRecord};
+use crate::engine::driver;
 use crate::engine::gpu::context::GpuContext;
 use crate::engine::gpu::GpuEngine;
 use crate::engine::Engine;
 use crate::error::{Error, InputError, Result};
 use crate::metrics::bed::SamplingBox;
+use crate::record::RunRecord;
 use crate::refcodes::reference;
 use crate::refcodes::reference::Storage;
 use crate::refcodes::Code;

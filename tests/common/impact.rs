@@ -5,8 +5,8 @@
 //! and a sphere (id 2) falling on the floor z = 0 at 1 m/s. Shared by the
 //! CPU and GPU engines' tests.
 
-use talus::engine::driver::RunRecord;
 use talus::metrics::impact::{first_impact, hertz_impact, overlap_history, Impact};
+use talus::record::RunRecord;
 use talus::scenario::Scenario;
 
 pub use talus::metrics::impact::{floor_overlap as wall_overlap, pair_overlap};
@@ -14,7 +14,7 @@ pub use talus::metrics::impact::{floor_overlap as wall_overlap, pair_overlap};
 /// Overlap history of one contact, as (t, δ) from the trajectories.
 pub fn overlaps(
     record: &RunRecord,
-    overlap: impl Fn(&[&talus::spheres::Sphere]) -> f64,
+    overlap: impl Fn(&[&talus::physics::sphere::Sphere]) -> f64,
     ids: &[usize],
 ) -> Vec<(f64, f64)> {
     overlap_history(&record.trajectories, ids, overlap)

@@ -6,7 +6,8 @@ pub mod impact;
 use std::path::{Path, PathBuf};
 
 use talus::engine::cpu::CpuEngine;
-use talus::engine::driver::{self, RunRecord};
+use talus::engine::driver;
+use talus::record::RunRecord;
 use talus::scenario::distribution::SeededRng;
 use talus::scenario::{LoadOptions, Scenario};
 
@@ -169,7 +170,7 @@ pub type Pairs = Vec<(usize, usize)>;
 /// ids, by brute force in f64; pairs within `margin_m` of touching are
 /// returned apart as borderline (neither in contact nor clear).
 pub fn overlapping_pairs(
-    spheres: &[(usize, talus::spheres::Sphere)],
+    spheres: &[(usize, talus::physics::sphere::Sphere)],
     margin_m: f64,
 ) -> (Pairs, Pairs) {
     let (mut overlapping, mut borderline) = (Vec::new(), Vec::new());

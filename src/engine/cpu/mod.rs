@@ -25,20 +25,22 @@ use rayon::prelude::*;
 use self::grid::NeighbourGrid;
 use self::history::ContactHistory;
 use self::neighbours::NeighbourList;
-use super::{Engine, Sample};
+use super::Engine;
 use crate::error::{Error, Result};
-use crate::physics::contact::{self, Body, ContactLaw};
+use crate::physics::contact::{self, Body};
 use crate::physics::integrator::{
     drift, half_kick, half_kick_increments, position_verlet, sphere_inertia_kg_m2,
 };
+use crate::physics::law::ContactLaw;
 use crate::physics::material::PairMaterial;
 use crate::physics::relaxation;
+use crate::physics::sphere::Sphere;
 use crate::physics::walls::WallGeometry;
 use crate::physics::Vec3;
+use crate::record::Sample;
 use crate::scenario::{
     escape, sphere_mass_kg, staying_box, stays, Discharge, Domain, Escape, Model, Scenario,
 };
-use crate::spheres::Sphere;
 
 /// Sphere state, one entry per slot (removed spheres stay, inactive). Slots
 /// are kept in grid-cell order (see `order`); `id` names each slot's sphere.

@@ -123,10 +123,10 @@ mod tests {
 
     use super::*;
     use crate::engine::Engine;
+    use crate::physics::sphere::Sphere;
     use crate::physics::Vec3;
     use crate::scenario::distribution::SeededRng;
     use crate::scenario::{LoadOptions, Scenario};
-    use crate::spheres::Sphere;
 
     /// Re-sorting moves state between slots and nothing else: every sphere
     /// keeps its state, contacts and springs, and forces recomputed in the

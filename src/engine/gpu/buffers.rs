@@ -5,7 +5,7 @@ use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
 use super::context::{GpuContext, GpuError};
-use super::kernel::groups;
+use super::dispatch::groups;
 use super::params::{CellFrame, GpuParams, GpuWall};
 use crate::physics::Vec3;
 use crate::scenario::{sphere_mass_kg, GridKind, Scenario};

@@ -4,7 +4,8 @@
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
-use super::kernel::{dispatch, state_kernel_source, Binding, KernelFamily, TexelUse};
+use super::dispatch::dispatch;
+use super::kernel::{state_kernel_source, Binding, KernelFamily, TexelUse};
 use crate::scenario::GridKind;
 
 pub struct WgContacts {

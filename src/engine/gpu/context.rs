@@ -71,7 +71,7 @@ pub const DEFAULT_TIMEOUT_S: f64 = 600.0;
 /// each indirect one. The engine's indirect arguments are the Verlet list's
 /// rebuild kernels' (integrate.wgsl plan_rebuild), written on the device as
 /// either no workgroups or the full sizes the host computed with
-/// kernel::groups, never past the per-dimension limit, so there is nothing
+/// dispatch::groups, never past the per-dimension limit, so there is nothing
 /// to catch. With it, the three such dispatches of every step (empty on
 /// most) cost lavapipe a sixth of a step on Mesa 22.3 and a quarter on Mesa
 /// 25.0 (the pour at N = 8000: 1.20 and 1.32 times faster without). Not on
@@ -159,14 +159,14 @@ impl GpuContext {
                 })
             }
         };
-        if let Ok(value) = std::env::var(super::kernel::GROUPS_PER_DIMENSION_VARIABLE) {
+        if let Ok(value) = std::env::var(super::dispatch::GROUPS_PER_DIMENSION_VARIABLE) {
             match value.parse::<u32>() {
-                Ok(most) if (1..=super::kernel::MAX_GROUPS_PER_DIMENSION).contains(&most) => {
-                    super::kernel::set_groups_per_dimension(most)
+                Ok(most) if (1..=super::dispatch::MAX_GROUPS_PER_DIMENSION).contains(&most) => {
+                    super::dispatch::set_groups_per_dimension(most)
                 }
                 _ => {
                     return Err(GpuError::BadSetting {
-                        variable: super::kernel::GROUPS_PER_DIMENSION_VARIABLE,
+                        variable: super::dispatch::GROUPS_PER_DIMENSION_VARIABLE,
                         value,
                         fix: "give a whole number from 1 to 65535, or unset it",
                     })

@@ -4,7 +4,8 @@
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
-use super::kernel::{dispatch, dispatch_indirect, Binding, KernelFamily};
+use super::dispatch::{dispatch, dispatch_indirect};
+use super::kernel::{Binding, KernelFamily};
 
 pub struct WgLinkedList {
     clear_heads: wgpu::ComputePipeline,

@@ -12,6 +12,7 @@
 pub mod buffers;
 pub mod contacts;
 pub mod context;
+pub mod dispatch;
 pub mod grid_linked_list;
 pub mod grid_sorted;
 pub mod integrate;
@@ -30,12 +31,13 @@ use self::buffers::GpuData;
 use self::context::{GpuContext, GpuError};
 use self::params::{CellFrame, GpuParams, GpuWall};
 use super::cpu::grid::CellGrid;
-use super::{Engine, Sample};
+use super::Engine;
 use crate::error::{Error, Result};
 use crate::physics::material::PairMaterial;
+use crate::physics::sphere::Sphere;
 use crate::physics::Vec3;
+use crate::record::Sample;
 use crate::scenario::{GridKind, Model, Scenario};
-use crate::spheres::Sphere;
 
 /// Steps recorded into one compute pass and submitted together.
 const STEPS_PER_SUBMIT: u32 = 256;

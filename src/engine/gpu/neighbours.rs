@@ -5,9 +5,8 @@
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
-use super::kernel::{
-    dispatch, dispatch_indirect, state_kernel_source, Binding, KernelFamily, TexelUse,
-};
+use super::dispatch::{dispatch, dispatch_indirect};
+use super::kernel::{state_kernel_source, Binding, KernelFamily, TexelUse};
 
 pub struct WgNeighbours {
     /// [c]: the build over row chunk c (buffers.rs `RowChunk`), with its

@@ -4,7 +4,7 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::physics::contact::ContactLaw;
+use crate::physics::law::ContactLaw;
 use crate::physics::material::PairMaterial;
 use crate::physics::walls::{Hole, WallGeometry};
 use crate::physics::Vec3;

@@ -4,7 +4,8 @@
 
 use super::buffers::zeroed;
 use super::context::{GpuContext, GpuError};
-use super::kernel::{groups, Binding, KernelFamily};
+use super::dispatch::groups;
+use super::kernel::{Binding, KernelFamily};
 use wgpu::util::DeviceExt;
 
 const BLOCK: u32 = 256;

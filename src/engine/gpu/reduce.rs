@@ -5,7 +5,8 @@ use bytemuck::{Pod, Zeroable};
 
 use super::buffers::{zeroed, GpuData};
 use super::context::{GpuContext, GpuError};
-use super::kernel::{groups, Binding, KernelFamily};
+use super::dispatch::groups;
+use super::kernel::{Binding, KernelFamily};
 
 const BLOCK: u32 = 256;
 

@@ -3,7 +3,8 @@
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
-use super::kernel::{dispatch, Binding, KernelFamily};
+use super::dispatch::dispatch;
+use super::kernel::{Binding, KernelFamily};
 use crate::scenario::GridKind;
 
 pub struct WgRelaxation {

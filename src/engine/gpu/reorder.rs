@@ -3,7 +3,8 @@
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
-use super::kernel::{dispatch, state_kernel_source, Binding, KernelFamily, TexelUse};
+use super::dispatch::dispatch;
+use super::kernel::{state_kernel_source, Binding, KernelFamily, TexelUse};
 
 pub struct WgReorder {
     permute_state: wgpu::ComputePipeline,

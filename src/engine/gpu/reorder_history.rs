@@ -4,7 +4,8 @@
 
 use super::buffers::GpuData;
 use super::context::{GpuContext, GpuError};
-use super::kernel::{dispatch, Binding, KernelFamily};
+use super::dispatch::dispatch;
+use super::kernel::{Binding, KernelFamily};
 
 pub struct WgReorderHistory {
     permute_history: wgpu::ComputePipeline,

@@ -1,0 +1,72 @@
+//! The contact law: a named law's stiffness and damping (Hertz–Mindlin or
+//! Hooke), the damped normal force, and the tangential history, combined
+//! into what a contact does to a sphere. The laws read the kinematics of
+//! `contact`; this module is the one that knows them all.
+
+use super::contact::{Coefficients, ContactKinematics};
+use super::material::PairMaterial;
+use super::tangential_history;
+use super::{hertz_mindlin, hooke, Vec3};
+
+/// The soft-sphere laws, both with LIGGGHTS' `tangential history`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ContactLaw {
+    HertzMindlin,
+    Hooke { characteristic_velocity_m_s: f64 },
+}
+
+/// What a contact does to sphere i.
+#[derive(Debug, Clone, Copy)]
+pub struct ContactResponse {
+    pub force_n: Vec3,
+    pub torque_n_m: Vec3,
+    /// Tangential spring displacement to keep for the next step.
+    pub shear_m: Vec3,
+    /// Normal plus tangential spring energy of this contact, J.
+    pub elastic_energy_j: f64,
+}
+
+impl ContactLaw {
+    pub fn coefficients(&self, pair: &PairMaterial, c: &ContactKinematics) -> Coefficients {
+        match *self {
+            ContactLaw::HertzMindlin => hertz_mindlin::coefficients(pair, c),
+            ContactLaw::Hooke {
+                characteristic_velocity_m_s,
+            } => hooke::coefficients(pair, c, characteristic_velocity_m_s),
+        }
+    }
+
+    /// Force and torque on sphere i. `shear_m` is the tangential displacement
+    /// of the previous step (zero for a new contact); it is advanced by dt
+    /// only when `update_history` (not in the setup force evaluation).
+    // The force pass's innermost call, like the small functions it calls
+    // (marked #[inline]): inlined, their struct results stay in registers
+    // (the CPU's dense phase ran about 5 % faster, measured).
+    #[inline(always)]
+    pub fn respond(
+        &self,
+        pair: &PairMaterial,
+        c: &ContactKinematics,
+        shear_m: Vec3,
+        dt_s: f64,
+        update_history: bool,
+    ) -> ContactResponse {
+        let k = self.coefficients(pair, c);
+        let normal_force = k.kn * c.overlap_m - k.gamma_n * c.normal_speed_m_s;
+        let tangential = tangential_history::respond(
+            &k,
+            pair.friction,
+            normal_force,
+            c,
+            shear_m,
+            dt_s,
+            update_history,
+        );
+        ContactResponse {
+            force_n: normal_force * c.normal + tangential.force_n,
+            torque_n_m: -c.lever_arm_m * c.normal.cross(&tangential.force_n),
+            shear_m: tangential.shear_m,
+            elastic_energy_j: k.normal_energy_j + tangential.elastic_energy_j,
+        }
+    }
+}
