@@ -204,7 +204,7 @@ fn time_engine(scenario: &Scenario, engine: BenchEngine) -> Result<(f64, u64, St
             (wall, CpuEngine::bytes_per_sphere(scenario) as u64, about)
         }
         _ => {
-            let ctx = GpuContext::new().map_err(|e| Error::Gpu(e.to_string()))?;
+            let ctx = GpuContext::new()?;
             let mut e = GpuEngine::new(ctx, scenario)?;
             // One step before the timed ones: a driver may compile a
             // pipeline at its first dispatch rather than at its creation

@@ -95,6 +95,50 @@ impl fmt::Display for InputError {
 
 impl std::error::Error for InputError {}
 
+/// Failures of the GPU engine, kept whole inside `Error::Gpu` (callers
+/// tell a timeout or a run too large for the device from the rest). The
+/// variables named are engine::gpu::context's `REQUIRE_VARIABLE` and
+/// `TIMEOUT_VARIABLE` (a test there holds them equal).
+#[derive(Debug, thiserror::Error)]
+pub enum GpuError {
+    #[error("no GPU adapter found{detail}; install Mesa's lavapipe (`apt-get install -y mesa-vulkan-drivers libvulkan1`) for a CPU Vulkan device, or use `--engine cpu`")]
+    NoAdapter { detail: String },
+    #[error("WGPU_ADAPTER_NAME={wanted} matches none of the adapters: {available}")]
+    NoMatchingAdapter { wanted: String, available: String },
+    #[error("the GPU adapter {adapter} cannot open a device with what talus needs: {message}")]
+    Device { adapter: String, message: String },
+    #[error("{what} needs {needed} bytes in one buffer, more than the device allows ({limit} bytes); at most {largest_spheres} spheres fit")]
+    TooLarge {
+        what: String,
+        needed: u64,
+        limit: u64,
+        largest_spheres: u64,
+    },
+    #[error("the neighbour grid's {cells} cells need {needed} bytes in one buffer, more than the device allows ({limit} bytes): shrink the domain to where the spheres can go, or use larger spheres")]
+    TooManyCells { cells: u64, needed: u64, limit: u64 },
+    #[error("the state textures of {spheres} spheres need {rows} rows, more than the device's {limit}; at most {largest_spheres} spheres fit")]
+    TooManyTexelRows {
+        spheres: u64,
+        rows: u64,
+        limit: u64,
+        largest_spheres: u64,
+    },
+    #[error("TALUS_REQUIRE_GPU=discrete, but the adapter found is {adapter} (fix: install the GPU's Vulkan driver and check `vulkaninfo --summary`, or choose the adapter with WGPU_ADAPTER_NAME)")]
+    NotDiscrete { adapter: String },
+    #[error("{variable}={value} is not understood (fix: {fix})")]
+    BadSetting {
+        variable: &'static str,
+        value: String,
+        fix: &'static str,
+    },
+    #[error("GPU {what}: {message}")]
+    Failed { what: String, message: String },
+    #[error("the GPU device was lost: {0}")]
+    Lost(String),
+    #[error("the GPU did not finish its work within {seconds} s: the device is hung or lost (fix: check the GPU and its driver; on a very slow device raise TALUS_GPU_TIMEOUT_S)")]
+    Timeout { seconds: f64 },
+}
+
 /// Failures of the library.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
@@ -108,7 +152,7 @@ pub enum Error {
         error: std::io::Error,
     },
     #[error("GPU engine: {0}")]
-    Gpu(String),
+    Gpu(#[from] GpuError),
     /// An external program (a reference code) is missing or failed.
     #[error("{program}: {message} (fix: {fix})")]
     Tool {

@@ -13,7 +13,6 @@ use talus::engine::gpu::prefix_sum::{exclusive_scan, WgPrefixSum};
 use talus::engine::Engine;
 use talus::physics::contact::{self, Body};
 use talus::physics::law::ContactLaw;
-use talus::physics::material::PairMaterial;
 use talus::physics::Vec3;
 use talus::scenario::distribution::SeededRng;
 use talus::scenario::{sphere_mass_kg, GridKind, Scenario};
@@ -102,7 +101,7 @@ fn hertz_error_bound(e_star: f64, r_eff: f64, overlap: f64, eps_delta: f64, d: f
 /// come from absolute f32 coordinates, off by 8 ε × (largest coordinate).
 fn force_bounds(s: &Scenario) -> Vec<f64> {
     let pm = &s.particle_material;
-    let pair = PairMaterial::between(pm, pm, pm);
+    let pair = s.sphere_pair;
     let body = |k: usize| {
         let x = &s.spheres[k];
         Body {
@@ -134,7 +133,7 @@ fn force_bounds(s: &Scenario) -> Vec<f64> {
             }
             for wall in s.walls.iter().filter(|w| w.enabled) {
                 if let Some(p) = wall.geometry.proximity(&me.position_m, me.radius_m) {
-                    let wp = PairMaterial::between(pm, &wall.material, &wall.material);
+                    let wp = wall.pair;
                     let overlap = me.radius_m - p.distance_m;
                     // Box faces have exact axis normals: no direction error.
                     bound += hertz_error_bound(

@@ -68,7 +68,6 @@ mod tests {
         let pair = PairMaterial {
             effective_youngs_pa: 3.0e6,
             effective_shear_pa: 1.0e6,
-            restitution: 1.0,
             friction: 0.0,
             damping_beta: 0.0,
         };

@@ -21,7 +21,6 @@ pub struct PairMaterial {
     pub effective_youngs_pa: f64,
     /// G* = 1/(2(2-ν1)(1+ν1)/E1 + 2(2-ν2)(1+ν2)/E2).
     pub effective_shear_pa: f64,
-    pub restitution: f64,
     pub friction: f64,
     /// β = ln e / sqrt(ln²e + π²); 0 for e = 1, negative otherwise.
     pub damping_beta: f64,
@@ -41,7 +40,6 @@ impl PairMaterial {
         PairMaterial {
             effective_youngs_pa,
             effective_shear_pa,
-            restitution: rules.restitution,
             friction: rules.friction,
             damping_beta,
         }

@@ -18,17 +18,54 @@ pub enum WallGeometry {
     /// A thin horizontal plate at `center_m.z` with a hole around `center_m`,
     /// solid from both sides so spheres can fall through the hole.
     HoledPlate { center_m: Vec3, hole: Hole },
-    /// The surface swept around the vertical axis through `center_xy_m` by
-    /// the segment from (radius_bottom_m, z_bottom_m) to (radius_top_m,
-    /// z_top_m): a cylinder when the radii are equal, else a cone frustum.
-    /// Thin, solid from both sides.
-    Revolution {
-        center_xy_m: [f64; 2],
-        z_bottom_m: f64,
-        radius_bottom_m: f64,
-        z_top_m: f64,
-        radius_top_m: f64,
-    },
+    /// A cylinder or a cone frustum around a vertical axis.
+    Revolution(Revolution),
+}
+
+/// The surface swept around the vertical axis through `center_xy_m` by the
+/// segment from (radius_bottom_m, z_bottom_m) to (radius_top_m, z_top_m): a
+/// cylinder when the radii are equal, else a cone frustum. Thin, solid from
+/// both sides.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Revolution {
+    pub center_xy_m: [f64; 2],
+    pub z_bottom_m: f64,
+    pub radius_bottom_m: f64,
+    pub z_top_m: f64,
+    pub radius_top_m: f64,
+}
+
+impl Revolution {
+    pub fn is_cylinder(&self) -> bool {
+        self.radius_bottom_m == self.radius_top_m
+    }
+
+    pub fn height_m(&self) -> f64 {
+        self.z_top_m - self.z_bottom_m
+    }
+
+    /// The unit vector from the nearest surface point to `x`, and the
+    /// distance; None on the surface itself.
+    fn nearest(&self, x: &Vec3) -> Option<(Vec3, f64)> {
+        let dx = x.x - self.center_xy_m[0];
+        let dy = x.y - self.center_xy_m[1];
+        let rho = dx.hypot(dy);
+        let radial = if rho > 0.0 {
+            Vec3::new(dx / rho, dy / rho, 0.0)
+        } else {
+            Vec3::x()
+        };
+        // Nearest point of the generating segment in the (ρ, z) half-plane.
+        let (ar, az) = (self.radius_bottom_m, self.z_bottom_m);
+        let (sr, sz) = (self.radius_top_m - ar, self.z_top_m - az);
+        let s = (((rho - ar) * sr + (x.z - az) * sz) / (sr * sr + sz * sz)).clamp(0.0, 1.0);
+        let (nr, nz) = (rho - (ar + s * sr), x.z - (az + s * sz));
+        let distance = nr.hypot(nz);
+        if distance == 0.0 {
+            return None;
+        }
+        Some(((nr * radial + nz * Vec3::z()) / distance, distance))
+    }
 }
 
 /// The nearest wall point as seen from a sphere centre.
@@ -73,32 +110,7 @@ impl WallGeometry {
                 };
                 unit_and_length(offset - nearest)?
             }
-            WallGeometry::Revolution {
-                center_xy_m,
-                z_bottom_m,
-                radius_bottom_m,
-                z_top_m,
-                radius_top_m,
-            } => {
-                let dx = x.x - center_xy_m[0];
-                let dy = x.y - center_xy_m[1];
-                let rho = dx.hypot(dy);
-                let radial = if rho > 0.0 {
-                    Vec3::new(dx / rho, dy / rho, 0.0)
-                } else {
-                    Vec3::x()
-                };
-                // Nearest point of the generating segment in the (ρ, z) half-plane.
-                let (ar, az) = (radius_bottom_m, z_bottom_m);
-                let (sr, sz) = (radius_top_m - ar, z_top_m - az);
-                let s = (((rho - ar) * sr + (x.z - az) * sz) / (sr * sr + sz * sz)).clamp(0.0, 1.0);
-                let (nr, nz) = (rho - (ar + s * sr), x.z - (az + s * sz));
-                let distance = nr.hypot(nz);
-                if distance == 0.0 {
-                    return None;
-                }
-                ((nr * radial + nz * Vec3::z()) / distance, distance)
-            }
+            WallGeometry::Revolution(r) => r.nearest(x)?,
         };
         (distance_m < reach_m).then_some(WallProximity { normal, distance_m })
     }
@@ -164,13 +176,13 @@ mod tests {
 
     #[test]
     fn cylinder_and_cone_distances() {
-        let cylinder = WallGeometry::Revolution {
+        let cylinder = WallGeometry::Revolution(Revolution {
             center_xy_m: [0.0, 0.0],
             z_bottom_m: 0.0,
             radius_bottom_m: 0.01,
             z_top_m: 0.1,
             radius_top_m: 0.01,
-        };
+        });
         let p = cylinder
             .proximity(&Vec3::new(0.0, 0.007, 0.05), 1.0)
             .unwrap();
@@ -179,13 +191,13 @@ mod tests {
 
         // 45° hopper: radius 0 at z = 0, radius 0.1 at z = 0.1. A point on the
         // axis at height h is h/√2 from the surface.
-        let cone = WallGeometry::Revolution {
+        let cone = WallGeometry::Revolution(Revolution {
             center_xy_m: [0.0, 0.0],
             z_bottom_m: 0.0,
             radius_bottom_m: 0.0,
             z_top_m: 0.1,
             radius_top_m: 0.1,
-        };
+        });
         let p = cone.proximity(&Vec3::new(0.0, 0.0, 0.05), 1.0).unwrap();
         assert_relative_eq!(p.distance_m, 0.05 / 2f64.sqrt(), epsilon = 1e-15);
     }

@@ -7,7 +7,7 @@
 use std::f64::consts::PI;
 use std::fmt::Write;
 
-use crate::physics::walls::Hole;
+use crate::physics::walls::{Hole, Revolution};
 use crate::physics::Vec3;
 
 pub type Triangle = [Vec3; 3];
@@ -95,15 +95,11 @@ pub fn holed_plate(center: Vec3, hole: Hole, lo: [f64; 2], hi: [f64; 2]) -> Vec<
     }
 }
 
-/// The surface swept around the vertical axis through `center_xy` by the
-/// segment (r_bottom, z_bottom)–(r_top, z_top), as a band of quads.
-pub fn revolution(
-    center_xy: [f64; 2],
-    z_bottom: f64,
-    r_bottom: f64,
-    z_top: f64,
-    r_top: f64,
-) -> Vec<Triangle> {
+/// A surface of revolution as a band of quads.
+pub fn revolution(surface: &Revolution) -> Vec<Triangle> {
+    let center_xy = surface.center_xy_m;
+    let (z_bottom, r_bottom) = (surface.z_bottom_m, surface.radius_bottom_m);
+    let (z_top, r_top) = (surface.z_top_m, surface.radius_top_m);
     let ring = |k: usize, r: f64, z: f64| {
         let t = 2.0 * PI * (k % CIRCLE_SEGMENTS) as f64 / CIRCLE_SEGMENTS as f64;
         Vec3::new(center_xy[0] + r * t.cos(), center_xy[1] + r * t.sin(), z)
@@ -220,17 +216,30 @@ mod tests {
 
     #[test]
     fn frustum_area_matches_the_lateral_surface() {
-        let (r1, r2, h) = (0.005, 0.02, 0.03);
-        let t = revolution([0.0, 0.0], 0.0, r1, h, r2);
+        let (r1, r2, h): (f64, f64, f64) = (0.005, 0.02, 0.03);
+        let frustum = |bottom: f64| Revolution {
+            center_xy_m: [0.0, 0.0],
+            z_bottom_m: 0.0,
+            radius_bottom_m: bottom,
+            z_top_m: h,
+            radius_top_m: r2,
+        };
+        let t = revolution(&frustum(r1));
         let slant = (h * h + (r2 - r1).powi(2)).sqrt();
         assert_relative_eq!(area_m2(&t), PI * (r1 + r2) * slant, max_relative = 1e-3);
-        let cone = revolution([0.0, 0.0], 0.0, 0.0, h, r2);
+        let cone = revolution(&frustum(0.0));
         assert_eq!(cone.len(), CIRCLE_SEGMENTS);
     }
 
     #[test]
     fn stl_lists_every_triangle() {
-        let t = revolution([0.0, 0.0], 0.0, 0.01, 0.1, 0.01);
+        let t = revolution(&Revolution {
+            center_xy_m: [0.0, 0.0],
+            z_bottom_m: 0.0,
+            radius_bottom_m: 0.01,
+            z_top_m: 0.1,
+            radius_top_m: 0.01,
+        });
         let stl = ascii_stl("wall", &t);
         assert_eq!(stl.matches("facet normal").count(), t.len());
         assert!(stl.starts_with("solid wall\n") && stl.ends_with("endsolid wall\n"));

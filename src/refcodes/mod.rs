@@ -211,27 +211,15 @@ fn wall_form(scenario: &Scenario, geometry: &WallGeometry) -> Option<WallForm> {
             [domain.min_m.x, domain.min_m.y],
             [domain.max_m.x, domain.max_m.y],
         )),
-        WallGeometry::Revolution {
-            center_xy_m,
-            z_bottom_m,
-            radius_bottom_m,
-            z_top_m,
-            radius_top_m,
-        } => {
-            let spans = z_bottom_m <= domain.min_m.z && z_top_m >= domain.max_m.z;
-            if radius_bottom_m == radius_top_m && spans {
+        WallGeometry::Revolution(r) => {
+            let spans = r.z_bottom_m <= domain.min_m.z && r.z_top_m >= domain.max_m.z;
+            if r.is_cylinder() && spans {
                 WallForm::ZCylinder {
-                    center_xy_m,
-                    radius_m: radius_bottom_m,
+                    center_xy_m: r.center_xy_m,
+                    radius_m: r.radius_bottom_m,
                 }
             } else {
-                WallForm::Mesh(mesh::revolution(
-                    center_xy_m,
-                    z_bottom_m,
-                    radius_bottom_m,
-                    z_top_m,
-                    radius_top_m,
-                ))
+                WallForm::Mesh(mesh::revolution(&r))
             }
         }
     })

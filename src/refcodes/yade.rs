@@ -19,6 +19,7 @@ use super::{mesh, num, vec_literal, write_files, Code, Plan, WallForm};
 use crate::error::{Error, InputError, Result};
 use crate::physics::law::ContactLaw;
 use crate::physics::sphere::Sphere;
+use crate::physics::walls::Revolution;
 use crate::physics::Vec3;
 use crate::scenario::{Model, Scenario};
 
@@ -65,13 +66,13 @@ pub fn files(scenario: &Scenario) -> Result<Vec<(String, Vec<u8>)>> {
             WallForm::ZCylinder {
                 center_xy_m,
                 radius_m,
-            } => mesh::revolution(
-                *center_xy_m,
-                scenario.domain.min_m.z,
-                *radius_m,
-                scenario.domain.max_m.z,
-                *radius_m,
-            ),
+            } => mesh::revolution(&Revolution {
+                center_xy_m: *center_xy_m,
+                z_bottom_m: scenario.domain.min_m.z,
+                radius_bottom_m: *radius_m,
+                z_top_m: scenario.domain.max_m.z,
+                radius_top_m: *radius_m,
+            }),
             WallForm::Mesh(t) => t.clone(),
         };
         let file = format!("wall_{}.csv", w.index);

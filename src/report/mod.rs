@@ -648,7 +648,7 @@ fn case_plots(dir: &Path, run: &CaseRuns) -> Result<Vec<(String, String)>> {
         let m = &s.particle_material;
         let r = s.spheres.get(2).map_or(0.0, |x| x.radius_m);
         let mass = sphere_mass_kg(r, m.density_kg_m3);
-        let e_star = crate::physics::material::PairMaterial::between(m, m, m).effective_youngs_pa;
+        let e_star = s.sphere_pair.effective_youngs_pa;
         emit("impact_force", format!("{case}: sphere 2 on the floor: contact force (m dv/dt) against overlap, and Hertz F = 4/3 E* √r δ^1.5"), &|p| {
             let mut c = curves(&|rec| wall_force_overlap(rec, mass));
             let peak = c.iter().flat_map(|c| c.points.iter().map(|p| p.0)).fold(0.0, f64::max);

@@ -13,10 +13,10 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{InputError, Location};
 use crate::physics::law::ContactLaw;
-use crate::physics::material::Material;
+use crate::physics::material::{Material, PairMaterial};
 use crate::physics::sphere::Sphere;
 use crate::physics::timestep::{rayleigh_time_s, MAX_RAYLEIGH_FRACTION};
-use crate::physics::walls::{Hole, WallGeometry};
+use crate::physics::walls::{Hole, Revolution, WallGeometry};
 use crate::physics::Vec3;
 use crate::spheres;
 use distribution::{SeededRng, SizeDistribution};
@@ -38,6 +38,9 @@ pub struct Scenario {
     pub gravity_m_s2: Vec3,
     pub domain: Domain,
     pub particle_material: Material,
+    /// The effective properties of a sphere–sphere contact, derived once
+    /// here for every engine, exporter and report.
+    pub sphere_pair: PairMaterial,
     /// The initial spheres; their index is their id.
     pub spheres: Vec<Sphere>,
     /// Wall primitives (a box contributes one per closed face).
@@ -71,6 +74,9 @@ pub struct Wall {
     pub name: String,
     pub geometry: WallGeometry,
     pub material: Material,
+    /// The effective properties of a sphere's contact with this wall (the
+    /// wall's restitution and friction govern it).
+    pub pair: PairMaterial,
     pub enabled: bool,
 }
 
@@ -461,6 +467,7 @@ impl Validator<'_> {
                     name: w.name.clone(),
                     geometry,
                     material: material.clone(),
+                    pair: PairMaterial::between(&particle_material, &material, &material),
                     enabled: w.enabled,
                 });
             }
@@ -620,6 +627,11 @@ impl Validator<'_> {
             file_sha256,
             gravity_m_s2,
             domain,
+            sphere_pair: PairMaterial::between(
+                &particle_material,
+                &particle_material,
+                &particle_material,
+            ),
             particle_material,
             spheres,
             walls,
@@ -1181,13 +1193,13 @@ impl Validator<'_> {
                 "give the lower height first",
             ));
         }
-        Ok(vec![WallGeometry::Revolution {
+        Ok(vec![WallGeometry::Revolution(Revolution {
             center_xy_m: c,
             z_bottom_m,
             radius_bottom_m,
             z_top_m,
             radius_top_m,
-        }])
+        })])
     }
 
     /// The run's settings and the steps per sample. One rule for every

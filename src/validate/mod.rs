@@ -598,10 +598,7 @@ fn run_talus(
             })
         }
         EngineSetup::Gpu => {
-            let mut e: Box<dyn Engine> = Box::new(GpuEngine::new(
-                GpuContext::new().map_err(|e| Error::Gpu(e.to_string()))?,
-                scenario,
-            )?);
+            let mut e: Box<dyn Engine> = Box::new(GpuEngine::new(GpuContext::new()?, scenario)?);
             driver::run(scenario, e.as_mut(), progress)
         }
     }

@@ -201,20 +201,15 @@ impl CpuEngine {
         };
         let capacity = scenario.run.max_contacts_per_particle;
         let wall_slots = scenario.walls.len().max(1);
-        let pm = &scenario.particle_material;
         let mut engine = CpuEngine {
             dt_s: scenario.run.dt_s,
             gravity_m_s2: scenario.gravity_m_s2,
             domain: scenario.domain,
             model: scenario.run.model,
             discharge: scenario.discharge,
-            sphere_pair: PairMaterial::between(pm, pm, pm),
+            sphere_pair: scenario.sphere_pair,
             walls: scenario.walls.iter().map(|w| w.geometry).collect(),
-            wall_pairs: scenario
-                .walls
-                .iter()
-                .map(|w| PairMaterial::between(pm, &w.material, &w.material))
-                .collect(),
+            wall_pairs: scenario.walls.iter().map(|w| w.pair).collect(),
             wall_enabled: scenario.walls.iter().map(|w| w.enabled).collect(),
             spheres,
             slot_of_id: (0..n as u32).collect(),

@@ -4,9 +4,10 @@
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
-use super::context::{GpuContext, GpuError};
+use super::context::GpuContext;
 use super::dispatch::groups;
 use super::params::{CellFrame, GpuParams, GpuWall};
+use crate::error::GpuError;
 use crate::physics::Vec3;
 use crate::scenario::{sphere_mass_kg, GridKind, Scenario};
 

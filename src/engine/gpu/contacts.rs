@@ -3,9 +3,10 @@
 //! dispatched in turn.
 
 use super::buffers::GpuData;
-use super::context::{GpuContext, GpuError};
+use super::context::GpuContext;
 use super::dispatch::dispatch;
 use super::kernel::{state_kernel_source, Binding, KernelFamily, TexelUse};
+use crate::error::GpuError;
 use crate::scenario::GridKind;
 
 pub struct WgContacts {

@@ -3,51 +3,13 @@
 
 use std::sync::{Arc, Mutex};
 
+use crate::error::GpuError;
+
 /// Storage buffers one kernel binds at most (contacts.wgsl binds 16).
 pub const STORAGE_BUFFERS_PER_STAGE: u32 = 16;
 
 /// The largest staging buffer a read-back uses (see `GpuContext::read`).
 pub const STAGING_LIMIT_BYTES: u64 = 256 << 20;
-
-#[derive(Debug, thiserror::Error)]
-pub enum GpuError {
-    #[error("no GPU adapter found{detail}; install Mesa's lavapipe (`apt-get install -y mesa-vulkan-drivers libvulkan1`) for a CPU Vulkan device, or use `--engine cpu`")]
-    NoAdapter { detail: String },
-    #[error("WGPU_ADAPTER_NAME={wanted} matches none of the adapters: {available}")]
-    NoMatchingAdapter { wanted: String, available: String },
-    #[error("the GPU adapter {adapter} cannot open a device with what talus needs: {message}")]
-    Device { adapter: String, message: String },
-    #[error("{what} needs {needed} bytes in one buffer, more than the device allows ({limit} bytes); at most {largest_spheres} spheres fit")]
-    TooLarge {
-        what: String,
-        needed: u64,
-        limit: u64,
-        largest_spheres: u64,
-    },
-    #[error("the neighbour grid's {cells} cells need {needed} bytes in one buffer, more than the device allows ({limit} bytes): shrink the domain to where the spheres can go, or use larger spheres")]
-    TooManyCells { cells: u64, needed: u64, limit: u64 },
-    #[error("the state textures of {spheres} spheres need {rows} rows, more than the device's {limit}; at most {largest_spheres} spheres fit")]
-    TooManyTexelRows {
-        spheres: u64,
-        rows: u64,
-        limit: u64,
-        largest_spheres: u64,
-    },
-    #[error("{REQUIRE_VARIABLE}=discrete, but the adapter found is {adapter} (fix: install the GPU's Vulkan driver and check `vulkaninfo --summary`, or choose the adapter with WGPU_ADAPTER_NAME)")]
-    NotDiscrete { adapter: String },
-    #[error("{variable}={value} is not understood (fix: {fix})")]
-    BadSetting {
-        variable: &'static str,
-        value: String,
-        fix: &'static str,
-    },
-    #[error("GPU {what}: {message}")]
-    Failed { what: String, message: String },
-    #[error("the GPU device was lost: {0}")]
-    Lost(String),
-    #[error("the GPU did not finish its work within {seconds} s: the device is hung or lost (fix: check the GPU and its driver; on a very slow device raise {TIMEOUT_VARIABLE})")]
-    Timeout { seconds: f64 },
-}
 
 /// Environment variable: 0 or 1, the state texels (buffers.rs StateTexels)
 /// off or on, whatever the adapter.
@@ -501,5 +463,19 @@ mod tests {
             assert!(pieces.windows(2).all(|w| w[0].0 <= w[1].0));
         }
         assert_eq!(read_rounds(&sizes, 1 << 20).len(), 1, "all in one round");
+    }
+
+    #[test]
+    fn the_errors_name_the_variables_this_module_reads() {
+        let not_discrete = GpuError::NotDiscrete {
+            adapter: "llvmpipe".into(),
+        };
+        assert!(not_discrete
+            .to_string()
+            .starts_with(&format!("{REQUIRE_VARIABLE}=discrete")));
+        let timeout = GpuError::Timeout { seconds: 1.0 };
+        assert!(timeout
+            .to_string()
+            .contains(&format!("raise {TIMEOUT_VARIABLE})")));
     }
 }

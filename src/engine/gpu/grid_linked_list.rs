@@ -3,9 +3,10 @@
 //! there is one, is rebuilt).
 
 use super::buffers::GpuData;
-use super::context::{GpuContext, GpuError};
+use super::context::GpuContext;
 use super::dispatch::{dispatch, dispatch_indirect};
 use super::kernel::{Binding, KernelFamily};
+use crate::error::GpuError;
 
 pub struct WgLinkedList {
     clear_heads: wgpu::ComputePipeline,

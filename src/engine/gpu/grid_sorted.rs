@@ -3,12 +3,13 @@
 //! sphere data into that order (reorder.rs, reorder_history.rs).
 
 use super::buffers::GpuData;
-use super::context::{GpuContext, GpuError};
+use super::context::GpuContext;
 use super::dispatch::dispatch;
 use super::kernel::{Binding, KernelFamily};
 use super::prefix_sum::WgPrefixSum;
 use super::reorder::WgReorder;
 use super::reorder_history::WgReorderHistory;
+use crate::error::GpuError;
 
 pub struct WgSorted {
     clear_counts: wgpu::ComputePipeline,

@@ -2,9 +2,10 @@
 //! second half kick alone.
 
 use super::buffers::GpuData;
-use super::context::{GpuContext, GpuError};
+use super::context::GpuContext;
 use super::dispatch::dispatch;
 use super::kernel::{state_kernel_source, Binding, KernelFamily, TexelUse};
+use crate::error::GpuError;
 use crate::scenario::GridKind;
 
 pub struct WgIntegrate {

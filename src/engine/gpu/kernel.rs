@@ -3,7 +3,7 @@
 //! `dispatch`).
 
 use super::buffers::{StateTexels, Texels};
-use super::context::GpuError;
+use crate::error::GpuError;
 
 pub const COMMON_WGSL: &str = include_str!("../../../shaders/common.wgsl");
 

@@ -28,12 +28,11 @@ pub mod reorder_history;
 use bytemuck::Pod;
 
 use self::buffers::GpuData;
-use self::context::{GpuContext, GpuError};
+use self::context::GpuContext;
 use self::params::{CellFrame, GpuParams, GpuWall};
 use super::cpu::grid::CellGrid;
 use super::Engine;
 use crate::error::{Error, Result};
-use crate::physics::material::PairMaterial;
 use crate::physics::sphere::Sphere;
 use crate::physics::Vec3;
 use crate::record::Sample;
@@ -137,18 +136,10 @@ impl GpuEngine {
         } else {
             0
         };
-        let pm = &scenario.particle_material;
         let walls: Vec<GpuWall> = scenario
             .walls
             .iter()
-            .map(|w| {
-                GpuWall::new(
-                    &w.geometry,
-                    &PairMaterial::between(pm, &w.material, &w.material),
-                    w.enabled,
-                    &CellFrame::new(&params),
-                )
-            })
+            .map(|w| GpuWall::new(&w.geometry, &w.pair, w.enabled, &CellFrame::new(&params)))
             .collect();
         params.switches[1] = 0;
         let data = GpuData::new(&ctx, scenario, &params, &walls)?;
@@ -684,12 +675,6 @@ impl GpuEngine {
 
     fn n_walls(&self) -> usize {
         self.params.sizes[2] as usize
-    }
-}
-
-impl From<GpuError> for Error {
-    fn from(e: GpuError) -> Self {
-        Error::Gpu(e.to_string())
     }
 }
 

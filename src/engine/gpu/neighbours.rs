@@ -4,9 +4,10 @@
 //! both keep the grid rebuilt every step (a skin of 0).
 
 use super::buffers::GpuData;
-use super::context::{GpuContext, GpuError};
+use super::context::GpuContext;
 use super::dispatch::{dispatch, dispatch_indirect};
 use super::kernel::{state_kernel_source, Binding, KernelFamily, TexelUse};
+use crate::error::GpuError;
 
 pub struct WgNeighbours {
     /// [c]: the build over row chunk c (buffers.rs `RowChunk`), with its

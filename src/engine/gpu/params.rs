@@ -37,8 +37,7 @@ pub const LAW_RELAXATION: u32 = 2;
 
 impl GpuParams {
     pub fn new(scenario: &Scenario, cell_m: f64, grid_dims: [usize; 3]) -> Self {
-        let pm = &scenario.particle_material;
-        let pair = PairMaterial::between(pm, pm, pm);
+        let pair = &scenario.sphere_pair;
         let (law, characteristic_velocity, relaxation_factor) = match scenario.run.model {
             Model::Dem(ContactLaw::HertzMindlin) => (LAW_HERTZ_MINDLIN, 0.0, 0.0),
             Model::Dem(ContactLaw::Hooke {
@@ -162,18 +161,12 @@ impl GpuWall {
                     (2, center_m, 0.0, [f(half_x_m), f(half_y_m), 0.0, 0.0])
                 }
             },
-            WallGeometry::Revolution {
-                center_xy_m,
-                z_bottom_m,
-                radius_bottom_m,
-                z_top_m,
-                radius_top_m,
-            } => (
+            WallGeometry::Revolution(r) => (
                 3,
-                Vec3::new(center_xy_m[0], center_xy_m[1], z_bottom_m),
-                radius_bottom_m,
+                Vec3::new(r.center_xy_m[0], r.center_xy_m[1], r.z_bottom_m),
+                r.radius_bottom_m,
                 // Its height, not the top's z: every length is relative.
-                [f(z_top_m - z_bottom_m), f(radius_top_m), 0.0, 0.0],
+                [f(r.height_m()), f(r.radius_top_m), 0.0, 0.0],
             ),
         };
         let (anchor_cell, offset) = frame.split(&anchor);

@@ -3,9 +3,10 @@
 //! CPU scan it is tested against.
 
 use super::buffers::zeroed;
-use super::context::{GpuContext, GpuError};
+use super::context::GpuContext;
 use super::dispatch::groups;
 use super::kernel::{Binding, KernelFamily};
+use crate::error::GpuError;
 use wgpu::util::DeviceExt;
 
 const BLOCK: u32 = 256;

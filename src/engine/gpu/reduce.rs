@@ -4,9 +4,10 @@
 use bytemuck::{Pod, Zeroable};
 
 use super::buffers::{zeroed, GpuData};
-use super::context::{GpuContext, GpuError};
+use super::context::GpuContext;
 use super::dispatch::groups;
 use super::kernel::{Binding, KernelFamily};
+use crate::error::GpuError;
 
 const BLOCK: u32 = 256;
 

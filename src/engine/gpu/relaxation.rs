@@ -2,9 +2,10 @@
 //! relaxation of overlaps.
 
 use super::buffers::GpuData;
-use super::context::{GpuContext, GpuError};
+use super::context::GpuContext;
 use super::dispatch::dispatch;
 use super::kernel::{Binding, KernelFamily};
+use crate::error::GpuError;
 use crate::scenario::GridKind;
 
 pub struct WgRelaxation {

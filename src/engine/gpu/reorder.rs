@@ -2,9 +2,10 @@
 //! of the counting sort (the sorted grid's last stage).
 
 use super::buffers::GpuData;
-use super::context::{GpuContext, GpuError};
+use super::context::GpuContext;
 use super::dispatch::dispatch;
 use super::kernel::{state_kernel_source, Binding, KernelFamily, TexelUse};
+use crate::error::GpuError;
 
 pub struct WgReorder {
     permute_state: wgpu::ComputePipeline,

@@ -3,9 +3,10 @@
 //! counts with it.
 
 use super::buffers::GpuData;
-use super::context::{GpuContext, GpuError};
+use super::context::GpuContext;
 use super::dispatch::dispatch;
 use super::kernel::{Binding, KernelFamily};
+use crate::error::GpuError;
 
 pub struct WgReorderHistory {
     permute_history: wgpu::ComputePipeline,
