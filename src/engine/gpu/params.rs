@@ -66,7 +66,7 @@ impl GpuParams {
                 0,
             ],
             switches: [law, 1, discharge.is_some() as u32, 0],
-            sphere_pair: pair_vec(&pair),
+            sphere_pair: pair_vec(pair),
             extra: [
                 discharge.map_or(0.0, |d| d.count_below_z_m) as f32,
                 discharge.map_or(0.0, |d| d.remove_below_z_m) as f32,
