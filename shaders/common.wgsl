@@ -12,29 +12,58 @@
 // src/engine/gpu/kernel.rs). Structs mirror src/engine/gpu/params.rs field
 // for field; functions mirror src/physics/*.rs line for line, in f32.
 
-struct Params {
-    gravity_dt: vec4<f32>,       // gravity (m/s²), dt (s)
-    domain_min_cell: vec4<f32>,  // domain minimum corner (m), grid cell edge (m)
-    domain_max: vec4<f32>,       // domain maximum corner (m), unused
-    grid_dims: vec4<u32>,        // cells along x, y, z, cells in all
-    sizes: vec4<u32>,            // spheres, contact slots per sphere, walls, unused
-    switches: vec4<u32>,         // law (0 Hertz-Mindlin, 1 Hooke, 2 relaxation), update history, discharge on, unused
-    sphere_pair: vec4<f32>,      // sphere-sphere E* (Pa), G* (Pa), beta, friction
-    extra: vec4<f32>,            // count-below z (m), remove-below z (m), Hooke characteristic velocity (m/s), relaxation factor
+// The contact of two materials (physics/material.rs PairMaterial).
+struct Pair {
+    e_star_pa: f32,
+    g_star_pa: f32,
+    beta: f32,
+    friction: f32,
 }
 
-// kind: 0 half-space (anchor = a point, b = normal), 1 plate with a
-// circular hole (anchor = centre, b.x = radius), 2 plate with a rectangular
-// hole (anchor = centre, b.xy = half sizes), 3 surface of revolution
-// (anchor = the axis at the bottom, a.w = bottom radius; b.xy = height, top
-// radius). The anchor is a home cell (anchor_cell) and an offset from its
-// centre (a.xyz), as a sphere's position: see from_anchor.
+// Mirrors GpuParams (src/engine/gpu/params.rs) by name and offset: a test
+// (tests/wgsl_layout.rs) compares the two through naga.
+struct Params {
+    gravity_m_s2: vec3<f32>,
+    dt_s: f32,
+    domain_min_m: vec3<f32>,
+    cell_m: f32,                 // the neighbour grid's cell edge
+    domain_max_m: vec3<f32>,
+    skin_m: f32,                 // the Verlet list's skin (0: no list)
+    grid_dims: vec3<u32>,        // cells along x, y, z
+    n_cells: u32,
+    n_spheres: u32,
+    slots: u32,                  // contact history slots per sphere
+    n_walls: u32,
+    verlet_slots: u32,           // neighbour list entries per sphere (0: no list)
+    law: u32,                    // LAW_HERTZ_MINDLIN, LAW_HOOKE, or 2 (relaxation)
+    update_history: u32,         // 0 in the setup force evaluation only
+    discharge_on: u32,
+    pad0: u32,
+    sphere_pair: Pair,
+    count_below_z_m: f32,
+    remove_below_z_m: f32,
+    characteristic_velocity_m_s: f32, // Hooke's
+    relaxation_factor: f32,
+}
+
+// Mirrors GpuWall (params.rs) as Params does GpuParams. kind: 0 half-space
+// (anchor = a point, shape = normal), 1 plate with a circular hole (anchor
+// = centre, shape.x = radius), 2 plate with a rectangular hole (anchor =
+// centre, shape.xy = half sizes), 3 surface of revolution (anchor = the
+// axis at the bottom, radius_bottom_m; shape.xy = height, top radius). The
+// anchor is a home cell and an offset from its centre, as a sphere's
+// position: see from_anchor.
 struct Wall {
-    kind_enabled: vec4<u32>,     // kind, enabled, unused, unused
-    anchor_cell: vec4<i32>,      // the anchor's home cell, unused
-    a: vec4<f32>,
-    b: vec4<f32>,
-    pair: vec4<f32>,             // sphere-wall E* (Pa), G* (Pa), beta, friction
+    kind: u32,
+    enabled: u32,
+    pad0: u32,
+    pad1: u32,
+    anchor_cell: vec3<i32>,      // the anchor's home cell
+    pad2: i32,
+    anchor_offset_m: vec3<f32>,  // the anchor's offset from that cell's centre
+    radius_bottom_m: f32,        // kind 3
+    shape: vec4<f32>,
+    pair: Pair,                  // sphere-wall
 }
 
 const NO_PARTNER: u32 = 0xffffffffu;
@@ -85,7 +114,7 @@ fn thread_index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
 // (small integers times the cell edge) plus offset differences.
 
 fn cell_centre(p: Params, cell: vec3<i32>) -> vec3<f32> {
-    return (vec3<f32>(cell) + vec3<f32>(0.5)) * p.domain_min_cell.w;
+    return (vec3<f32>(cell) + vec3<f32>(0.5)) * p.cell_m;
 }
 
 // Position relative to the domain's minimum corner.
@@ -94,13 +123,13 @@ fn from_domain_min(p: Params, cell: vec3<i32>, offset: vec3<f32>) -> vec3<f32> {
 }
 
 fn absolute_position(p: Params, cell: vec3<i32>, offset: vec3<f32>) -> vec3<f32> {
-    return p.domain_min_cell.xyz + from_domain_min(p, cell, offset);
+    return p.domain_min_m + from_domain_min(p, cell, offset);
 }
 
 // Vector from sphere j to sphere i.
 fn separation(p: Params, cell_i: vec3<i32>, offset_i: vec3<f32>, cell_j: vec3<i32>,
               offset_j: vec3<f32>) -> vec3<f32> {
-    return vec3<f32>(cell_i - cell_j) * p.domain_min_cell.w + (offset_i - offset_j);
+    return vec3<f32>(cell_i - cell_j) * p.cell_m + (offset_i - offset_j);
 }
 
 // A sphere's position (home cell, offset) relative to a wall's anchor,
@@ -108,7 +137,7 @@ fn separation(p: Params, cell_i: vec3<i32>, offset_i: vec3<f32>, cell_j: vec3<i3
 // offsets, never from absolute f32 coordinates (whose ulp is 1 µm at 10 m
 // from the origin, against overlaps of micrometres).
 fn from_anchor(p: Params, wall: Wall, cell: vec3<i32>, offset: vec3<f32>) -> vec3<f32> {
-    return separation(p, cell, offset, wall.anchor_cell.xyz, wall.a.xyz);
+    return separation(p, cell, offset, wall.anchor_cell, wall.anchor_offset_m);
 }
 
 struct Homed {
@@ -120,7 +149,7 @@ struct Homed {
 
 // Moves a sphere whose offset left its cell into the cell it is in.
 fn rehome(p: Params, cell: vec3<i32>, offset: vec3<f32>) -> Homed {
-    let size = p.domain_min_cell.w;
+    let size = p.cell_m;
     let moved = round(offset / size);
     let shift = moved * size;
     return Homed(cell + vec3<i32>(moved), offset - shift, shift);
@@ -128,7 +157,7 @@ fn rehome(p: Params, cell: vec3<i32>, offset: vec3<f32>) -> Homed {
 
 // The grid cell a sphere is binned in (its home cell, clamped to the grid).
 fn grid_cell(p: Params, cell: vec3<i32>) -> u32 {
-    let c = vec3<u32>(clamp(cell, vec3<i32>(0), vec3<i32>(p.grid_dims.xyz) - vec3<i32>(1)));
+    let c = vec3<u32>(clamp(cell, vec3<i32>(0), vec3<i32>(p.grid_dims) - vec3<i32>(1)));
     return (c.z * p.grid_dims.y + c.y) * p.grid_dims.x + c.x;
 }
 
@@ -137,7 +166,7 @@ fn cell_index(p: Params, c: vec3<u32>) -> u32 {
 }
 
 fn inside_domain(p: Params, x: vec3<f32>) -> bool {
-    return all(x >= p.domain_min_cell.xyz) && all(x <= p.domain_max.xyz);
+    return all(x >= p.domain_min_m) && all(x <= p.domain_max_m);
 }
 
 // NaN or infinity in any component, from the bits (WGSL lets compilers
@@ -153,7 +182,7 @@ fn escape_status(p: Params, x: vec3<f32>) -> i32 {
     if (!is_finite3(x)) {
         return ACTIVE;
     }
-    if (p.switches.z != 0u && x.z < p.extra.y) {
+    if (p.discharge_on != 0u && x.z < p.remove_below_z_m) {
         return DISCHARGED;
     }
     if (!inside_domain(p, x)) {
@@ -199,13 +228,13 @@ struct Coefficients {
     normal_energy: f32,
 }
 
-fn coefficients(law: u32, pair: vec4<f32>, c: Kinematics, characteristic_velocity: f32) -> Coefficients {
+fn coefficients(law: u32, pair: Pair, c: Kinematics, characteristic_velocity: f32) -> Coefficients {
     if (law == LAW_HOOKE) {
         let sqrt_r = sqrt(c.effective_radius);
         let v = characteristic_velocity;
-        let kn = 16.0 / 15.0 * sqrt_r * pair.x
-            * pow(15.0 * c.effective_mass * v * v / (16.0 * sqrt_r * pair.x), 0.2);
-        let gamma = -2.0 * pair.z * sqrt(c.effective_mass * kn);
+        let kn = 16.0 / 15.0 * sqrt_r * pair.e_star_pa
+            * pow(15.0 * c.effective_mass * v * v / (16.0 * sqrt_r * pair.e_star_pa), 0.2);
+        let gamma = -2.0 * pair.beta * sqrt(c.effective_mass * kn);
         return Coefficients(kn, kn, gamma, gamma, 0.5 * kn * c.overlap * c.overlap);
     }
     // A pair found touching by dot(Δ, Δ) < (ri + rj)² can get a slightly
@@ -213,14 +242,14 @@ fn coefficients(law: u32, pair: vec4<f32>, c: Kinematics, characteristic_velocit
     // allows a few ulp, NVIDIA's fast path and Metal's fast math use them):
     // no overlap, not the NaN of sqrt(negative) (hertz_mindlin.rs, alike).
     let sqrt_rd = sqrt(c.effective_radius * max(c.overlap, 0.0));
-    let sn = 2.0 * pair.x * sqrt_rd;
-    let st = 8.0 * pair.y * sqrt_rd;
-    let kn = 4.0 / 3.0 * pair.x * sqrt_rd;
+    let sn = 2.0 * pair.e_star_pa * sqrt_rd;
+    let st = 8.0 * pair.g_star_pa * sqrt_rd;
+    let kn = 4.0 / 3.0 * pair.e_star_pa * sqrt_rd;
     return Coefficients(
         kn,
         st,
-        -2.0 * SQRT_FIVE_SIXTHS * pair.z * sqrt(sn * c.effective_mass),
-        -2.0 * SQRT_FIVE_SIXTHS * pair.z * sqrt(st * c.effective_mass),
+        -2.0 * SQRT_FIVE_SIXTHS * pair.beta * sqrt(sn * c.effective_mass),
+        -2.0 * SQRT_FIVE_SIXTHS * pair.beta * sqrt(st * c.effective_mass),
         0.4 * kn * c.overlap * c.overlap,
     );
 }
@@ -233,7 +262,7 @@ struct Response {
 }
 
 // physics/law.rs: ContactLaw::respond with tangential_history.rs.
-fn respond(law: u32, pair: vec4<f32>, c: Kinematics, shear_old: vec3<f32>, dt: f32,
+fn respond(law: u32, pair: Pair, c: Kinematics, shear_old: vec3<f32>, dt: f32,
            update_history: bool, characteristic_velocity: f32) -> Response {
     let k = coefficients(law, pair, c, characteristic_velocity);
     let normal_force = k.kn * c.overlap - k.gamma_n * c.normal_speed;
@@ -244,7 +273,7 @@ fn respond(law: u32, pair: vec4<f32>, c: Kinematics, shear_old: vec3<f32>, dt: f
     }
     let spring = -k.kt * shear;
     let spring_magnitude = k.kt * length(shear);
-    let coulomb_limit = pair.w * abs(normal_force);
+    let coulomb_limit = pair.friction * abs(normal_force);
     var tangential: vec3<f32>;
     if (spring_magnitude > coulomb_limit) {
         tangential = spring * (coulomb_limit / spring_magnitude);
@@ -263,7 +292,7 @@ fn respond(law: u32, pair: vec4<f32>, c: Kinematics, shear_old: vec3<f32>, dt: f
 }
 
 // The walls, as pipeline constants of the kernels that loop over them
-// (GpuData::wall_constants): how many (params.sizes.z), and the kinds the
+// (GpuData::wall_constants): how many (params.n_walls), and the kinds the
 // scenario has (bit k: kind k). Lavapipe runs the code of every branch
 // whatever its condition (its compute code is predicated), so a box of
 // half-spaces paid for holes and cones at every wall test, and a loop
@@ -282,17 +311,17 @@ fn has_wall_kind(kind: u32) -> bool {
 // reach means no contact. The kinds the scenario lacks are compiled out
 // (WALL_KINDS).
 fn wall_proximity(wall: Wall, rel: vec3<f32>, reach: f32) -> vec4<f32> {
-    let kind = wall.kind_enabled.x;
+    let kind = wall.kind;
     let none = vec4<f32>(0.0, 0.0, 0.0, reach);
     if (has_wall_kind(0u) && kind == 0u) {
-        let n = wall.b.xyz;
+        let n = wall.shape.xyz;
         return vec4<f32>(n, dot(rel, n));
     }
     if ((has_wall_kind(1u) || has_wall_kind(2u)) && (kind == 1u || kind == 2u)) {
         let offset = rel;
         var nearest = vec3<f32>(offset.xy, 0.0);
         if (has_wall_kind(1u) && kind == 1u) {
-            let radius = wall.b.x;
+            let radius = wall.shape.x;
             let rho = length(offset.xy);
             if (rho < radius) {
                 if (rho > 0.0) {
@@ -302,12 +331,12 @@ fn wall_proximity(wall: Wall, rel: vec3<f32>, reach: f32) -> vec4<f32> {
                 }
             }
         } else if (has_wall_kind(2u)) {
-            let gap = wall.b.xy - abs(offset.xy);
+            let gap = wall.shape.xy - abs(offset.xy);
             if (gap.x > 0.0 && gap.y > 0.0) {
                 if (gap.x < gap.y) {
-                    nearest = vec3<f32>(select(-wall.b.x, wall.b.x, offset.x >= 0.0), offset.y, 0.0);
+                    nearest = vec3<f32>(select(-wall.shape.x, wall.shape.x, offset.x >= 0.0), offset.y, 0.0);
                 } else {
-                    nearest = vec3<f32>(offset.x, select(-wall.b.y, wall.b.y, offset.y >= 0.0), 0.0);
+                    nearest = vec3<f32>(offset.x, select(-wall.shape.y, wall.shape.y, offset.y >= 0.0), 0.0);
                 }
             }
         }
@@ -328,9 +357,9 @@ fn wall_proximity(wall: Wall, rel: vec3<f32>, reach: f32) -> vec4<f32> {
     if (rho > 0.0) {
         radial = vec3<f32>(dxy / rho, 0.0);
     }
-    let ar = wall.a.w;
-    let sr = wall.b.y - ar;
-    let sz = wall.b.x;
+    let ar = wall.radius_bottom_m;
+    let sr = wall.shape.y - ar;
+    let sz = wall.shape.x;
     let s = clamp(((rho - ar) * sr + rel.z * sz) / (sr * sr + sz * sz), 0.0, 1.0);
     let nr = rho - (ar + s * sr);
     let nz = rel.z - s * sz;

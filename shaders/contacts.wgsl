@@ -42,7 +42,7 @@ var<private> params: Params;
 
 // The first slot of sphere i's history row.
 fn history_row(i: u32) -> u32 {
-    return row_of(i) * (params.sizes.y + params.sizes.z);
+    return row_of(i) * (params.slots + params.n_walls);
 }
 
 // The spring a history slot holds.
@@ -55,13 +55,13 @@ fn set_slot(slot: u32, spring: vec3<f32>, partner: u32) {
 }
 
 override GRID_SORTED: bool = false;
-// Whether the engine keeps a Verlet list (params.sizes.w > 0), fixed when
+// Whether the engine keeps a Verlet list (params.verlet_slots > 0), fixed when
 // the pipeline is made: lavapipe runs the body of every `if` whatever its
 // condition (its compute code is predicated, lanes masked off), and a loop
 // at least once, so a branch on a buffer value cost the force pass the
 // grid search as well as the list's.
 override VERLET_LIST: bool = false;
-// The contact law (params.switches.x), fixed when the pipeline is made: a
+// The contact law (params.law), fixed when the pipeline is made: a
 // branch on a value read from a buffer runs both laws on lavapipe (measured:
 // Hooke's pow() made Hertz-Mindlin pours 20 % slower).
 override CONTACT_LAW: u32 = LAW_HERTZ_MINDLIN;
@@ -110,7 +110,7 @@ fn touches(me: Me, j: u32) -> bool {
 // lane touched (measured on lavapipe: walls were half of a pour's step).
 struct Pending {
     c: Kinematics,
-    pair: vec4<f32>,
+    pair: Pair,
     shear_old: vec3<f32>,
     // Where the advanced spring goes, and the slot's partner (0 for a wall).
     slot: u32,
@@ -145,7 +145,7 @@ fn wall_contact(me: Me, v_i: vec4<f32>, w_i: vec4<f32>, w: u32) -> Pending {
     let wall = walls[w];
     let prox = wall_proximity(wall, from_anchor(params, wall, me.cell, me.offset_r.xyz), r_i);
     let c = sphere_wall(v_i.xyz, w_i.xyz, r_i, 1.0 / v_i.w, prox.xyz, prox.w);
-    let slot = me.row + params.sizes.y + w;
+    let slot = me.row + params.slots + w;
     return Pending(c, wall.pair, spring_of(history[slot]), slot, 0u, 1.0);
 }
 
@@ -160,7 +160,7 @@ fn record_contact(me: Me, j: u32, lasting: u32, n: ptr<function, u32>) {
             return;
         }
     }
-    if (*n < params.sizes.y) {
+    if (*n < params.slots) {
         set_slot(me.row + *n, vec3<f32>(0.0), j);
     }
     *n += 1u;
@@ -188,7 +188,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         return;
     }
     let i = CHUNK_FIRST + local;
-    let slots = params.sizes.y;
+    let slots = params.slots;
     let home = cell_status_of(i);
     // A sphere that left (discharged, lost) takes the same path with
     // nothing to visit: no last contacts, partners or walls, no gravity.
@@ -198,7 +198,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     let in_play = home.w == ACTIVE;
     let me = Me(i, pos_r_of(i), home.xyz, history_row(i));
     let r_i = me.offset_r.w;
-    let gravity_n = select(vec3<f32>(0.0), params.gravity_dt.xyz / vel_im_of(i).w, in_play);
+    let gravity_n = select(vec3<f32>(0.0), params.gravity_m_s2 / vel_im_of(i).w, in_play);
     var acc = Accumulator(gravity_n, vec3<f32>(0.0), 0.0, 0.0);
     // The last step's contact counts (sphere, wall): the row holds that
     // many sphere contacts (capped at the slots), then NO_PARTNER. Most
@@ -225,13 +225,13 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     }
     // Then the listed partners that touch and are not among them.
     var n_contacts = lasting;
-    let c = clamp(home.xyz, vec3<i32>(0), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));
+    let c = clamp(home.xyz, vec3<i32>(0), vec3<i32>(params.grid_dims) - vec3<i32>(1));
     let lo = max(c - vec3<i32>(1), vec3<i32>(0));
     let hi = select(lo - vec3<i32>(1),
-                    min(c + vec3<i32>(1), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1)), in_play);
+                    min(c + vec3<i32>(1), vec3<i32>(params.grid_dims) - vec3<i32>(1)), in_play);
     if (VERLET_LIST) {
         // Listed partners, in build order; some may have left since.
-        let base = local * params.sizes.w;
+        let base = local * params.verlet_slots;
         // The count loaded once: a loop bound is evaluated at every
         // iteration, and after the history stores a load again.
         let listed = select(0u, neighbour_count[i], in_play);
@@ -287,7 +287,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         if ((near[w / 32u] & (1u << (w % 32u))) != 0u) {
             let wall = walls[w];
             let rel = from_anchor(params, wall, me.cell, me.offset_r.xyz);
-            touching = wall.kind_enabled.y != 0u && wall_proximity(wall, rel, r_i).w < r_i;
+            touching = wall.enabled != 0u && wall_proximity(wall, rel, r_i).w < r_i;
         }
         if (touching) {
             wall_bits[w / 32u] |= 1u << (w % 32u);
@@ -316,8 +316,8 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
             wall_bits[word] &= wall_bits[word] - 1u;
             p = wall_contact(me, v_i, w_i, w);
         }
-        let r = respond(CONTACT_LAW, p.pair, p.c, p.shear_old, params.gravity_dt.w,
-                        params.switches.y != 0u, params.extra.z);
+        let r = respond(CONTACT_LAW, p.pair, p.c, p.shear_old, params.dt_s,
+                        params.update_history != 0u, params.characteristic_velocity_m_s);
         acc.force += r.force;
         acc.torque += r.torque;
         acc.energy += p.energy_share * r.elastic_energy;

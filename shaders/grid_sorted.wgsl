@@ -18,7 +18,7 @@ var<private> params: Params;
 fn clear_counts(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     params = params_buffer;
     let c = thread_index(gid, groups);
-    if (c <= params.grid_dims.w + 1u) {
+    if (c <= params.n_cells + 1u) {
         atomicStore(&cell_start[c], 0u);
     }
 }
@@ -26,7 +26,7 @@ fn clear_counts(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
 // The bin of slot i: its cell, or the extra bin of removed spheres.
 fn bin(i: u32) -> u32 {
     if (cell_status[i].w != ACTIVE) {
-        return params.grid_dims.w;
+        return params.n_cells;
     }
     return grid_cell(params, cell_status[i].xyz);
 }
@@ -35,7 +35,7 @@ fn bin(i: u32) -> u32 {
 fn histogram(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     params = params_buffer;
     let i = thread_index(gid, groups);
-    if (i >= params.sizes.x) {
+    if (i >= params.n_spheres) {
         return;
     }
     atomicAdd(&cell_start[bin(i)], 1u);
@@ -45,7 +45,7 @@ fn histogram(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
 fn init_cursor(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     params = params_buffer;
     let c = thread_index(gid, groups);
-    if (c <= params.grid_dims.w) {
+    if (c <= params.n_cells) {
         atomicStore(&cursor[c], atomicLoad(&cell_start[c]));
     }
 }
@@ -54,7 +54,7 @@ fn init_cursor(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
 fn scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     params = params_buffer;
     let i = thread_index(gid, groups);
-    if (i >= params.sizes.x) {
+    if (i >= params.n_spheres) {
         return;
     }
     order[atomicAdd(&cursor[bin(i)], 1u)] = i;

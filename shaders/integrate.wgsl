@@ -42,7 +42,7 @@ var<workgroup> outgrown_here: atomic<u32>;
 // A velocity (xyz, and its inverse mass or inertia in w) after a half
 // kick by a force or torque.
 fn kicked(v: vec4<f32>, load: vec4<f32>) -> vec4<f32> {
-    let half_dt = 0.5 * params.gravity_dt.w;
+    let half_dt = 0.5 * params.dt_s;
     return vec4<f32>(v.xyz + (half_dt * v.w) * load.xyz, v.w);
 }
 
@@ -71,7 +71,7 @@ fn kick_and_drift(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wo
         workgroupBarrier();
     }
     let i = thread_index(gid, groups);
-    if (i < params.sizes.x && cell_status_of(i).w == ACTIVE && advance(i)) {
+    if (i < params.n_spheres && cell_status_of(i).w == ACTIVE && advance(i)) {
         atomicStore(&outgrown_here, 1u);
     }
     if (PLAN_REBUILD) {
@@ -98,7 +98,7 @@ fn advance(i: u32) -> bool {
     v = kicked(v, force);
     w = kicked(w, torque);
     let p = pos_r_of(i);
-    let homed = rehome(params, status.xyz, p.xyz + params.gravity_dt.w * v.xyz);
+    let homed = rehome(params, status.xyz, p.xyz + params.dt_s * v.xyz);
     let removed = escape_status(params, absolute_position(params, homed.cell, homed.offset));
     set_offset_r(i, vec4<f32>(homed.offset, p.w));
     // The cell and status only where they changed (a sphere crossed into
@@ -114,7 +114,7 @@ fn advance(i: u32) -> bool {
         w = vec4<f32>(0.0, 0.0, 0.0, w.w);
     } else if (PLAN_REBUILD) {
         let moved = from_domain_min(params, homed.cell, homed.offset) - built_at_of(i).xyz;
-        let half_skin = 0.5 * params.domain_max.w;
+        let half_skin = 0.5 * params.skin_m;
         outgrown = dot(moved, moved) > half_skin * half_skin;
     }
     set_velocities(i, v, w);
@@ -158,7 +158,7 @@ fn plan_rebuild(lane: u32, workgroups: u32) {
 fn second_half(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     params = params_buffer;
     let i = thread_index(gid, groups);
-    if (i >= params.sizes.x || cell_status_of(i).w != ACTIVE) {
+    if (i >= params.n_spheres || cell_status_of(i).w != ACTIVE) {
         return;
     }
     set_velocities(i, kicked(vel_im_of(i), force_e_of(i)), kicked(omega_ii_of(i), torque_o_of(i)));

@@ -43,11 +43,11 @@ var<private> params: Params;
 // less than half the skin before the next build.
 fn near_wall_bits(built: vec3<f32>, r: f32) -> vec2<u32> {
     var bits = vec2<u32>(0u);
-    let reach = r + params.domain_max.w;
+    let reach = r + params.skin_m;
     for (var w = 0u; w < N_WALLS; w++) {
         // From the domain's corner, not by cells: within the skin's margin.
         let wall = walls[w];
-        let anchor = from_domain_min(params, wall.anchor_cell.xyz, wall.a.xyz);
+        let anchor = from_domain_min(params, wall.anchor_cell, wall.anchor_offset_m);
         if (wall_proximity(wall, built - anchor, reach).w < reach) {
             bits[w / 32u] |= 1u << (w % 32u);
         }
@@ -59,7 +59,7 @@ fn near_wall_bits(built: vec3<f32>, r: f32) -> vec2<u32> {
 fn note_near_walls(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     params = params_buffer;
     let i = thread_index(gid, groups);
-    if (i < params.sizes.x) {
+    if (i < params.n_spheres) {
         near_walls[i] = near_wall_bits(built_at[i].xyz, pos_r_of(i).w);
     }
 }
@@ -75,9 +75,9 @@ fn consider(i: u32, a: vec4<f32>, cell_i: vec3<i32>, row: u32, j: u32, n: ptr<fu
     }
     let b = pos_r_of(j);
     let delta = separation(params, cell_i, a.xyz, cell_status_of(j).xyz, b.xyz);
-    let reach = a.w + b.w + params.domain_max.w;
+    let reach = a.w + b.w + params.skin_m;
     if (dot(delta, delta) < reach * reach) {
-        if (*n < params.sizes.w) {
+        if (*n < params.verlet_slots) {
             list[row + *n] = j;
         }
         *n += 1u;
@@ -95,11 +95,11 @@ fn build_list(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     var n = 0u;
     let home = cell_status[i];
     let offset_r = pos_r_of(i);
-    let row = row_of(i) * params.sizes.w;
+    let row = row_of(i) * params.verlet_slots;
     if (home.w == ACTIVE) {
-        let c = clamp(home.xyz, vec3<i32>(0), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));
+        let c = clamp(home.xyz, vec3<i32>(0), vec3<i32>(params.grid_dims) - vec3<i32>(1));
         let lo = max(c - vec3<i32>(1), vec3<i32>(0));
-        let hi = min(c + vec3<i32>(1), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));
+        let hi = min(c + vec3<i32>(1), vec3<i32>(params.grid_dims) - vec3<i32>(1));
         for (var z = lo.z; z <= hi.z; z++) {
             for (var y = lo.y; y <= hi.y; y++) {
                 for (var x = lo.x; x <= hi.x; x++) {
@@ -112,11 +112,11 @@ fn build_list(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
             }
         }
     }
-    if (n > params.sizes.w) {
+    if (n > params.verlet_slots) {
         atomicMax(&flag[1], n);
         atomicStore(&flag[2], i);
     }
-    list_count[i] = min(n, params.sizes.w);
+    list_count[i] = min(n, params.verlet_slots);
     // The build position and radius as this thread has them: read back
     // from their buffers they were a load after a store, and a second
     // fetch of the sphere's texel.

@@ -39,7 +39,7 @@ fn reduce(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index
     var e = vec4<f32>(0.0);
     var m = vec4<f32>(0.0);
     var t = vec4<u32>(0u);
-    if (i < params.sizes.x) {
+    if (i < params.n_spheres) {
         let mass = 1.0 / vel_im[i].w;
         let s = cell_status[i].w;
         if (s == ACTIVE) {
@@ -49,11 +49,11 @@ fn reduce(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index
             e = vec4<f32>(
                 0.5 * mass * dot(v, v),
                 0.5 * dot(w.xyz, w.xyz) / w.w,
-                -mass * dot(params.gravity_dt.xyz, lifted),
+                -mass * dot(params.gravity_m_s2, lifted),
                 force_e[i].w,
             );
             var below = 0.0;
-            if (params.switches.z != 0u && lifted.z + params.domain_min_cell.z < params.extra.x) {
+            if (params.discharge_on != 0u && lifted.z + params.domain_min_m.z < params.count_below_z_m) {
                 below = mass;
             }
             m = vec4<f32>(below, torque_o[i].w, length(v), 0.0);
@@ -78,7 +78,7 @@ fn reduce(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index
         }
         workgroupBarrier();
     }
-    if (lid == 0u && block * REDUCE_BLOCK < params.sizes.x) {
+    if (lid == 0u && block * REDUCE_BLOCK < params.n_spheres) {
         partials[block] = Partial(energies[0], mass_max[0], tallies[0]);
     }
 }

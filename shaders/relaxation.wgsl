@@ -44,14 +44,14 @@ fn settle(i: u32, offset: vec3<f32>, remove: bool) {
 fn predict(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     params = params_buffer;
     let i = thread_index(gid, groups);
-    if (i >= params.sizes.x || cell_status[i].w != ACTIVE) {
+    if (i >= params.n_spheres || cell_status[i].w != ACTIVE) {
         return;
     }
-    let dt = params.gravity_dt.w;
+    let dt = params.dt_s;
     let x = pos_r[i].xyz;
     let prev = previous[i].xyz;
     previous[i] = vec4<f32>(x, 0.0);
-    settle(i, 2.0 * x - prev + params.gravity_dt.xyz * (dt * dt), true);
+    settle(i, 2.0 * x - prev + params.gravity_m_s2 * (dt * dt), true);
 }
 
 struct Overlaps {
@@ -100,9 +100,9 @@ fn overlaps(i: u32) {
     let home = cell_status[i].xyz;
     let r = pos_r[i].w;
     var acc = Overlaps(vec3<f32>(0.0), 0.0, 0u);
-    let c = clamp(home, vec3<i32>(0), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));
+    let c = clamp(home, vec3<i32>(0), vec3<i32>(params.grid_dims) - vec3<i32>(1));
     let lo = max(c - vec3<i32>(1), vec3<i32>(0));
-    let hi = min(c + vec3<i32>(1), vec3<i32>(params.grid_dims.xyz) - vec3<i32>(1));
+    let hi = min(c + vec3<i32>(1), vec3<i32>(params.grid_dims) - vec3<i32>(1));
     for (var z = lo.z; z <= hi.z; z++) {
         for (var y = lo.y; y <= hi.y; y++) {
             for (var xc = lo.x; xc <= hi.x; xc++) {
@@ -113,7 +113,7 @@ fn overlaps(i: u32) {
     var n_wall = 0u;
     for (var w = 0u; w < N_WALLS; w++) {
         let wall = walls[w];
-        if (wall.kind_enabled.y == 0u) {
+        if (wall.enabled == 0u) {
             continue;
         }
         let prox = wall_proximity(wall, from_anchor(params, wall, home, pos_r[i].xyz), r);
@@ -132,7 +132,7 @@ fn overlaps(i: u32) {
 fn corrections(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     params = params_buffer;
     let i = thread_index(gid, groups);
-    if (i >= params.sizes.x) {
+    if (i >= params.n_spheres) {
         return;
     }
     correction[i] = vec4<f32>(0.0);
@@ -147,20 +147,20 @@ fn corrections(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
 fn apply(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     params = params_buffer;
     let i = thread_index(gid, groups);
-    if (i >= params.sizes.x || cell_status[i].w != ACTIVE) {
+    if (i >= params.n_spheres || cell_status[i].w != ACTIVE) {
         return;
     }
-    settle(i, pos_r[i].xyz + params.extra.w * correction[i].xyz, false);
+    settle(i, pos_r[i].xyz + params.relaxation_factor * correction[i].xyz, false);
 }
 
 @compute @workgroup_size(64)
 fn finish(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     params = params_buffer;
     let i = thread_index(gid, groups);
-    if (i >= params.sizes.x || cell_status[i].w != ACTIVE) {
+    if (i >= params.n_spheres || cell_status[i].w != ACTIVE) {
         return;
     }
-    let v = (pos_r[i].xyz - previous[i].xyz) / params.gravity_dt.w;
+    let v = (pos_r[i].xyz - previous[i].xyz) / params.dt_s;
     vel_im[i] = vec4<f32>(v, vel_im[i].w);
     settle(i, pos_r[i].xyz, true);
 }

@@ -38,7 +38,7 @@ override RELAXATION: bool;
 fn permute_state(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     params = params_buffer;
     let k = thread_index(gid, groups);
-    if (k >= params.sizes.x) {
+    if (k >= params.n_spheres) {
         return;
     }
     let old = order[k];
@@ -57,7 +57,7 @@ fn permute_state(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
 fn copy_back_state(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     params = params_buffer;
     let k = thread_index(gid, groups);
-    if (k >= params.sizes.x) {
+    if (k >= params.n_spheres) {
         return;
     }
     let offset_r = b0[k];

@@ -20,13 +20,13 @@ var<private> params: Params;
 fn permute_history(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     params = params_buffer;
     let k = thread_index(gid, groups);
-    if (k >= params.sizes.x) {
+    if (k >= params.n_spheres) {
         return;
     }
     let old = order[k];
     counts_sorted[k] = counts[old];
-    let slots = params.sizes.y;
-    let stride = slots + params.sizes.z;
+    let slots = params.slots;
+    let stride = slots + params.n_walls;
     for (var s = 0u; s < slots; s++) {
         let entry = history[old * stride + s];
         if (entry.w == NO_PARTNER) {
@@ -44,12 +44,12 @@ fn permute_history(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_w
 fn copy_back_history(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     params = params_buffer;
     let k = thread_index(gid, groups);
-    if (k >= params.sizes.x) {
+    if (k >= params.n_spheres) {
         return;
     }
     counts[k] = counts_sorted[k];
-    let slots = params.sizes.y;
-    let stride = slots + params.sizes.z;
+    let slots = params.slots;
+    let stride = slots + params.n_walls;
     for (var s = 0u; s < slots; s++) {
         let entry = history_sorted[k * stride + s];
         history[k * stride + s] = entry;

@@ -121,7 +121,7 @@ pub struct GpuGrid {
 }
 
 /// The Verlet list (shaders/neighbours.wgsl): `slots` partners per sphere
-/// (params.sizes.w; 0 = no list, then these are placeholders), one buffer
+/// (GpuParams::verlet_slots; 0 = no list, then these are placeholders), one buffer
 /// per row chunk, their count,
 /// each sphere's position at the last build, the walls within its reach
 /// from there (two words of bits), and the rebuild flag.
@@ -520,7 +520,7 @@ impl GpuData {
         // The largest per-sphere buffer: the history, or the Verlet list.
         let relaxation = scenario.run.model.is_relaxation();
         let (history_row, _) = bytes_per_sphere(slots, walls.len(), relaxation);
-        let row_bytes = history_row.max(4 * params.sizes[3] as u64);
+        let row_bytes = history_row.max(4 * params.verlet_slots as u64);
         let limit = ctx
             .limits
             .max_storage_buffer_binding_size
@@ -535,10 +535,10 @@ impl GpuData {
             });
         }
         // The sorted grid's starts hold a cell more, and a bin of leavers.
-        let cell_table_bytes = 4 * (params.grid_dims[3] as u64 + 2);
+        let cell_table_bytes = 4 * (params.n_cells as u64 + 2);
         if cell_table_bytes > limit {
             return Err(GpuError::TooManyCells {
-                cells: params.grid_dims[3] as u64,
+                cells: params.n_cells as u64,
                 needed: cell_table_bytes,
                 limit,
             });
@@ -602,7 +602,7 @@ impl GpuData {
             previous = vec![Vec4([0.0; 4])];
         }
         let stride = (slots + walls.len()) as u64;
-        let cells = params.grid_dims[3] as u64;
+        let cells = params.n_cells as u64;
         let chunks: Vec<RowChunk> = (0..n64.div_ceil(per_chunk).max(1))
             .map(|c| {
                 let first = c * per_chunk;
@@ -657,9 +657,7 @@ impl GpuData {
         };
         Ok(GpuData {
             n_walls: walls.len() as u32,
-            wall_kinds: walls
-                .iter()
-                .fold(0, |kinds, w| kinds | 1 << w.kind_enabled[0]),
+            wall_kinds: walls.iter().fold(0, |kinds, w| kinds | 1 << w.kind),
             params: ctx
                 .device
                 .create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -693,7 +691,7 @@ impl GpuData {
             history,
             grid,
             neighbours: {
-                let listed = params.sizes[3] as u64;
+                let listed = params.verlet_slots as u64;
                 GpuNeighbours {
                     list: per_chunk_buffers("neighbour list", &|label, rows| {
                         zeroed(ctx, label, 4 * rows * listed)
@@ -704,7 +702,7 @@ impl GpuData {
                     // One build so far: setup's (see below).
                     flag: storage(ctx, "neighbour flag", &[0u32, 0, 0, 1]),
                     rebuild_dispatch: {
-                        let sizes = [params.sizes[0], params.grid_dims[3]]
+                        let sizes = [params.n_spheres, params.n_cells]
                             .into_iter()
                             .chain(chunks.iter().map(|c| c.count));
                         let rebuilding: Vec<u32> = sizes

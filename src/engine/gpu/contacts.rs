@@ -17,7 +17,7 @@ pub struct WgContacts {
 }
 
 impl WgContacts {
-    /// `law`: the contact law's code (GpuParams::switches[0]); `verlet`:
+    /// `law`: the contact law's code (GpuParams::law); `verlet`:
     /// whether the engine keeps a Verlet list (GpuParams::sizes[3] > 0).
     pub fn new(ctx: &GpuContext, data: &GpuData, law: u32, verlet: bool) -> Result<Self, GpuError> {
         use Binding::*;

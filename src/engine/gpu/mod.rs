@@ -129,22 +129,20 @@ impl GpuEngine {
         };
         let cell_m = 2.0 * scenario.max_radius_m() + skin_m;
         let cells = CellGrid::new(&scenario.domain, cell_m);
-        let mut params = GpuParams::new(scenario, cell_m, cells.dims());
-        params.domain_max[3] = skin_m as f32;
-        params.sizes[3] = if verlet {
-            buffers::neighbour_slots(scenario.run.max_contacts_per_particle) as u32
+        let verlet_slots = if verlet {
+            buffers::neighbour_slots(scenario.run.max_contacts_per_particle)
         } else {
             0
         };
+        let params = GpuParams::new(scenario, cell_m, cells.dims(), skin_m, verlet_slots);
         let walls: Vec<GpuWall> = scenario
             .walls
             .iter()
             .map(|w| GpuWall::new(&w.geometry, &w.pair, w.enabled, &CellFrame::new(&params)))
             .collect();
-        params.switches[1] = 0;
         let data = GpuData::new(&ctx, scenario, &params, &walls)?;
         let n = scenario.spheres.len() as u32;
-        let n_cells = params.grid_dims[3];
+        let n_cells = params.n_cells;
         let grid = match scenario.run.grid {
             GridKind::LinkedList => {
                 GridKernels::LinkedList(grid_linked_list::WgLinkedList::new(&ctx, &data)?)
@@ -158,7 +156,7 @@ impl GpuEngine {
         };
         let mut engine = GpuEngine {
             integrate: integrate::WgIntegrate::new(&ctx, &data, verlet)?,
-            contacts: contacts::WgContacts::new(&ctx, &data, params.switches[0], verlet)?,
+            contacts: contacts::WgContacts::new(&ctx, &data, params.law, verlet)?,
             neighbours: if verlet {
                 Some(neighbours::WgNeighbours::new(&ctx, &data)?)
             } else {
@@ -191,7 +189,7 @@ impl GpuEngine {
             }
         });
         engine.submit();
-        engine.params.switches[1] = 1;
+        engine.params.update_history = 1;
         engine
             .ctx
             .queue
@@ -545,7 +543,7 @@ impl GpuEngine {
     /// sorted by partner (for tests against the CPU engine).
     pub fn history_by_id(&mut self) -> Result<Vec<Vec<(u32, Vec3)>>> {
         let rows = self.history_rows_by_id()?;
-        let slots = self.params.sizes[1] as usize;
+        let slots = self.params.slots as usize;
         Ok(rows
             .iter()
             .map(|row| {
@@ -565,7 +563,7 @@ impl GpuEngine {
     /// wall (for tests of the slots' clearing).
     pub fn wall_springs_by_id(&mut self) -> Result<Vec<Vec<Vec3>>> {
         let rows = self.history_rows_by_id()?;
-        let slots = self.params.sizes[1] as usize;
+        let slots = self.params.slots as usize;
         Ok(rows
             .iter()
             .map(|row| row[slots..].iter().map(spring_of).collect())
@@ -576,7 +574,7 @@ impl GpuEngine {
     /// ids, then its wall slots), in id order.
     fn history_rows_by_id(&mut self) -> Result<Vec<Vec<[u32; 4]>>> {
         let ids = self.ids()?;
-        let slots = self.params.sizes[1] as usize;
+        let slots = self.params.slots as usize;
         let stride = slots + self.n_walls();
         let table = self.data.history.slots.clone();
         let history: Vec<[u32; 4]> = self.read_rows(&table, stride)?;
@@ -674,7 +672,7 @@ impl GpuEngine {
     }
 
     fn n_walls(&self) -> usize {
-        self.params.sizes[2] as usize
+        self.params.n_walls as usize
     }
 }
 
@@ -771,7 +769,7 @@ impl Engine for GpuEngine {
     fn set_wall_enabled(&mut self, wall: usize, enabled: bool) {
         // Steps recorded so far must run with the old walls.
         self.submit();
-        self.walls[wall].kind_enabled[1] = enabled as u32;
+        self.walls[wall].enabled = enabled as u32;
         let offset = (wall * std::mem::size_of::<GpuWall>()) as u64;
         self.ctx.queue.write_buffer(
             &self.data.walls,
@@ -802,14 +800,14 @@ impl Engine for GpuEngine {
                 time_s: self.time_s(),
                 message: format!(
                     "up to {} spheres within the Verlet skin of one sphere (sphere {sphere}), more than the GPU list's {} slots",
-                    list_flag[1], self.params.sizes[3]
+                    list_flag[1], self.params.verlet_slots
                 ),
                 fix: "lower run.neighbour_skin_m, or raise run.max_contacts_per_particle (the list has twice its slots, at least 48)".into(),
             });
         }
         if overflow[0] > 0 {
             let sphere = self.ids()?[overflow[1] as usize];
-            let slots = self.params.sizes[1];
+            let slots = self.params.slots;
             return Err(Error::Simulation {
                 time_s: self.time_s(),
                 message: format!(

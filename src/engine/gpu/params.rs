@@ -1,6 +1,9 @@
-//! The uniform parameters and the wall records, `#[repr(C)]` and mirrored
-//! field for field by `Params` and `Wall` in shaders/common.wgsl. Every
-//! field is a 16-byte vec4 so the layout is the same under WGSL's rules.
+//! The parameters and the wall records the kernels read, `#[repr(C)]` and
+//! mirrored by name and offset by `Params`, `Wall` and `Pair` in
+//! shaders/common.wgsl. `shared_with_wgsl!` declares each with its field
+//! table, and tests/wgsl_layout.rs compares that table with the layout
+//! naga gives the compiled WGSL: a field added, moved or renamed on one
+//! side only fails it.
 
 use bytemuck::{Pod, Zeroable};
 
@@ -10,23 +13,91 @@ use crate::physics::walls::{Hole, WallGeometry};
 use crate::physics::Vec3;
 use crate::scenario::{Model, Scenario};
 
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct GpuParams {
-    pub gravity_dt: [f32; 4],
-    pub domain_min_cell: [f32; 4],
-    pub domain_max: [f32; 4],
-    pub grid_dims: [u32; 4],
-    /// Spheres, contact slots per sphere, walls, unused.
-    pub sizes: [u32; 4],
-    /// Law (0 Hertz–Mindlin, 1 Hooke, 2 relaxation), update history,
-    /// discharge on, unused.
-    pub switches: [u32; 4],
-    /// Sphere–sphere E*, G*, β, friction.
-    pub sphere_pair: [f32; 4],
-    /// Count-below z, remove-below z, Hooke characteristic velocity,
-    /// relaxation factor.
-    pub extra: [f32; 4],
+/// A struct that the WGSL declares too, under `WGSL_NAME`.
+pub trait SharedWithWgsl: Pod {
+    const WGSL_NAME: &'static str;
+    /// Every field's name and byte offset, in declaration order.
+    fn fields() -> Vec<(&'static str, usize)>;
+}
+
+/// Declares a `#[repr(C)]`, `Pod` struct and its `SharedWithWgsl` table.
+macro_rules! shared_with_wgsl {
+    (
+        $(#[$meta:meta])*
+        pub struct $name:ident as $wgsl:literal {
+            $($(#[$field_meta:meta])* pub $field:ident: $ty:ty,)*
+        }
+    ) => {
+        $(#[$meta])*
+        #[repr(C)]
+        #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+        pub struct $name {
+            $($(#[$field_meta])* pub $field: $ty,)*
+        }
+
+        impl SharedWithWgsl for $name {
+            const WGSL_NAME: &'static str = $wgsl;
+            fn fields() -> Vec<(&'static str, usize)> {
+                vec![$((stringify!($field), std::mem::offset_of!($name, $field)),)*]
+            }
+        }
+    };
+}
+
+shared_with_wgsl! {
+    /// A contact's effective material (physics/material.rs PairMaterial),
+    /// in f32.
+    pub struct GpuPair as "Pair" {
+        pub e_star_pa: f32,
+        pub g_star_pa: f32,
+        pub beta: f32,
+        pub friction: f32,
+    }
+}
+
+impl GpuPair {
+    pub fn of(p: &PairMaterial) -> Self {
+        GpuPair {
+            e_star_pa: p.effective_youngs_pa as f32,
+            g_star_pa: p.effective_shear_pa as f32,
+            beta: p.damping_beta as f32,
+            friction: p.friction as f32,
+        }
+    }
+}
+
+shared_with_wgsl! {
+    /// Everything a kernel needs to know of the run, built once per engine.
+    pub struct GpuParams as "Params" {
+        pub gravity_m_s2: [f32; 3],
+        pub dt_s: f32,
+        pub domain_min_m: [f32; 3],
+        /// The neighbour grid's cell edge.
+        pub cell_m: f32,
+        pub domain_max_m: [f32; 3],
+        /// The Verlet list's skin; 0 without a list.
+        pub skin_m: f32,
+        pub grid_dims: [u32; 3],
+        pub n_cells: u32,
+        pub n_spheres: u32,
+        /// Contact history slots per sphere.
+        pub slots: u32,
+        pub n_walls: u32,
+        /// Neighbour list entries per sphere; 0 without a list.
+        pub verlet_slots: u32,
+        /// LAW_HERTZ_MINDLIN, LAW_HOOKE or LAW_RELAXATION.
+        pub law: u32,
+        /// 0 in the setup force evaluation only (no history advance).
+        pub update_history: u32,
+        pub discharge_on: u32,
+        pub pad0: u32,
+        pub sphere_pair: GpuPair,
+        pub count_below_z_m: f32,
+        pub remove_below_z_m: f32,
+        /// Hooke's characteristic velocity.
+        pub characteristic_velocity_m_s: f32,
+        pub relaxation_factor: f32,
+    }
 }
 
 const _: () = assert!(std::mem::size_of::<GpuParams>() == 128);
@@ -36,8 +107,17 @@ pub const LAW_HOOKE: u32 = 1;
 pub const LAW_RELAXATION: u32 = 2;
 
 impl GpuParams {
-    pub fn new(scenario: &Scenario, cell_m: f64, grid_dims: [usize; 3]) -> Self {
-        let pair = &scenario.sphere_pair;
+    /// The parameters of a scenario on a grid of `grid_dims` cells of
+    /// `cell_m`, with a Verlet list of `verlet_slots` entries a sphere and
+    /// skin `skin_m` (0 and 0 without one); history updates off, for the
+    /// setup force evaluation.
+    pub fn new(
+        scenario: &Scenario,
+        cell_m: f64,
+        grid_dims: [usize; 3],
+        skin_m: f64,
+        verlet_slots: usize,
+    ) -> Self {
         let (law, characteristic_velocity, relaxation_factor) = match scenario.run.model {
             Model::Dem(ContactLaw::HertzMindlin) => (LAW_HERTZ_MINDLIN, 0.0, 0.0),
             Model::Dem(ContactLaw::Hooke {
@@ -47,43 +127,36 @@ impl GpuParams {
                 relaxation_factor, ..
             } => (LAW_RELAXATION, 0.0, relaxation_factor),
         };
-        let g = scenario.gravity_m_s2;
-        let (lo, hi) = (scenario.domain.min_m, scenario.domain.max_m);
+        let f3 = |v: Vec3| [v.x as f32, v.y as f32, v.z as f32];
         let discharge = scenario.discharge;
-        let n_cells = grid_dims.iter().product::<usize>();
+        // scenario::cells bounds the cells (and so each axis) below 2^30:
+        // these never wrap.
+        let count =
+            |c: usize| u32::try_from(c).expect("scenario::cells::MAX_GRID_CELLS < u32::MAX");
         GpuParams {
-            gravity_dt: [g.x as f32, g.y as f32, g.z as f32, scenario.run.dt_s as f32],
-            domain_min_cell: [lo.x as f32, lo.y as f32, lo.z as f32, cell_m as f32],
-            domain_max: [hi.x as f32, hi.y as f32, hi.z as f32, 0.0],
-            // scenario::cells bounds the cells (and so each axis) below
-            // 2^30: these never wrap.
-            grid_dims: [grid_dims[0], grid_dims[1], grid_dims[2], n_cells]
-                .map(|c| u32::try_from(c).expect("scenario::cells::MAX_GRID_CELLS < u32::MAX")),
-            sizes: [
-                scenario.spheres.len() as u32,
-                scenario.run.max_contacts_per_particle as u32,
-                scenario.walls.len() as u32,
-                0,
-            ],
-            switches: [law, 1, discharge.is_some() as u32, 0],
-            sphere_pair: pair_vec(pair),
-            extra: [
-                discharge.map_or(0.0, |d| d.count_below_z_m) as f32,
-                discharge.map_or(0.0, |d| d.remove_below_z_m) as f32,
-                characteristic_velocity as f32,
-                relaxation_factor as f32,
-            ],
+            gravity_m_s2: f3(scenario.gravity_m_s2),
+            dt_s: scenario.run.dt_s as f32,
+            domain_min_m: f3(scenario.domain.min_m),
+            cell_m: cell_m as f32,
+            domain_max_m: f3(scenario.domain.max_m),
+            skin_m: skin_m as f32,
+            grid_dims: grid_dims.map(count),
+            n_cells: count(grid_dims.iter().product()),
+            n_spheres: scenario.spheres.len() as u32,
+            slots: scenario.run.max_contacts_per_particle as u32,
+            n_walls: scenario.walls.len() as u32,
+            verlet_slots: verlet_slots as u32,
+            law,
+            update_history: 0,
+            discharge_on: discharge.is_some() as u32,
+            pad0: 0,
+            sphere_pair: GpuPair::of(&scenario.sphere_pair),
+            count_below_z_m: discharge.map_or(0.0, |d| d.count_below_z_m) as f32,
+            remove_below_z_m: discharge.map_or(0.0, |d| d.remove_below_z_m) as f32,
+            characteristic_velocity_m_s: characteristic_velocity as f32,
+            relaxation_factor: relaxation_factor as f32,
         }
     }
-}
-
-fn pair_vec(p: &PairMaterial) -> [f32; 4] {
-    [
-        p.effective_youngs_pa as f32,
-        p.effective_shear_pa as f32,
-        p.damping_beta as f32,
-        p.friction as f32,
-    ]
 }
 
 /// Where positions are measured from on the device: the domain's minimum
@@ -96,10 +169,10 @@ pub struct CellFrame {
 
 impl CellFrame {
     pub fn new(params: &GpuParams) -> Self {
-        let d = params.domain_min_cell;
+        let d = params.domain_min_m;
         CellFrame {
             origin_m: Vec3::new(d[0] as f64, d[1] as f64, d[2] as f64),
-            cell_m: d[3] as f64,
+            cell_m: params.cell_m as f64,
         }
     }
 
@@ -117,19 +190,26 @@ impl CellFrame {
     }
 }
 
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct GpuWall {
-    /// Kind (see common.wgsl), enabled, unused, unused.
-    pub kind_enabled: [u32; 4],
-    /// The home cell of the wall's anchor point (`a`'s position), in the
-    /// frame of the spheres' cells; w unused.
-    pub anchor_cell: [i32; 4],
-    /// The anchor's offset from that cell's centre (xyz), and a length.
-    pub a: [f32; 4],
-    pub b: [f32; 4],
-    /// Sphere–wall E*, G*, β, friction.
-    pub pair: [f32; 4],
+shared_with_wgsl! {
+    /// One wall surface (kinds in common.wgsl's `Wall`).
+    pub struct GpuWall as "Wall" {
+        pub kind: u32,
+        pub enabled: u32,
+        pub pad0: u32,
+        pub pad1: u32,
+        /// The home cell of the wall's anchor point, in the frame of the
+        /// spheres' cells.
+        pub anchor_cell: [i32; 3],
+        pub pad2: i32,
+        /// The anchor's offset from that cell's centre.
+        pub anchor_offset_m: [f32; 3],
+        /// A surface of revolution's bottom radius.
+        pub radius_bottom_m: f32,
+        /// By kind: a normal, a hole's radius or half sizes, a height and
+        /// top radius.
+        pub shape: [f32; 4],
+        pub pair: GpuPair,
+    }
 }
 
 const _: () = assert!(std::mem::size_of::<GpuWall>() == 80);
@@ -171,11 +251,16 @@ impl GpuWall {
         };
         let (anchor_cell, offset) = frame.split(&anchor);
         GpuWall {
-            kind_enabled: [kind, enabled as u32, 0, 0],
-            anchor_cell,
-            a: [f(offset.x), f(offset.y), f(offset.z), f(a_w)],
-            b,
-            pair: pair_vec(pair),
+            kind,
+            enabled: enabled as u32,
+            pad0: 0,
+            pad1: 0,
+            anchor_cell: [anchor_cell[0], anchor_cell[1], anchor_cell[2]],
+            pad2: 0,
+            anchor_offset_m: [f(offset.x), f(offset.y), f(offset.z)],
+            radius_bottom_m: f(a_w),
+            shape: b,
+            pair: GpuPair::of(pair),
         }
     }
 }
