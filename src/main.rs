@@ -8,11 +8,11 @@ use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use talus::bench::{self as benchmark, BenchEngine, Psd};
+use talus::engine::choice::{self, CpuDevices};
 use talus::engine::cpu::grid::CellGrid;
 use talus::engine::cpu::CpuEngine;
 use talus::engine::gpu::context::GpuContext;
 use talus::engine::gpu::GpuEngine;
-use talus::engine::Engine;
 use talus::engine::{checkpoint, driver};
 use talus::output;
 use talus::refcodes::{self, reference as stored, Code};
@@ -159,6 +159,16 @@ enum EngineChoice {
     Gpu,
     /// The GPU engine when an adapter exists, else the CPU engine.
     Auto,
+}
+
+impl From<EngineChoice> for choice::EngineChoice {
+    fn from(c: EngineChoice) -> Self {
+        match c {
+            EngineChoice::Cpu => choice::EngineChoice::Cpu,
+            EngineChoice::Gpu => choice::EngineChoice::Gpu,
+            EngineChoice::Auto => choice::EngineChoice::Auto,
+        }
+    }
 }
 
 fn main() -> ExitCode {
@@ -360,7 +370,7 @@ fn run(start: Start, threads: Option<usize>, checkpoint_every: u64) -> Result<Ex
     // The run folder's lock, held until the outputs are written: a second
     // run or resume into the same folder is refused.
     let mut folder_lock = None;
-    let (scenario, out, gpu, resumed) = match start {
+    let (scenario, out, chosen, resumed) = match start {
         Start::Fresh {
             scenario,
             out,
@@ -373,17 +383,7 @@ fn run(start: Start, threads: Option<usize>, checkpoint_every: u64) -> Result<Ex
                 s.run.grid = grid;
             }
             output::refuse_reference_folder(&out)?;
-            let gpu = match engine {
-                EngineChoice::Cpu => None,
-                EngineChoice::Gpu => Some(GpuContext::new()?),
-                EngineChoice::Auto => match GpuContext::new() {
-                    Ok(ctx) => Some(ctx),
-                    Err(e) => {
-                        eprintln!("talus: {e}; using the CPU engine");
-                        None
-                    }
-                },
-            };
+            let chosen = choice::choose(engine.into(), CpuDevices::Take)?;
             let identity = checkpoint::RunIdentity {
                 talus_version: env!("CARGO_PKG_VERSION").to_string(),
                 scenario: std::fs::canonicalize(&scenario)
@@ -392,11 +392,11 @@ fn run(start: Start, threads: Option<usize>, checkpoint_every: u64) -> Result<Ex
                     .to_string(),
                 scenario_sha256: s.file_sha256.clone(),
                 initial_csv_sha256: talus::io::sha256_hex(&output::initial_csv_bytes(&s)),
-                engine: if gpu.is_some() { "gpu" } else { "cpu" }.to_string(),
+                engine: chosen.name().to_string(),
                 grid: s.run.grid,
                 force_dt: force,
             };
-            (s, out, gpu, (identity, None))
+            (s, out, chosen, (identity, None))
         }
         Start::Resume(dir) => {
             if dir.is_dir() {
@@ -439,7 +439,12 @@ fn run(start: Start, threads: Option<usize>, checkpoint_every: u64) -> Result<Ex
                 );
             }
             s.run.grid = id.grid;
-            let gpu = (id.engine == "gpu").then(GpuContext::new).transpose()?;
+            let saved_choice = if id.engine == "gpu" {
+                choice::EngineChoice::Gpu
+            } else {
+                choice::EngineChoice::Cpu
+            };
+            let chosen = choice::choose(saved_choice, CpuDevices::Take)?;
             output::remove_partial_files(&dir)?;
             eprintln!(
                 "talus: resuming {} at step {} of {} ({} engine)",
@@ -448,14 +453,11 @@ fn run(start: Start, threads: Option<usize>, checkpoint_every: u64) -> Result<Ex
             (
                 s,
                 dir,
-                gpu,
+                chosen,
                 (saved.run, Some((saved.progress, saved.engine))),
             )
         }
     };
-    if let Some(ctx) = &gpu {
-        eprintln!("talus: GPU adapter {}", ctx.describe());
-    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))
         .build()
@@ -472,10 +474,7 @@ fn run(start: Start, threads: Option<usize>, checkpoint_every: u64) -> Result<Ex
     // be a refused checkpoint, which is kept.
     let stepping = std::sync::atomic::AtomicBool::new(false);
     let outcome = pool.install(|| -> talus::error::Result<_> {
-        let mut engine: Box<dyn Engine> = match gpu {
-            Some(ctx) => Box::new(GpuEngine::new(ctx, &scenario)?),
-            None => Box::new(CpuEngine::new(&scenario)?),
-        };
+        let mut engine = choice::open(chosen, &scenario)?;
         let progress = match resumed {
             Some((progress, state)) => {
                 engine.restore_state(&state)?;
@@ -919,40 +918,16 @@ fn validate(a: ValidateArgs) -> Result<ExitCode> {
 }
 
 /// The engine that runs the cases: the CPU, a GPU, or a GPU where one is
-/// found (else the CPU; a CPU device such as lavapipe is passed over).
+/// found (else the CPU; a CPU device such as lavapipe is passed over: a
+/// correctness device, slower than the CPU engine at an ensemble's dozens
+/// of runs).
 fn engine_setup(choice: EngineChoice, threads: Option<usize>) -> Result<EngineSetup> {
-    Ok(match choice {
-        EngineChoice::Cpu => EngineSetup::Cpu {
+    Ok(match choice::choose(choice.into(), CpuDevices::PassOver)? {
+        choice::Chosen::Cpu => EngineSetup::Cpu {
             threads: threads.unwrap_or(0),
         },
-        EngineChoice::Gpu => {
-            let ctx = GpuContext::new()?;
-            eprintln!("talus: GPU adapter {}", ctx.describe());
-            EngineSetup::Gpu
-        }
-        // A CPU device (lavapipe) is a correctness device, slower than the
-        // CPU engine at an ensemble's dozens of runs: auto passes it over.
-        EngineChoice::Auto => match GpuContext::new() {
-            Ok(ctx) if ctx.adapter.device_type != wgpu::DeviceType::Cpu => {
-                eprintln!("talus: GPU adapter {}", ctx.describe());
-                EngineSetup::Gpu
-            }
-            Ok(ctx) => {
-                eprintln!(
-                    "talus: the only adapter, {}, is a CPU device: using the CPU engine (--engine gpu runs on it)",
-                    ctx.describe()
-                );
-                EngineSetup::Cpu {
-                    threads: threads.unwrap_or(0),
-                }
-            }
-            Err(e) => {
-                eprintln!("talus: {e}; using the CPU engine");
-                EngineSetup::Cpu {
-                    threads: threads.unwrap_or(0),
-                }
-            }
-        },
+        // validate opens a context of its own for each case.
+        choice::Chosen::Gpu(_) => EngineSetup::Gpu,
     })
 }
 

@@ -3,6 +3,7 @@
 //! engine here, the GPU engine beside it.
 
 pub mod checkpoint;
+pub mod choice;
 pub mod cpu;
 pub mod driver;
 pub mod gpu;

@@ -15,11 +15,9 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::engine::cpu::CpuEngine;
+use crate::engine::choice::{self, Chosen};
 use crate::engine::driver;
 use crate::engine::gpu::context::GpuContext;
-use crate::engine::gpu::GpuEngine;
-use crate::engine::Engine;
 use crate::error::{Error, InputError, Result};
 use crate::metrics::bed::SamplingBox;
 use crate::record::RunRecord;
@@ -593,12 +591,12 @@ fn run_talus(
                     fix: "give fewer --threads".into(),
                 })?;
             pool.install(|| {
-                let mut e = CpuEngine::new(scenario)?;
-                driver::run(scenario, &mut e, progress)
+                let mut e = choice::open(Chosen::Cpu, scenario)?;
+                driver::run(scenario, e.as_mut(), progress)
             })
         }
         EngineSetup::Gpu => {
-            let mut e: Box<dyn Engine> = Box::new(GpuEngine::new(GpuContext::new()?, scenario)?);
+            let mut e = choice::open(Chosen::Gpu(GpuContext::new()?), scenario)?;
             driver::run(scenario, e.as_mut(), progress)
         }
     }
