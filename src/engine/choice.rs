@@ -29,6 +29,8 @@ pub enum CpuDevices {
 }
 
 /// The engine chosen, with the device a GPU engine will use.
+// Made once per run: the size of the GPU variant does not matter.
+#[allow(clippy::large_enum_variant)]
 pub enum Chosen {
     Cpu,
     Gpu(GpuContext),

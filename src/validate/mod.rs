@@ -794,6 +794,10 @@ mod tests {
         let r = verdict(rule, Ok(1.0012), Ok(1.0005), Ok(1.0006));
         assert_eq!(r.verdict, Verdict::Pass, "{}", r.note);
         assert_eq!(r.tolerance, Some(1e-3));
+        assert_eq!(
+            (r.talus, r.yade, r.liggghts),
+            (Some(1.0012), Some(1.0005), Some(1.0006))
+        );
         // 1.2e-3 from YADE, 1.1e-3 from LIGGGHTS: both named.
         let r = verdict(rule, Ok(1.0017), Ok(1.0005), Ok(1.0006));
         assert_eq!(r.verdict, Verdict::Fail);
@@ -870,6 +874,11 @@ mod tests {
         let r = ensemble_verdict(rule, &values(0.592, 0.01, 16), &y, &l);
         assert_eq!(r.verdict, Verdict::Pass, "{}", r.note);
         assert!((r.talus.unwrap() - 0.592).abs() < 1e-12);
+        // The result carries each code's mean and their spread, which the
+        // report and JSON show.
+        assert!((r.yade.unwrap() - 0.590).abs() < 1e-12);
+        assert!((r.liggghts.unwrap() - 0.594).abs() < 1e-12);
+        assert!((r.spread.unwrap() - 0.004).abs() < 1e-12);
         // 16 evenly spaced values over 0.01 have σ = 0.01 √(16·17/12)/15 =
         // 3.2e-3, so SE 7.9e-4 per side and 1.1e-3 for the difference:
         // 0.01 above LIGGGHTS is 8.9 standard errors, beyond t ≈ 3.8.

@@ -222,6 +222,55 @@ mod tests {
     }
 
     #[test]
+    fn a_summary_has_the_sample_mean_spread_and_standard_error() {
+        // Worked by hand: mean 5, Σ(x − 5)² = 32, s = √(32/7) = 2.1381,
+        // SE = s/√8 = 0.7559.
+        let s = Summary::of(&[2.0, 4.0, 4.0, 4.0, 5.0, 5.0, 7.0, 9.0]);
+        assert_eq!((s.n, s.mean), (8, 5.0));
+        assert!((s.sd - (32.0f64 / 7.0).sqrt()).abs() < 1e-12, "{s:?}");
+        assert!((s.se() - 0.755_928_946).abs() < 1e-9, "{}", s.se());
+        // One value: no spread, a zero (not NaN) standard error.
+        let one = Summary::of(&[3.0]);
+        assert_eq!((one.sd, one.se()), (0.0, 0.0));
+    }
+
+    #[test]
+    fn welch_degrees_of_freedom_fall_to_the_noisier_side() {
+        // Unequal spreads and counts, worked by hand: s² 9 over 5 and 1
+        // over 30 give ν = (1.8 + 1/30)² / (1.8²/4 + (1/30)²/29) = 4.149,
+        // far from the pooled 33.
+        let noisy = Summary {
+            n: 5,
+            mean: 0.0,
+            sd: 3.0,
+        };
+        let quiet = Summary {
+            n: 30,
+            mean: 0.0,
+            sd: 1.0,
+        };
+        let (se, df) = difference_se(&noisy, &quiet, None);
+        assert!((df - 4.149_323_62).abs() < 1e-6, "ν = {df}");
+        assert!((se - (1.8f64 + 1.0 / 30.0).sqrt()).abs() < 1e-12);
+        // A side without spread leaves the other's n − 1.
+        let flat = Summary {
+            n: 16,
+            mean: 0.0,
+            sd: 0.0,
+        };
+        let spread = Summary {
+            n: 16,
+            mean: 0.0,
+            sd: 2.0,
+        };
+        let (se, df) = difference_se(&flat, &spread, None);
+        assert!(
+            (df - 15.0).abs() < 1e-9 && (se - 0.5).abs() < 1e-12,
+            "{se} {df}"
+        );
+    }
+
+    #[test]
     fn welch_degrees_of_freedom_match_a_worked_example() {
         // Equal spreads and counts: ν = 2(n − 1); SE² = 2 s²/n.
         let a = Summary {
