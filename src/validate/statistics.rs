@@ -268,6 +268,8 @@ mod tests {
             (df - 15.0).abs() < 1e-9 && (se - 0.5).abs() < 1e-12,
             "{se} {df}"
         );
+        // Neither side spread: no standard error, the pooled 2n − 2.
+        assert_eq!(difference_se(&flat, &flat, None), (0.0, 30.0));
     }
 
     #[test]
