@@ -329,6 +329,20 @@ mod tests {
     }
 
     #[test]
+    fn a_talus_run_of_one_borrows_the_largest_references_spread() {
+        // One talus value (`--realizations 1`, scripts/test's lavapipe run
+        // has 2): the 16 of a reference give the spread and ν = 15.
+        let around =
+            |c: f64| -> Vec<f64> { (0..16).map(|k| c + 0.01 * (k as f64 - 7.5)).collect() };
+        let (y, l) = (around(1.0), around(1.1));
+        let one = envelope_test(&[1.05], &y, &l, 0.0, 0.01);
+        assert!(one.passed && one.binding.se.is_finite(), "{one:?}");
+        assert!((one.binding.df - 15.0).abs() < 1e-9, "{one:?}");
+        // Far beyond: fails on the borrowed spread (s = 0.0476, SE 0.049).
+        assert!(!envelope_test(&[1.5], &y, &l, 0.0, 0.01).passed);
+    }
+
+    #[test]
     fn the_false_alarm_rate_is_at_most_the_stated_one_for_equal_distributions() {
         // 20 000 draws of three ensembles of 16 normal values from one
         // distribution: the envelope test at α = 0.05 must fail at most 5 %
