@@ -317,6 +317,10 @@ mod tests {
             "{above:?}"
         );
         assert!((above.binding.statistic - 0.1 / above.binding.se).abs() < 1e-9);
+        // Two-sided at α = 0.01 with ν = 30: t(0.995, 30) = 2.750 (tables),
+        // not the one-sided t(0.99, 30) = 2.457.
+        assert!((above.binding.df - 30.0).abs() < 1e-9);
+        assert!((above.binding.critical - 2.750).abs() < 1e-3, "{above:?}");
         // The same shift within a margin of 0.1 passes.
         assert!(envelope_test(&around(1.2), &y, &l, 0.1, 0.01).passed);
         // Below YADE, the lower side binds.
