@@ -374,6 +374,12 @@ mod tests {
             sd: 1.0,
         };
         let mde = minimum_detectable_effect(&unit, &unit, None, 0.01);
+        // (t(0.995, 30) + t(0.95, 30)) SE = (2.7500 + 1.6973) √(2/16), from
+        // the tables.
+        assert!(
+            (mde - 4.4473 * (2.0f64 / 16.0).sqrt()).abs() < 1e-3,
+            "{mde}"
+        );
         let trials = 4000;
         let detected = (0..trials)
             .filter(|_| {
