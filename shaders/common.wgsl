@@ -5,8 +5,8 @@
 // shader compiler knows a store to any buffer may change them, so every
 // use after a store loaded them again (a function given `params` loads all
 // 32 words), and on lavapipe a buffer load costs about 3.5 ns a word and
-// invocation. Lavapipe, pour at N = 8000: forces 2.1 -> 1.2 ms a step, the
-// list build 0.28 -> 0.20, kick and drift 1.7 -> 1.0.
+// invocation (the gain: docs/cost-model.md, "Measurements behind code
+// choices").
 //
 // Shared by every kernel (prepended to each kernel file by the host, see
 // src/engine/gpu/kernel.rs). Structs mirror src/engine/gpu/params.rs field

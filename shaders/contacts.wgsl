@@ -76,10 +76,8 @@ struct Accumulator {
 // The thread's own sphere, loaded once: the partner loops below store to
 // the history between their loads, and as far as the shader compiler knows
 // a store to one buffer may alias another, so each test loaded sphere i
-// again. With its velocities loaded once too (below), lavapipe's force pass
-// went 13.9 -> 10.3 ms on the pour at N = 64000 and 0.95 -> 0.57 ms in the
-// bed of the N = 1000 pour after 12000 steps (fastest of five and of three
-// runs).
+// again. Its velocities are loaded once too (below); the gain is in
+// docs/cost-model.md, "Measurements behind code choices".
 struct Me {
     i: u32,
     // Offset from the home cell's centre, and radius (pos_r[i]).

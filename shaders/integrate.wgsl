@@ -84,8 +84,8 @@ fn kick_and_drift(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wo
 fn advance(i: u32) -> bool {
     // The state is loaded once and stored once, the kicks in registers: as
     // far as the shader compiler knows a store to one buffer may alias
-    // another, so a load after a store is a load again (lavapipe,
-    // N = 64000: this kernel 2.3 -> 1.8 ms, fastest of five runs each).
+    // another, so a load after a store is a load again (docs/cost-model.md,
+    // "Measurements behind code choices").
     let status = cell_status_of(i);
     var v = vel_im_of(i);
     var w = omega_ii_of(i);

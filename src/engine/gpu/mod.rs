@@ -277,7 +277,7 @@ impl GpuEngine {
     /// Submits the steps taken, then applies the pending second half kick:
     /// the velocities are then those of the step's end. Everything that
     /// reads them calls this first (a kick stage of its own in every step
-    /// cost lavapipe 0.15 ms of a 2.4 ms step at N = 8000).
+    /// cost a dispatch over every sphere each step).
     /// With state texels, the buffers of the loads and the velocities are
     /// filled from their texels here too (between steps, the DEM kernels
     /// write those to the texels only: StateTexels::copy_dynamics_to), once
