@@ -56,18 +56,54 @@ fn module_prefix(src: &Path, path: &[String]) -> ModulePath {
     longest
 }
 
-/// The source without its `#[cfg(test)]` items (everything from the first
-/// such attribute on: the test module closes every file here) and without
-/// comments, which may mention paths they do not use.
+/// The source without comments, which may mention paths they do not use,
+/// and without its `#[cfg(test)]` items (each skipped to its closing brace,
+/// so that code after one is still read).
 fn code_of(text: &str) -> String {
-    let text = text.split("#[cfg(test)]").next().unwrap();
-    text.lines()
+    let code: String = text
+        .lines()
         .map(|l| match l.find("//") {
             Some(i) => &l[..i],
             None => l,
         })
         .collect::<Vec<_>>()
-        .join("\n")
+        .join("\n");
+    let mut kept = String::new();
+    let mut rest = code.as_str();
+    while let Some(i) = rest.find("#[cfg(test)]") {
+        kept.push_str(&rest[..i]);
+        rest = &rest[i..];
+        // The item ends at the brace closing its first `{`, or at a `;`
+        // before any brace (a `use` or a `mod x;`).
+        let open = rest.find('{');
+        let semicolon = rest.find(';');
+        let end = match (open, semicolon) {
+            (Some(o), Some(sc)) if sc < o => sc + 1,
+            (Some(o), _) => {
+                let mut depth = 0usize;
+                let mut end = rest.len();
+                for (k, c) in rest[o..].char_indices() {
+                    match c {
+                        '{' => depth += 1,
+                        '}' => {
+                            depth -= 1;
+                            if depth == 0 {
+                                end = o + k + 1;
+                                break;
+                            }
+                        }
+                        _ => {}
+                    }
+                }
+                end
+            }
+            (None, Some(sc)) => sc + 1,
+            (None, None) => rest.len(),
+        };
+        rest = &rest[end..];
+    }
+    kept.push_str(rest);
+    kept
 }
 
 fn is_ident(c: char) -> bool {
@@ -250,7 +286,7 @@ fn the_loop_check_finds_a_loop_it_is_shown() {
     std::fs::write(src.join("b/mod.rs"), "pub mod inner;\npub struct Thing;\n").unwrap();
     std::fs::write(
         src.join("b/inner.rs"),
-        "// crate::c::Mentioned in a comment only\nfn f() { crate::a::g(); }\n#[cfg(test)]\nmod tests { use crate::c::X; }\n",
+        "// crate::c::Mentioned in a comment only\n#[cfg(test)]\nmod tests { use crate::c::X; }\nfn f() { crate::a::g(); }\n",
     )
     .unwrap();
     std::fs::write(src.join("c.rs"), "use crate::{a, b::Thing};\n").unwrap();
