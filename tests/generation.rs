@@ -22,13 +22,7 @@ gravity_m_s2 = [0.0, 0.0, -9.81]
 [domain]
 min_m = [-0.07, -0.07, -0.07]
 max_m = [0.07, 0.07, 0.07]
-[materials.standard]
-density_kg_m3 = 2500.0
-youngs_modulus_pa = 5.0e6
-poisson_ratio = 0.3
-restitution = 0.5
-friction = 0.5
-[particles]
+{material}[particles]
 material = "standard"
 count = {count}
 seed = 11
@@ -44,7 +38,8 @@ duration_s = 1.0e-4
 kind = "hertz-mindlin"
 [output]
 sample_interval_s = 1.0e-4
-"#
+"#,
+            material = common::standard_material(0.5, 0.5)
         ),
     )
     .unwrap();

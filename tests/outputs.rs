@@ -67,13 +67,7 @@ gravity_m_s2 = [0.0, 0.0, -{G}]
 [domain]
 min_m = [-{HALF_WIDTH}, -{HALF_WIDTH}, 0.0]
 max_m = [{HALF_WIDTH}, {HALF_WIDTH}, 0.2]
-[materials.standard]
-density_kg_m3 = 2500.0
-youngs_modulus_pa = 5.0e6
-poisson_ratio = 0.3
-restitution = 0.5
-friction = 0.5
-[particles]
+{material}[particles]
 material = "standard"
 file = "spheres.csv"
 [run]
@@ -85,7 +79,8 @@ kind = "hertz-mindlin"
 sample_interval_s = {SAMPLE}
 snapshot_times_s = [0.05]
 trajectory_ids = [0, 1]
-"#
+"#,
+            material = common::standard_material(0.5, 0.5)
         ),
     )
     .unwrap();

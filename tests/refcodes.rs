@@ -241,18 +241,13 @@ fn curved_walls_exported_reflect_spheres_in_liggghts_and_yade() {
     .unwrap();
     std::fs::write(
         dir.path().join("scenario.toml"),
-        r#"name = "curved-walls"
+        format!(
+            r#"name = "curved-walls"
 gravity_m_s2 = [0.0, 0.0, 0.0]
 [domain]
 min_m = [-0.03, -0.03, -0.02]
 max_m = [0.03, 0.03, 0.1]
-[materials.standard]
-density_kg_m3 = 2500.0
-youngs_modulus_pa = 5.0e6
-poisson_ratio = 0.3
-restitution = 1.0
-friction = 0.0
-[particles]
+{material}[particles]
 material = "standard"
 file = "spheres.csv"
 [[walls]]
@@ -280,6 +275,8 @@ kind = "hertz-mindlin"
 [output]
 sample_interval_s = 0.001
 "#,
+            material = common::standard_material(1.0, 0.0)
+        ),
     )
     .unwrap();
     let o = talus(

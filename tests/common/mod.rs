@@ -39,6 +39,14 @@ pub fn load(path: &Path) -> Scenario {
     Scenario::load(path, LoadOptions::default()).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// The `[materials.standard]` table of the small test scenes: glass-like
+/// spheres softened to E = 5 MPa, with the restitution and friction given.
+pub fn standard_material(restitution: f64, friction: f64) -> String {
+    format!(
+        "[materials.standard]\ndensity_kg_m3 = 2500.0\nyoungs_modulus_pa = 5.0e6\npoisson_ratio = 0.3\nrestitution = {restitution:?}\nfriction = {friction:?}\n"
+    )
+}
+
 /// Runs on the CPU engine inside a worker pool, as `talus run` does: called
 /// from outside a pool, every parallel loop would be handed over to the pool
 /// and waited for, which dominates the cost of a step for a few spheres.
