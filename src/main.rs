@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::{Parser, Subcommand, ValueEnum};
 
-use talus::bench::{self as benchmark, BenchEngine, Psd};
+use talus::bench::{self as benchmark, BenchEngine, Psd, Regime};
 use talus::engine::choice;
 use talus::refcodes::Code;
 use talus::scenario::GridKind;
@@ -99,11 +99,16 @@ enum Command {
     /// and x1.2, Young's modulus x2 and x0.5, the time step x2), and print
     /// each metric's response and detectable shift.
     Sensitivity(SensitivityArgs),
-    /// Time the packing pour scaled to each N in each engine, side by side
-    /// with LIGGGHTS (serial and mpirun -np 2) and YADE.
+    /// Time packing-poly scaled to each N in three regimes (the pour, the
+    /// settled bed, its discharge) in each engine, side by side with
+    /// LIGGGHTS (serial and mpirun -np 2) and YADE.
     Bench {
         #[arg(long, value_enum, value_delimiter = ',', default_values = ["cpu", "gpu", "liggghts"])]
         engines: Vec<BenchEngine>,
+        /// The regimes, one table each: the pour's first steps, the settled
+        /// bed at rest (every contact live), the bed discharging.
+        #[arg(long, value_enum, value_delimiter = ',', default_values = ["pour", "dense", "discharge"])]
+        regime: Vec<Regime>,
         /// Sphere counts.
         #[arg(long, value_delimiter = ',', default_values_t = vec![1000, 8000])]
         n: Vec<usize>,
@@ -111,15 +116,17 @@ enum Command {
         grid: Vec<GridKind>,
         #[arg(long, value_enum, value_delimiter = ',', default_values = ["narrow"])]
         psd: Vec<Psd>,
-        /// Steps timed per run (from the start of the pour).
+        /// Steps timed per run (from the start of the pour, or of the
+        /// settled bed).
         #[arg(long, default_value_t = 2000)]
         steps: u64,
         /// Write bench.csv, bench.md and throughput.png here.
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Worker threads of the CPU engine (default: all cores).
-        #[arg(long)]
-        threads: Option<usize>,
+        /// Worker threads of the CPU engine, one row each (default: all
+        /// cores), e.g. --threads 1,2.
+        #[arg(long, value_delimiter = ',')]
+        threads: Vec<usize>,
         /// The CPU engine's Verlet-list skin as a fraction of the largest
         /// radius (default: the scenario default, 0.25; 0 rebuilds the list
         /// every step).
@@ -129,6 +136,14 @@ enum Command {
         /// (and the slowest) of them.
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
         repeat: u32,
+        /// Where the settled beds are cached (default:
+        /// $XDG_CACHE_HOME/talus/bench-beds or ~/.cache/talus/bench-beds).
+        #[arg(long)]
+        beds: Option<PathBuf>,
+        /// The engine that settles a bed not yet cached (gpu where the CPU
+        /// would take too long).
+        #[arg(long, value_enum, default_value = "cpu")]
+        bed_engine: BedEngine,
     },
     /// Re-render a report folder written by `validate --report`, without
     /// running anything.
@@ -149,6 +164,12 @@ enum CodeChoice {
     Liggghts,
     Yade,
     All,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum BedEngine {
+    Cpu,
+    Gpu,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -259,6 +280,7 @@ impl Command {
             Command::Devices => devices(),
             Command::Bench {
                 engines,
+                regime,
                 n,
                 grid,
                 psd,
@@ -267,18 +289,26 @@ impl Command {
                 threads,
                 skin,
                 repeat,
+                beds,
+                bed_engine,
             } => bench(
                 &benchmark::BenchPlan {
                     engines,
+                    regimes: regime,
                     sizes: n,
                     psds: psd,
                     grids: grid,
                     steps,
                     skin_per_max_radius: skin,
+                    cpu_threads: if threads.is_empty() { vec![0] } else { threads },
                     repeat,
+                    bed_cache: beds.unwrap_or_else(benchmark::default_bed_cache),
+                    bed_maker: match bed_engine {
+                        BedEngine::Cpu => BenchEngine::Cpu,
+                        BedEngine::Gpu => BenchEngine::Gpu,
+                    },
                 },
                 out.as_deref(),
-                threads,
             ),
             Command::Validate(_) | Command::Sensitivity(_) | Command::Run { .. } => {
                 unreachable!("validate and run have their own exit codes")

@@ -9,11 +9,7 @@ use talus::bench::{self as benchmark, BenchEngine};
 use talus::engine::gpu::context::GpuContext;
 use talus::refcodes::{reference as stored, Code};
 
-pub(crate) fn bench(
-    plan: &benchmark::BenchPlan,
-    out: Option<&Path>,
-    threads: Option<usize>,
-) -> Result<()> {
+pub(crate) fn bench(plan: &benchmark::BenchPlan, out: Option<&Path>) -> Result<()> {
     if let Some(n) = plan.sizes.iter().find(|&&n| n == 0) {
         anyhow::bail!("--n {n}: a bench needs at least one sphere (fix: give counts >= 1, e.g. --n 1000,8000)");
     }
@@ -41,13 +37,14 @@ pub(crate) fn bench(
             BenchEngine::Cpu => {}
         }
     }
+    if plan.bed_cache.exists() && !plan.bed_cache.is_dir() {
+        anyhow::bail!(
+            "--beds {}: is a file (fix: give a folder path)",
+            plan.bed_cache.display()
+        );
+    }
     let work = tempfile::tempdir().context("cannot make a temporary folder")?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads.unwrap_or(0))
-        .build()
-        .context("cannot start the worker threads")?;
-    let rows = pool
-        .install(|| benchmark::run(plan, work.path(), &|line| eprintln!("talus bench: {line}")))?;
+    let rows = benchmark::run(plan, work.path(), &|line| eprintln!("talus bench: {line}"))?;
     let table = benchmark::markdown(&rows);
     print!("{table}");
     if let Some(dir) = out {
@@ -59,10 +56,8 @@ pub(crate) fn bench(
         talus::io::write_atomically(&dir.join("bench.md"), |w| {
             std::io::Write::write_all(w, table.as_bytes())
         })?;
-        let mut names: Vec<String> = rows
-            .iter()
-            .map(|r| format!("{} {:?} {}", r.engine, r.psd, r.grid))
-            .collect();
+        let mut names: Vec<String> = rows.iter().map(curve_name).collect();
+        names.sort();
         names.dedup();
         let curves = names
             .iter()
@@ -70,7 +65,7 @@ pub(crate) fn bench(
                 talus::report::plots::Curve::line(
                     name.clone(),
                     rows.iter()
-                        .filter(|r| &format!("{} {:?} {}", r.engine, r.psd, r.grid) == name)
+                        .filter(|r| &curve_name(r) == name)
                         .map(|r| (r.n as f64, r.sphere_steps_per_s))
                         .collect(),
                 )
@@ -79,7 +74,7 @@ pub(crate) fn bench(
         talus::report::plots::line_plot(
             &dir.join("throughput.png"),
             &talus::report::plots::LinePlot {
-                title: &format!("throughput over {} steps of the pour", plan.steps),
+                title: &format!("throughput over {} steps", plan.steps),
                 x_label: "spheres N",
                 y_label: "sphere-steps per second",
                 log_y: true,
@@ -94,4 +89,20 @@ pub(crate) fn bench(
         );
     }
     Ok(())
+}
+
+/// A curve of the throughput plot: one engine as configured, in one regime.
+fn curve_name(r: &benchmark::BenchRow) -> String {
+    let configuration = if r.configuration == "-" {
+        String::new()
+    } else {
+        format!(" ({})", r.configuration)
+    };
+    format!(
+        "{} {}{configuration} {:?} {}",
+        r.regime.name(),
+        r.engine,
+        r.psd,
+        r.grid
+    )
 }

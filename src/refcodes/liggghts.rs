@@ -196,6 +196,10 @@ fn script(scenario: &Scenario, plan: &Plan) -> String {
         "atom_style granular\natom_modify map array\nboundary f f f\nnewton off\n\
          communicate single vel yes\nunits si\n",
     );
+    // Under MPI, split the box across x and y only: split along z (the
+    // default grid's choice for a tall box), a settled bed sits on the
+    // lowest rank and the others idle. Serial, this is `1 1 1`.
+    s.push_str("processors * * 1\n");
     if needs_hard_particles(plan) {
         s.push_str("# Young's moduli above 1e9 Pa: LIGGGHTS asks for this\nhard_particles yes\n");
     }

@@ -82,10 +82,12 @@ pub fn run_code(
             let home = dir.join("home");
             std::fs::create_dir_all(&home).map_err(|e| Error::io(&home, e))?;
             let mut c = Command::new(&program);
-            c.args(["-n", "-x", "-j1", yade::SCRIPT])
+            // `np` is YADE's OpenMP threads.
+            let threads = format!("-j{}", np.max(1));
+            c.args(["-n", "-x", &threads, yade::SCRIPT])
                 .env("HOME", &home)
                 .env("TALUS_EXPORT_DIR", dir);
-            (c, format!("yade -n -x -j1 {}", yade::SCRIPT))
+            (c, format!("yade -n -x {threads} {}", yade::SCRIPT))
         }
     };
     let stderr_path = dir.join("stderr.txt");
@@ -201,7 +203,9 @@ pub fn run_code(
             .iter()
             .find_map(|l| l.strip_prefix("talus-loop-time ")?.trim().parse().ok()),
     };
-    let device = if np > 1 {
+    let device = if np > 1 && code == Code::Yade {
+        format!("{np} threads")
+    } else if np > 1 {
         format!("{np} MPI ranks")
     } else {
         "1 core".to_string()
