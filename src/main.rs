@@ -16,7 +16,8 @@ use talus::validate::Suite;
 mod commands;
 
 use commands::{
-    bench, check, devices, export, reference, report, run, sensitivity, validate, Start,
+    bench, case_new, check, devices, export, reference, report, run, sensitivity,
+    thresholds_suggest, validate, Start,
 };
 
 #[derive(Parser)]
@@ -90,6 +91,14 @@ enum Command {
         /// --np).
         #[arg(long)]
         jobs: Option<usize>,
+        /// The folder of the cases (default: $TALUS_REFERENCES, else
+        /// ./reference/).
+        #[arg(long)]
+        references: Option<PathBuf>,
+        /// Run K realizations (independent clouds) of a case whose
+        /// thresholds table declares none yet: 1, or 3 to 100.
+        #[arg(long)]
+        realizations: Option<u32>,
     },
     /// Run the cases, compare every metric with the stored LIGGGHTS and YADE
     /// references, and exit 1 on a regression (0: all pass, 2: an error).
@@ -157,6 +166,46 @@ enum Command {
     /// use (exit 2 if none, or if TALUS_REQUIRE_GPU=discrete and it is not
     /// a discrete GPU).
     Devices,
+    /// Cases of one's own: `talus case new NAME --scenario FILE`.
+    Case {
+        #[command(subcommand)]
+        action: CaseAction,
+    },
+    /// A case's thresholds table: `talus thresholds suggest NAME`.
+    Thresholds {
+        #[command(subcommand)]
+        action: ThresholdsAction,
+    },
+}
+
+#[derive(Subcommand)]
+enum CaseAction {
+    /// Make the case folder NAME/ (the scenario, and its sphere file) under
+    /// the references folder, and a thresholds.toml there if it has none.
+    New {
+        name: String,
+        #[arg(long)]
+        scenario: PathBuf,
+        /// The references folder (default: $TALUS_REFERENCES, else
+        /// ./reference/).
+        #[arg(long)]
+        references: Option<PathBuf>,
+    },
+}
+
+#[derive(Subcommand)]
+enum ThresholdsAction {
+    /// Propose a case's thresholds table from its stored references'
+    /// own statistics, each number commented with its derivation.
+    Suggest {
+        name: String,
+        #[arg(long)]
+        references: Option<PathBuf>,
+        /// Append the table to the folder's thresholds.toml (refused if the
+        /// case has one) instead of printing it only.
+        #[arg(long)]
+        write: bool,
+    },
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -275,9 +324,35 @@ impl Command {
                 np,
                 realization,
                 jobs,
-            } => reference(&case, code, np, realization, jobs),
+                references,
+                realizations,
+            } => reference(commands::ReferenceRun {
+                case: &case,
+                references: references.as_deref(),
+                choice: code,
+                np,
+                only: realization,
+                realizations,
+                jobs,
+            }),
             Command::Report { dir, history } => report(&dir, history.as_deref()),
             Command::Devices => devices(),
+            Command::Case {
+                action:
+                    CaseAction::New {
+                        name,
+                        scenario,
+                        references,
+                    },
+            } => case_new(&name, &scenario, references.as_deref()),
+            Command::Thresholds {
+                action:
+                    ThresholdsAction::Suggest {
+                        name,
+                        references,
+                        write,
+                    },
+            } => thresholds_suggest(&name, references.as_deref(), write),
             Command::Bench {
                 engines,
                 regime,

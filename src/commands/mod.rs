@@ -13,6 +13,7 @@ use talus::validate::EngineSetup;
 use crate::EngineChoice;
 
 mod bench;
+mod case;
 mod check;
 mod devices;
 mod reference;
@@ -22,9 +23,10 @@ mod sensitivity;
 mod validate;
 
 pub(crate) use bench::bench;
+pub(crate) use case::{case_new, thresholds_suggest};
 pub(crate) use check::check;
 pub(crate) use devices::devices;
-pub(crate) use reference::{export, reference};
+pub(crate) use reference::{export, reference, ReferenceRun};
 pub(crate) use report::report;
 pub(crate) use run::{run, Start};
 pub(crate) use sensitivity::sensitivity;

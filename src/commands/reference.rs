@@ -35,36 +35,26 @@ pub(crate) fn export(path: &Path, to: Code, out: &Path) -> Result<()> {
     Ok(())
 }
 
-/// A case name, a case folder or a scenario file, as a scenario path.
-fn case_scenario(case: &Path) -> Result<PathBuf> {
+/// A case name (under the references folder), a case folder or a scenario
+/// file, as a scenario path.
+fn case_scenario(case: &Path, references: Option<&Path>) -> Result<PathBuf> {
+    let dir = super::case::references_dir(references);
     let candidates = [
         case.to_path_buf(),
         case.join("scenario.toml"),
-        Path::new("reference").join(case).join("scenario.toml"),
+        dir.join(case).join("scenario.toml"),
     ];
     candidates
         .into_iter()
         .find(|p| p.is_file())
         .with_context(|| {
             format!(
-                "no case `{}`: neither a scenario file, a folder with scenario.toml, nor a case of ./reference/ (known there: {}) (fix: give a case name under reference/, a case folder or a scenario file)",
+                "no case `{}`: neither a scenario file, a folder with scenario.toml, nor a case of {} (known there: {}) (fix: give a case name there, --references DIR for another folder, a case folder or a scenario file)",
                 case.display(),
-                known_cases(Path::new("reference")).join(", ")
+                dir.display(),
+                super::case::known_cases(&dir).join(", ")
             )
         })
-}
-
-/// The case folders (with a scenario.toml) under `dir`, sorted.
-fn known_cases(dir: &Path) -> Vec<String> {
-    let mut cases: Vec<String> = std::fs::read_dir(dir)
-        .into_iter()
-        .flatten()
-        .flatten()
-        .filter(|e| e.path().join("scenario.toml").is_file())
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .collect();
-    cases.sort();
-    cases
 }
 
 /// The realizations a case stores per code (YADE, LIGGGHTS) and its
@@ -97,15 +87,41 @@ fn declared_realizations(scenario_path: &Path) -> Result<(u32, u32, u32)> {
         }))
 }
 
-pub(crate) fn reference(
-    case: &Path,
-    choice: CodeChoice,
-    np: usize,
-    only: Option<u32>,
-    jobs: Option<usize>,
-) -> Result<()> {
-    let path = case_scenario(case)?;
-    let (stored_yade, stored_liggghts, declared) = declared_realizations(&path)?;
+/// What `talus reference` runs: which codes, realizations and how.
+pub(crate) struct ReferenceRun<'a> {
+    pub(crate) case: &'a Path,
+    pub(crate) references: Option<&'a Path>,
+    pub(crate) choice: CodeChoice,
+    pub(crate) np: usize,
+    pub(crate) only: Option<u32>,
+    /// K realizations of a case whose thresholds table declares none yet.
+    pub(crate) realizations: Option<u32>,
+    pub(crate) jobs: Option<usize>,
+}
+
+pub(crate) fn reference(run: ReferenceRun) -> Result<()> {
+    let ReferenceRun {
+        case,
+        references,
+        choice,
+        np,
+        only,
+        realizations: asked,
+        jobs,
+    } = run;
+    let path = case_scenario(case, references)?;
+    let (stored_yade, stored_liggghts, declared) = match (declared_realizations(&path)?, asked) {
+        (declared, None) => declared,
+        ((_, _, 1), Some(k)) if k == 1 || (3..=talus::scenario::realization::MAX_REALIZATIONS).contains(&k) => (k, k, k),
+        ((_, _, 1), Some(k)) => anyhow::bail!(
+            "--realizations {k}: a case has 1 (deterministic) or 3 to {} realizations (fix: give e.g. 8)",
+            talus::scenario::realization::MAX_REALIZATIONS
+        ),
+        ((_, _, declared), Some(k)) if k == declared => (k, k, k),
+        ((_, _, declared), Some(k)) => anyhow::bail!(
+            "--realizations {k}: the case's thresholds table declares realizations = {declared} (fix: leave --realizations out, or change the table)"
+        ),
+    };
     let storage = stored::Storage::of(declared);
     let count = |code: Code| match code {
         Code::Yade => stored_yade,

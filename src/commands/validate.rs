@@ -86,6 +86,7 @@ fn validate_locked(a: ValidateArgs) -> Result<ExitCode> {
                 .map_err(|why| anyhow::anyhow!("--perturb {text}: {why}"))
         })
         .transpose()?;
+    let given_folder = a.references.is_some();
     let (reference_dir, found_by) = reference_folder(a.references)?;
     let bar = ProgressBar::new(1).with_style(
         ProgressStyle::with_template("{msg} {elapsed_precise} [{bar:40}] {pos}/{len} steps")
@@ -104,9 +105,11 @@ fn validate_locked(a: ValidateArgs) -> Result<ExitCode> {
         })?;
         (summary, Vec::new())
     } else {
-        let cases = a
-            .cases
-            .unwrap_or_else(|| a.suite.cases().iter().map(|c| c.to_string()).collect());
+        let cases = match a.cases {
+            Some(cases) => cases,
+            None if given_folder => folder_cases(&reference_dir, a.suite)?,
+            None => a.suite.cases().iter().map(|c| c.to_string()).collect(),
+        };
         let options = validation::Options {
             reference_dir,
             found_by,
@@ -170,4 +173,31 @@ fn validate_locked(a: ValidateArgs) -> Result<ExitCode> {
     } else {
         ExitCode::from(1)
     })
+}
+
+/// The cases a folder given with --references validates without --cases:
+/// the suite's cases it holds, or, holding none of them (a folder of one's
+/// own cases), every case its thresholds.toml has a folder for.
+fn folder_cases(dir: &std::path::Path, suite: validation::Suite) -> Result<Vec<String>> {
+    let thresholds = validation::thresholds::Thresholds::load(&dir.join("thresholds.toml"))?;
+    let held: Vec<String> = thresholds
+        .cases
+        .keys()
+        .filter(|c| dir.join(c.as_str()).join("scenario.toml").is_file())
+        .cloned()
+        .collect();
+    let of_suite: Vec<String> = suite
+        .cases()
+        .iter()
+        .filter(|c| held.iter().any(|h| h == *c))
+        .map(|c| c.to_string())
+        .collect();
+    let cases = if of_suite.is_empty() { held } else { of_suite };
+    if cases.is_empty() {
+        anyhow::bail!(
+            "{}: no case with a folder and a [cases.NAME] table (fix: add one: README, \"Adding a case\")",
+            dir.join("thresholds.toml").display()
+        );
+    }
+    Ok(cases)
 }

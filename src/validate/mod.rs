@@ -17,6 +17,7 @@ mod prepare;
 mod run;
 pub mod sensitivity;
 pub mod statistics;
+pub mod suggest;
 pub mod thresholds;
 
 use std::path::PathBuf;
