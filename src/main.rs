@@ -71,6 +71,13 @@ enum Command {
         /// Output folder (created).
         #[arg(long)]
         out: PathBuf,
+        /// MPI ranks (LIGGGHTS) or threads (YADE) of the job scripts the
+        /// folder gets (job.sh for mpirun, job.slurm for Slurm).
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=4096))]
+        np: u64,
+        /// Which realization (initial cloud) of an ensemble case to export.
+        #[arg(long, default_value_t = 0)]
+        realization: u32,
     },
     /// Run the reference codes on a case and store their results in
     /// reference/<case>/<code>/.
@@ -95,6 +102,10 @@ enum Command {
         /// ./reference/).
         #[arg(long)]
         references: Option<PathBuf>,
+        /// Store the run of a job folder made by `talus export --np N` and
+        /// run elsewhere (a cluster), after checking it belongs to the case.
+        #[arg(long, conflicts_with_all = ["code", "np", "realization", "realizations", "jobs"])]
+        import: Option<PathBuf>,
         /// Run K realizations (independent clouds) of a case whose
         /// thresholds table declares none yet: 1, or 3 to 100.
         #[arg(long)]
@@ -317,7 +328,13 @@ impl Command {
     fn execute_plain(self) -> Result<()> {
         match self {
             Command::Check { scenario, force } => check(&scenario, force),
-            Command::Export { scenario, to, out } => export(&scenario, to, &out),
+            Command::Export {
+                scenario,
+                to,
+                out,
+                np,
+                realization,
+            } => export(&scenario, to, &out, np as usize, realization),
             Command::Reference {
                 case,
                 code,
@@ -326,7 +343,9 @@ impl Command {
                 jobs,
                 references,
                 realizations,
+                import,
             } => reference(commands::ReferenceRun {
+                import: import.as_deref(),
                 case: &case,
                 references: references.as_deref(),
                 choice: code,

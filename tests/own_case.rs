@@ -5,25 +5,7 @@
 
 mod common;
 
-use std::path::Path;
-use std::process::{Command, Output};
-
-fn talus(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_talus"))
-        .args(args)
-        .current_dir(dir)
-        .env_remove("TALUS_REFERENCES")
-        .output()
-        .unwrap()
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}\n{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
+use common::{output_text as text, talus_in as talus};
 
 /// The `talus …` lines of the README section's shell block.
 fn readme_commands() -> Vec<Vec<String>> {

@@ -10,26 +10,36 @@ use talus::refcodes::{self, reference as stored, Code};
 use talus::scenario::{LoadOptions, Scenario};
 use talus::validate as validation;
 
-use super::load;
 use crate::CodeChoice;
 
-pub(crate) fn export(path: &Path, to: Code, out: &Path) -> Result<()> {
-    let scenario = load(path, false)?;
-    match to {
-        Code::Liggghts => refcodes::liggghts::export(&scenario, out)?,
-        Code::Yade => refcodes::yade::export(&scenario, out)?,
-    }
-    let run = match to {
-        Code::Liggghts => format!("liggghts -in {}", refcodes::liggghts::SCRIPT),
-        Code::Yade => format!(
-            "TALUS_EXPORT_DIR=. yade -n -x -j1 {}",
-            refcodes::yade::SCRIPT
-        ),
+pub(crate) fn export(
+    path: &Path,
+    to: Code,
+    out: &Path,
+    ranks: usize,
+    realization: u32,
+) -> Result<()> {
+    let scenario = Scenario::load(
+        path,
+        LoadOptions {
+            realization,
+            ..LoadOptions::default()
+        },
+    )?;
+    let mut files = match to {
+        Code::Liggghts => refcodes::liggghts::files(&scenario)?,
+        Code::Yade => refcodes::yade::files(&scenario)?,
     };
+    let jobs = stored::import::job_files(&scenario, to, ranks, &files);
+    files.extend(jobs);
+    refcodes::write_files(out, &files)?;
     println!(
-        "talus export: {} for {} in {} (run there: {run})",
+        "talus export: {} for {} in {} (run there: sh job.sh, {} {}; or sbatch job.slurm; then talus reference CASE --import {})",
         scenario.name,
         to.name(),
+        out.display(),
+        ranks,
+        if to == Code::Liggghts { "MPI rank(s)" } else { "thread(s)" },
         out.display()
     );
     Ok(())
@@ -97,6 +107,8 @@ pub(crate) struct ReferenceRun<'a> {
     /// K realizations of a case whose thresholds table declares none yet.
     pub(crate) realizations: Option<u32>,
     pub(crate) jobs: Option<usize>,
+    /// A job folder run elsewhere, to store instead of running a code.
+    pub(crate) import: Option<&'a Path>,
 }
 
 pub(crate) fn reference(run: ReferenceRun) -> Result<()> {
@@ -108,8 +120,12 @@ pub(crate) fn reference(run: ReferenceRun) -> Result<()> {
         only,
         realizations: asked,
         jobs,
+        import,
     } = run;
     let path = case_scenario(case, references)?;
+    if let Some(dir) = import {
+        return import_job(&path, dir);
+    }
     let (stored_yade, stored_liggghts, declared) = match (declared_realizations(&path)?, asked) {
         (declared, None) => declared,
         ((_, _, 1), Some(k)) if k == 1 || (3..=talus::scenario::realization::MAX_REALIZATIONS).contains(&k) => (k, k, k),
@@ -263,5 +279,42 @@ pub(crate) fn reference(run: ReferenceRun) -> Result<()> {
             }
         }
     }
+    Ok(())
+}
+
+/// `talus reference CASE --import DIR`: the job folder's run, checked
+/// against the case's scenario at the job's realization, stored.
+fn import_job(path: &Path, dir: &Path) -> Result<()> {
+    let manifest = stored::import::read_manifest(dir)?;
+    let (_, _, declared) = declared_realizations(path)?;
+    if manifest.realization >= declared {
+        anyhow::bail!(
+            "{}: realization {} of a case with {declared} (fix: import it into the case it was exported from, or declare realizations in its thresholds table)",
+            dir.join(stored::import::MANIFEST).display(),
+            manifest.realization
+        );
+    }
+    let scenario = Scenario::load(
+        path,
+        LoadOptions {
+            realization: manifest.realization,
+            ..LoadOptions::default()
+        },
+    )?;
+    let (code, record, meta) = stored::import::import(&scenario, dir)?;
+    let storage = stored::Storage::of(declared);
+    let stored_in = stored::store_imported(&scenario, code, storage, &record, &meta)?;
+    println!(
+        "talus reference: imported {} realization {} by {} ({}, {}) from {}: {} steps in {:.0} s; stored in {}",
+        scenario.name,
+        scenario.realization,
+        code.name(),
+        meta.version,
+        record.device,
+        dir.display(),
+        meta.steps,
+        meta.wall_time_s,
+        stored_in.display()
+    );
     Ok(())
 }

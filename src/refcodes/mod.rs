@@ -264,7 +264,7 @@ fn wall_form(scenario: &Scenario, geometry: &WallGeometry) -> Option<WallForm> {
 /// Creates `dir` if needed and writes each (name, contents) into it
 /// atomically. Exporters make every file first, so an export refused on a
 /// scenario's content creates no folder.
-pub(crate) fn write_files(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<()> {
+pub fn write_files(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     for (name, bytes) in files {
         crate::io::write_atomically(&dir.join(name), |w| std::io::Write::write_all(w, bytes))?;

@@ -31,6 +31,25 @@ pub fn talus_bin() -> PathBuf {
     }
 }
 
+/// `talus ARGS` run in `dir`, with no TALUS_REFERENCES of the caller's.
+pub fn talus_in(dir: &Path, args: &[&str]) -> std::process::Output {
+    std::process::Command::new(talus_bin())
+        .args(args)
+        .current_dir(dir)
+        .env_remove("TALUS_REFERENCES")
+        .output()
+        .unwrap()
+}
+
+/// A command's stdout and stderr, for assertion messages and searches.
+pub fn output_text(o: &std::process::Output) -> String {
+    format!(
+        "{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
 pub fn reference_scenario(case: &str) -> PathBuf {
     repo().join("reference").join(case).join("scenario.toml")
 }

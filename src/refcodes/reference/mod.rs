@@ -16,6 +16,7 @@
 //! folders); `run` runs a code, `store` writes its files, `load` reads a
 //! reference back and refuses a stale one, `read` parses the stored files.
 
+pub mod import;
 mod load;
 mod read;
 mod run;
@@ -32,6 +33,19 @@ use crate::output;
 use crate::scenario::Scenario;
 
 pub use load::{load, load_in, Reference};
+
+/// Stores an imported run (`import::import`) as the case's reference.
+pub fn store_imported(
+    scenario: &Scenario,
+    code: Code,
+    storage: Storage,
+    record: &crate::record::RunRecord,
+    meta: &ReferenceMeta,
+) -> Result<std::path::PathBuf> {
+    let dir = reference_dir(scenario, code, storage);
+    store::store(&dir, record, meta, storage)?;
+    Ok(dir)
+}
 pub use read::{read_series, read_spheres_with_ids, read_trajectories};
 pub use run::{locate, run_and_store, run_code};
 
@@ -66,6 +80,67 @@ pub struct ReferenceMeta {
     /// `scenario::realization`).
     #[serde(default)]
     pub realization: u32,
+    /// Where a run made elsewhere (`--import`) ran, on how many ranks or
+    /// threads, and the job folder it was read from.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub host: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ranks: Option<usize>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub imported_from: Option<String>,
+}
+
+impl ReferenceMeta {
+    /// The provenance of a run of `code` on `scenario` (`files_sha256` is
+    /// filled by `store`, from the files as written; `host`, `ranks` and
+    /// `imported_from` by an import).
+    pub(super) fn of_run(
+        scenario: &Scenario,
+        code: Code,
+        version: String,
+        command: String,
+        finished: std::time::SystemTime,
+        wall_time_s: f64,
+        loop_time_s: Option<f64>,
+    ) -> ReferenceMeta {
+        let (scenario_sha256, initial_csv_sha256, setup) = setup_sha256(scenario);
+        ReferenceMeta {
+            code: code.name().to_string(),
+            version,
+            command,
+            date: humantime::format_rfc3339_seconds(finished).to_string(),
+            wall_time_s,
+            loop_time_s,
+            steps: scenario.run.steps,
+            dt_s: scenario.run.dt_s,
+            spheres: scenario.spheres.len(),
+            scenario_sha256,
+            initial_csv_sha256,
+            setup_sha256: setup,
+            talus_version: env!("CARGO_PKG_VERSION").to_string(),
+            files_sha256: Default::default(),
+            realization: scenario.realization,
+            host: None,
+            ranks: None,
+            imported_from: None,
+        }
+    }
+}
+
+/// LIGGGHTS' time in its time-stepping loops: the sum of its log's "Loop
+/// time of T on P procs for K steps" lines (one per `run` command).
+pub(super) fn liggghts_loop_time_s(log: &str) -> Option<f64> {
+    let times: Vec<f64> = log
+        .lines()
+        .filter_map(|l| {
+            l.strip_prefix("Loop time of ")?
+                .split_whitespace()
+                .next()?
+                .parse()
+                .ok()
+        })
+        .collect();
+    (!times.is_empty()).then(|| times.iter().sum())
 }
 
 /// How a case's references are kept.

@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use super::read::read;
 use super::store::store;
-use super::{reference_dir, setup_sha256, ReferenceMeta, Storage};
+use super::{reference_dir, ReferenceMeta, Storage};
 use crate::error::{Error, Result};
 use crate::record::RunRecord;
 use crate::refcodes::{liggghts, state, yade, Code};
@@ -184,21 +184,9 @@ pub fn run_code(
         }
     };
     let loop_time_s = match code {
-        // One "Loop time of T on P procs for K steps" per `run` command.
-        Code::Liggghts => {
-            let log = std::fs::read_to_string(dir.join("log.liggghts")).unwrap_or_default();
-            let times: Vec<f64> = log
-                .lines()
-                .filter_map(|l| {
-                    l.strip_prefix("Loop time of ")?
-                        .split_whitespace()
-                        .next()?
-                        .parse()
-                        .ok()
-                })
-                .collect();
-            (!times.is_empty()).then(|| times.iter().sum())
-        }
+        Code::Liggghts => super::liggghts_loop_time_s(
+            &std::fs::read_to_string(dir.join("log.liggghts")).unwrap_or_default(),
+        ),
         Code::Yade => tail
             .iter()
             .find_map(|l| l.strip_prefix("talus-loop-time ")?.trim().parse().ok()),
@@ -218,25 +206,15 @@ pub fn run_code(
         &device,
         wall_time_s,
     )?;
-    let (scenario_sha256, initial_csv_sha256, setup) = setup_sha256(scenario);
-    let meta = ReferenceMeta {
-        code: code.name().to_string(),
+    let meta = ReferenceMeta::of_run(
+        scenario,
+        code,
         version,
-        command: shown,
-        date: humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string(),
+        shown,
+        std::time::SystemTime::now(),
         wall_time_s,
         loop_time_s,
-        steps: scenario.run.steps,
-        dt_s: scenario.run.dt_s,
-        spheres: scenario.spheres.len(),
-        scenario_sha256,
-        initial_csv_sha256,
-        setup_sha256: setup,
-        talus_version: env!("CARGO_PKG_VERSION").to_string(),
-        // Filled by `store`, from the files as written.
-        files_sha256: Default::default(),
-        realization: scenario.realization,
-    };
+    );
     Ok((record, meta))
 }
 
