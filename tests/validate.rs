@@ -226,37 +226,57 @@ fn the_report_has_real_plots_renders_in_chromium_and_re_renders() {
         );
     }
 
-    // Headless Chromium (Debian `chromium`, installed by scripts/test).
-    let shot = dir.path().join("screenshot.png");
-    let status = Command::new("chromium")
-        .args([
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--hide-scrollbars",
-            "--window-size=1280,2400",
-        ])
-        .arg(format!("--screenshot={}", shot.display()))
-        .arg(format!("file://{}", report.join("index.html").display()))
-        .env("HOME", dir.path())
-        .output()
-        .expect("chromium runs (scripts/test installs it)");
+    // The header names the commit and the machine, and the verdicts come
+    // first: a summary above the table.
+    assert!(!html.contains("commit unknown"), "a commit in the header");
+    assert!(html.contains("; machine "), "the machine in the header");
+    let summary_at = html
+        .find("metrics passed, in 3 cases")
+        .expect("a verdict summary");
     assert!(
-        status.status.success(),
-        "{}",
-        String::from_utf8_lossy(&status.stderr)
+        summary_at < html.find("<table>").unwrap(),
+        "the summary above the table"
     );
-    let (w, h, inked, colours) = image_content(&shot);
-    eprintln!(
-        "screenshot {w}×{h}: {:.1} % inked, {colours} colours",
-        100.0 * inked
-    );
-    // A blank page is one colour with nothing inked; the report is text, a
-    // table and plots (measured: 4.6 % of the pixels inked, ~5000 colours).
-    assert!(
-        w == 1280 && inked > 0.02 && colours > 50,
-        "the page rendered with content"
-    );
+
+    // Headless Chromium (Debian `chromium`, installed by scripts/test), at a
+    // desktop and a narrow width. The screenshots are kept in the test's
+    // output folder (target/tmp/report-screenshots/) for a person to look at.
+    let shots = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("report-screenshots");
+    std::fs::create_dir_all(&shots).unwrap();
+    for width in [1400, 800] {
+        let shot = shots.join(format!("report-{width}px.png"));
+        let status = Command::new("chromium")
+            .args([
+                "--headless",
+                "--no-sandbox",
+                "--disable-gpu",
+                "--hide-scrollbars",
+                &format!("--window-size={width},2400"),
+            ])
+            .arg(format!("--screenshot={}", shot.display()))
+            .arg(format!("file://{}", report.join("index.html").display()))
+            .env("HOME", dir.path())
+            .output()
+            .expect("chromium runs (scripts/test installs it)");
+        assert!(
+            status.status.success(),
+            "{}",
+            String::from_utf8_lossy(&status.stderr)
+        );
+        let (w, h, inked, colours) = image_content(&shot);
+        eprintln!(
+            "screenshot {} {w}×{h}: {:.1} % inked, {colours} colours",
+            shot.display(),
+            100.0 * inked
+        );
+        // A blank page is one colour with nothing inked; the report is
+        // text, a table and plots (measured at 1280 px: 4.6 % of the pixels
+        // inked, ~5000 colours).
+        assert!(
+            w == width && inked > 0.02 && colours > 50,
+            "the page rendered with content at {width} px"
+        );
+    }
 
     // packing-small's curves are drawn as ensembles: every engine's mean
     // and band, saved for the re-render.

@@ -10,8 +10,13 @@ use crate::metrics::contacts::Contacts;
 use crate::metrics::{bed, discharge, energy, impact};
 use crate::physics::sphere::Sphere;
 use crate::physics::walls::{Hole, WallGeometry};
+use crate::physics::Vec3;
 use crate::record::RunRecord;
 use crate::scenario::{sphere_mass_kg, Scenario};
+
+/// The slabs of the report's φ(z): 1 mm, under half a diameter of the
+/// stored cases' spheres, so the layering at the floor shows.
+const PROFILE_SLAB_M: f64 = 0.001;
 use crate::validate::case_metrics::{final_walls, Metric};
 use crate::validate::curves::CurveKind;
 use crate::validate::history::History;
@@ -186,9 +191,19 @@ pub(super) fn case_plots(dir: &Path, run: &CaseRuns) -> Result<Vec<(String, Stri
                 let s = spheres_of(r);
                 let c = Contacts::find(&s, &walls);
                 let overlaps = c.pairs.iter().map(|p| p.overlap_m / p.r_eff_m).collect();
+                // φ(z) from the floor (the lowest sphere's bottom) to the
+                // surface, in 1 mm slabs: the layering at the floor shows.
+                let floor_z = s
+                    .iter()
+                    .map(|s| s.position_m.z - s.radius_m)
+                    .fold(sampling.min_m.z, f64::min);
+                let column = SamplingBox {
+                    min_m: Vec3::new(sampling.min_m.x, sampling.min_m.y, floor_z),
+                    max_m: sampling.max_m,
+                };
                 (
                     name.clone(),
-                    bed::bed_statistics(&s, &c, &sampling, run.thresholds.slab_m),
+                    bed::bed_statistics(&s, &c, &column, PROFILE_SLAB_M),
                     overlaps,
                 )
             })
@@ -196,8 +211,8 @@ pub(super) fn case_plots(dir: &Path, run: &CaseRuns) -> Result<Vec<(String, Stri
         emit(
             "phi_profile",
             format!(
-                "{case}: packing fraction in {:.1} mm slabs over the sampling box's x–y extent",
-                run.thresholds.slab_m * 1e3
+                "{case}: packing fraction in {:.0} mm slabs from the floor up, over the sampling box's x–y extent",
+                PROFILE_SLAB_M * 1e3
             ),
             &|p| {
                 plots::line_plot(
@@ -205,7 +220,7 @@ pub(super) fn case_plots(dir: &Path, run: &CaseRuns) -> Result<Vec<(String, Stri
                     &LinePlot {
                         title: &format!("{case}: φ(z)"),
                         x_label: "z (m)",
-                        y_label: "packing fraction",
+                        y_label: "packing fraction φ",
                         log_y: false,
                         curves: banded(
                             CurveKind::PhiProfile,
@@ -231,49 +246,72 @@ pub(super) fn case_plots(dir: &Path, run: &CaseRuns) -> Result<Vec<(String, Stri
             },
         )?;
     }
-    if let (Some(_), Some(hydraulic)) = (
-        run.scenario.discharge,
-        orifice_hydraulic_diameter(&run.scenario),
-    ) {
+    if let Some(outlet) = run.scenario.discharge.and_then(|_| outlet(&run.scenario)) {
         let first = &run.records[0].1;
         let spheres = &run.scenario.spheres;
         let mean_d = 2.0 * spheres.iter().map(|s| s.radius_m).sum::<f64>() / spheres.len() as f64;
         let rho = run.scenario.particle_material.density_kg_m3;
         // Bulk density: the talus bed's packing fraction before the gate opens
         // is not stored, so the random-close-packing value 0.6 is used.
-        let beverloo = discharge::beverloo_kg_s(
-            0.6 * rho,
-            run.scenario.gravity_m_s2.norm(),
-            hydraulic,
-            mean_d,
-        );
-        let fit = discharge::flow_rate(&first.samples);
-        emit("discharge", format!(
-            "{case}: discharged mass against time; Beverloo W = C ρ_b √g (D − k d)^2.5 with C = 0.58, k = 1.5, D = {:.1} mm (hydraulic diameter), ρ_b = 0.6 ρ: {:.4} kg/s",
-            hydraulic * 1e3, beverloo
-        ), &|p| {
-            let mut c = banded(
-                CurveKind::DischargedMass,
-                curves(&|r| r.samples.iter().map(|s| (s.t_s, s.discharged_kg)).collect()),
-            );
-            if let Some(f) = fit {
-                let (t0, t1) = f.window_s;
-                let m0 = f.rate_kg_s * t0 + f.intercept_kg;
-                c.push(Curve::line("Beverloo", vec![(t0, m0), (t1, m0 + beverloo * (t1 - t0))]));
+        let (diameter, factor, about) = match outlet {
+            Outlet::Plate { hydraulic_m } => (
+                hydraulic_m,
+                1.0,
+                format!("Beverloo W = C ρ_b √g (D − k d)^2.5, C = 0.58, k = 1.5, D = {:.1} mm (the hole's hydraulic diameter)", hydraulic_m * 1e3),
+            ),
+            Outlet::Cone { diameter_m, half_angle_rad } => {
+                let factor = rose_tanaka(half_angle_rad);
+                (
+                    diameter_m,
+                    factor,
+                    format!(
+                        "Beverloo for a cone hopper, W = C ρ_b √g (D − k d)^2.5 F(θ), C = 0.58, k = 1.5, D = {:.1} mm (the outlet), Rose & Tanaka's F = (tan θ tan φ_d)^−0.35 = {factor:.2} at the half-angle θ = {:.1}° with φ_d = 45° (assumed)",
+                        diameter_m * 1e3,
+                        half_angle_rad.to_degrees()
+                    ),
+                )
             }
-            plots::line_plot(
-                p,
-                &LinePlot {
-                    title: &format!("{case}: discharged mass"),
-                    x_label: "t (s)",
-                    y_label: "discharged mass (kg)",
-                    log_y: false,
-                    curves: c,
-                    band: None,
-                    markers: false,
-                },
-            )
-        })?;
+        };
+        let correlation = factor
+            * discharge::beverloo_kg_s(
+                0.6 * rho,
+                run.scenario.gravity_m_s2.norm(),
+                diameter,
+                mean_d,
+            );
+        let fit = discharge::flow_rate(&first.samples);
+        emit(
+            "discharge",
+            format!(
+                "{case}: discharged mass against time; {about}, ρ_b = 0.6 ρ: {correlation:.4} kg/s"
+            ),
+            &|p| {
+                let mut c = banded(
+                    CurveKind::DischargedMass,
+                    curves(&|r| r.samples.iter().map(|s| (s.t_s, s.discharged_kg)).collect()),
+                );
+                if let Some(f) = fit {
+                    let (t0, t1) = f.window_s;
+                    let m0 = f.rate_kg_s * t0 + f.intercept_kg;
+                    c.push(Curve::line(
+                        "Beverloo",
+                        vec![(t0, m0), (t1, m0 + correlation * (t1 - t0))],
+                    ));
+                }
+                plots::line_plot(
+                    p,
+                    &LinePlot {
+                        title: &format!("{case}: discharged mass"),
+                        x_label: "t (s)",
+                        y_label: "discharged mass (kg)",
+                        log_y: false,
+                        curves: c,
+                        band: None,
+                        markers: false,
+                    },
+                )
+            },
+        )?;
     }
     if metrics.contains(&Metric::ContactTimeWall) {
         let s = &run.scenario;
@@ -329,16 +367,60 @@ fn wall_force_overlap(record: &RunRecord, mass: f64) -> Vec<(f64, f64)> {
 }
 
 /// 4A/P of the first orifice that is switched on at the end.
-fn orifice_hydraulic_diameter(s: &Scenario) -> Option<f64> {
-    final_walls(s).into_iter().find_map(|w| match w {
-        WallGeometry::HoledPlate { hole, .. } => Some(match hole {
-            Hole::Circle { radius_m } => 2.0 * radius_m,
-            Hole::Rectangle { half_x_m, half_y_m } => {
-                4.0 * (4.0 * half_x_m * half_y_m) / (4.0 * (half_x_m + half_y_m))
-            }
+/// Where a discharging case's spheres leave.
+#[derive(Clone, Copy)]
+enum Outlet {
+    /// A hole in a plate.
+    Plate { hydraulic_m: f64 },
+    /// The bottom of a cone hopper (a wall narrower at its bottom).
+    Cone {
+        diameter_m: f64,
+        half_angle_rad: f64,
+    },
+}
+
+/// The outlet of the walls on at the end: a holed plate's hole, else the
+/// lowest cone's bottom.
+fn outlet(s: &Scenario) -> Option<Outlet> {
+    let walls = final_walls(s);
+    let plate = walls.iter().find_map(|w| match w {
+        WallGeometry::HoledPlate { hole, .. } => Some(Outlet::Plate {
+            hydraulic_m: match *hole {
+                Hole::Circle { radius_m } => 2.0 * radius_m,
+                Hole::Rectangle { half_x_m, half_y_m } => {
+                    4.0 * (4.0 * half_x_m * half_y_m) / (4.0 * (half_x_m + half_y_m))
+                }
+            },
         }),
         _ => None,
+    });
+    plate.or_else(|| {
+        walls
+            .iter()
+            .filter_map(|w| match w {
+                WallGeometry::Revolution(r) if r.radius_bottom_m < r.radius_top_m => Some(*r),
+                _ => None,
+            })
+            .min_by(|a, b| a.z_bottom_m.total_cmp(&b.z_bottom_m))
+            .map(|r| Outlet::Cone {
+                diameter_m: 2.0 * r.radius_bottom_m,
+                half_angle_rad: ((r.radius_top_m - r.radius_bottom_m) / (r.z_top_m - r.z_bottom_m))
+                    .atan(),
+            })
     })
+}
+
+/// Rose & Tanaka's hopper factor (Nedderman 1992, eq. 10.26): F = (tan θ
+/// tan φ_d)^−0.35 for a half-angle θ below 90° − φ_d, else 1 (a flat
+/// bottom); φ_d, the angle of the stagnant zone's boundary to the
+/// horizontal, is taken as 45°.
+fn rose_tanaka(half_angle_rad: f64) -> f64 {
+    let phi_d = 45f64.to_radians();
+    if half_angle_rad < std::f64::consts::FRAC_PI_2 - phi_d {
+        (half_angle_rad.tan() * phi_d.tan()).powf(-0.35)
+    } else {
+        1.0
+    }
 }
 
 pub(super) fn trend_plots(
@@ -350,11 +432,39 @@ pub(super) fn trend_plots(
     for r in &summary.results {
         let column = format!("{}/{}", r.case, r.metric);
         let values = history.series(&column);
+        // Against the run's date, in days since the history's first run
+        // (its row number where a date does not parse); one run is given a
+        // day either side.
+        let days: Vec<Option<f64>> = history
+            .rows
+            .iter()
+            .map(|(fixed, _)| {
+                humantime::parse_rfc3339_weak(&fixed[0])
+                    .ok()
+                    .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
+                    .map(|d| d.as_secs_f64() / 86400.0)
+            })
+            .collect();
+        let dated = days.iter().all(Option::is_some);
+        let start = days.iter().flatten().copied().fold(f64::INFINITY, f64::min);
         let points: Vec<(f64, f64)> = values
             .iter()
             .enumerate()
-            .filter_map(|(k, v)| v.map(|v| (k as f64 + 1.0, v)))
+            .filter_map(|(k, v)| {
+                let x = if dated {
+                    days[k]? - start
+                } else {
+                    k as f64 + 1.0
+                };
+                v.map(|v| (x, v))
+            })
             .collect();
+        let first_date = history.rows.first().map_or("", |(f, _)| f[0].as_str());
+        let x_label = if dated {
+            format!("days since the first run ({first_date})")
+        } else {
+            "run".to_string()
+        };
         if points.is_empty() {
             continue;
         }
@@ -369,7 +479,7 @@ pub(super) fn trend_plots(
             &dir.join(&file),
             &LinePlot {
                 title: &column,
-                x_label: "run",
+                x_label: &x_label,
                 y_label: &format!("{} ({})", r.metric, r.unit),
                 log_y: false,
                 curves: vec![Curve::line(summary.engine.clone(), points)],

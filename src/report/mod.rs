@@ -249,12 +249,15 @@ fn render(
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>talus validate: {verdict}</title>\n<style>\n\
          body {{ font-family: sans-serif; margin: 2em; }} table {{ border-collapse: collapse; }}\n\
          td, th {{ border: 1px solid #999; padding: 0.2em 0.6em; text-align: right; }} td:first-child, td:nth-child(2) {{ text-align: left; }}\n\
-         .pass {{ background: #d8f5d0; }} .fail {{ background: #f8c8c8; }} figure {{ display: inline-block; margin: 0.5em; }} img {{ width: 640px; }}\n\
+         .pass {{ background: #d8f5d0; }} .fail {{ background: #f8c8c8; }} figure {{ display: inline-block; margin: 0.5em; max-width: 100%; }}\n\
+         img {{ width: 900px; max-width: 100%; height: auto; }} .verdicts {{ font-size: 1.15em; }}\n\
          </style></head><body>\n<h1>talus validate: {verdict}</h1>\n\
-         <p>{date}, commit {commit}, engine {engine} on {device}; {n} metrics in {t:.1} s.</p>\n{table}\n{sections}</body></html>\n",
+         <p>{date}, commit {commit}, engine {engine} on {device}; machine {machine}; {n} metrics in {t:.1} s.</p>\n{verdicts}\n{table}\n{sections}</body></html>\n",
         verdict = if summary.passed() { "PASS" } else { "FAIL" },
         date = html(&summary.date),
         commit = html(&summary.commit),
+        machine = html(if summary.machine.is_empty() { "not recorded" } else { &summary.machine }),
+        verdicts = tables::verdicts_html(summary),
         engine = html(&summary.engine),
         device = html(&summary.device),
         n = summary.results.len(),

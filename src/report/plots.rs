@@ -16,6 +16,32 @@ const FONT_FILES: [&str; 3] = [
     "/usr/share/fonts/TTF/DejaVuSans.ttf",
 ];
 
+/// Font sizes in pixels of the 900-pixel-wide plots, which the report
+/// shows at their own width (at most the page's): at least 14 px on screen
+/// down to a 700-pixel-wide page.
+const TITLE_PX: u32 = 26;
+const AXIS_PX: u32 = 21;
+const LABEL_PX: u32 = 19;
+
+/// A tick label in plain digits, as many decimals as ticks `span` apart
+/// need; scientific only far from 1 (below 1e-3 or from 1e5 on).
+pub fn plain_tick(value: f64, span: f64) -> String {
+    let magnitude = value.abs().max(span.abs());
+    if magnitude != 0.0 && !(1e-3..1e5).contains(&magnitude) {
+        return format!("{value:.2e}");
+    }
+    // Ticks are about span/10 apart: enough decimals to tell them apart.
+    let step = (span.abs() / 10.0).max(f64::MIN_POSITIVE);
+    let decimals = (-step.log10().floor()).clamp(0.0, 8.0) as usize;
+    let text = format!("{value:.decimals$}");
+    // "-0.000" reads as a value below zero.
+    if text.starts_with('-') && text[1..].chars().all(|c| c == '0' || c == '.') {
+        text[1..].to_string()
+    } else {
+        text
+    }
+}
+
 fn register_font() -> Result<()> {
     static REGISTERED: OnceLock<std::result::Result<(), String>> = OnceLock::new();
     REGISTERED
@@ -94,7 +120,9 @@ fn padded(lo: f64, hi: f64, log: bool) -> (f64, f64) {
             (lo / 1.5, hi * 1.5)
         }
     } else if hi <= lo {
-        let d = lo.abs().max(1e-12) * 0.01;
+        // One value: 1 % either side, or 1 unit at zero (a trend's only run
+        // at day 0 gets a day either side).
+        let d = if lo == 0.0 { 1.0 } else { lo.abs() * 0.01 };
         (lo - d, hi + d)
     } else {
         let d = 0.05 * (hi - lo);
@@ -141,7 +169,7 @@ pub fn line_plot(path: &Path, plot: &LinePlot) -> Result<()> {
     root.fill(&WHITE).map_err(|e| plot_error(path, e))?;
     let mut builder = ChartBuilder::on(&root);
     builder
-        .caption(plot.title, ("sans-serif", 22))
+        .caption(plot.title, ("sans-serif", TITLE_PX))
         .margin(12)
         .x_label_area_size(48)
         .y_label_area_size(90);
@@ -153,7 +181,10 @@ pub fn line_plot(path: &Path, plot: &LinePlot) -> Result<()> {
             .configure_mesh()
             .x_desc(plot.x_label)
             .y_desc(plot.y_label)
+            .x_label_formatter(&|x| plain_tick(*x, x1 - x0))
             .y_label_formatter(&|y| format!("{y:.1e}"))
+            .label_style(("sans-serif", LABEL_PX))
+            .axis_desc_style(("sans-serif", AXIS_PX))
             .draw()
             .map_err(|e| plot_error(path, e))?;
         draw_curves(&mut chart, plot, &keep, (x0, x1))
@@ -165,7 +196,10 @@ pub fn line_plot(path: &Path, plot: &LinePlot) -> Result<()> {
             .configure_mesh()
             .x_desc(plot.x_label)
             .y_desc(plot.y_label)
-            .y_label_formatter(&|y| format!("{y:.3e}"))
+            .x_label_formatter(&|x| plain_tick(*x, x1 - x0))
+            .y_label_formatter(&|y| plain_tick(*y, y1 - y0))
+            .label_style(("sans-serif", LABEL_PX))
+            .axis_desc_style(("sans-serif", AXIS_PX))
             .draw()
             .map_err(|e| plot_error(path, e))?;
         draw_curves(&mut chart, plot, &keep, (x0, x1))
@@ -236,6 +270,7 @@ where
         .configure_series_labels()
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
+        .label_font(("sans-serif", LABEL_PX))
         .position(SeriesLabelPosition::UpperRight)
         .draw()
         .map_err(|e| e.to_string())
@@ -324,7 +359,7 @@ pub fn strip_plot(path: &Path, plot: &StripPlot) -> Result<()> {
     root.fill(&WHITE).map_err(|e| plot_error(path, e))?;
     let mut builder = ChartBuilder::on(&root);
     builder
-        .caption(plot.title, ("sans-serif", 20))
+        .caption(plot.title, ("sans-serif", TITLE_PX))
         .margin(12)
         .x_label_area_size(48)
         .y_label_area_size(100);
@@ -347,7 +382,8 @@ pub fn strip_plot(path: &Path, plot: &StripPlot) -> Result<()> {
             .x_label_formatter(&x_label)
             .y_desc(plot.y_label)
             .y_label_formatter(&|y| format!("{y:.2e}"))
-            .label_style(("sans-serif", 16))
+            .label_style(("sans-serif", LABEL_PX))
+            .axis_desc_style(("sans-serif", AXIS_PX))
             .draw()
             .map_err(|e| plot_error(path, e))?;
         draw_strips(&mut chart, plot, &keep)
@@ -360,8 +396,9 @@ pub fn strip_plot(path: &Path, plot: &StripPlot) -> Result<()> {
             .x_labels(7)
             .x_label_formatter(&x_label)
             .y_desc(plot.y_label)
-            .y_label_formatter(&|y| format!("{y:.4}"))
-            .label_style(("sans-serif", 16))
+            .y_label_formatter(&|y| plain_tick(*y, y1 - y0))
+            .label_style(("sans-serif", LABEL_PX))
+            .axis_desc_style(("sans-serif", AXIS_PX))
             .draw()
             .map_err(|e| plot_error(path, e))?;
         draw_strips(&mut chart, plot, &keep)

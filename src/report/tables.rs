@@ -90,7 +90,16 @@ pub(super) fn table_html(summary: &Summary) -> String {
         "<table>\n<tr><th>case</th><th>metric</th><th>unit</th><th>talus</th><th>YADE</th><th>LIGGGHTS</th>\
          <th>spread</th><th>tolerance, or s vs critical</th><th>theory</th><th>verdict</th><th>note</th></tr>\n",
     );
-    for r in &summary.results {
+    // Failures first, each group in the run's order.
+    let failed = summary
+        .results
+        .iter()
+        .filter(|r| r.verdict == Verdict::Fail);
+    let passed = summary
+        .results
+        .iter()
+        .filter(|r| r.verdict == Verdict::Pass);
+    for r in failed.chain(passed) {
         let class = if r.verdict == Verdict::Pass {
             "pass"
         } else {
@@ -148,4 +157,43 @@ pub fn table_text(summary: &Summary) -> String {
         );
     }
     t
+}
+
+/// The verdicts at a glance, above the table: how many metrics of how many
+/// cases passed, and every failure named with its reason.
+pub(super) fn verdicts_html(summary: &Summary) -> String {
+    let failed: Vec<_> = summary
+        .results
+        .iter()
+        .filter(|r| r.verdict == Verdict::Fail)
+        .collect();
+    let mut cases: Vec<&str> = summary.results.iter().map(|r| r.case.as_str()).collect();
+    cases.dedup();
+    let mut out = format!(
+        "<div class=\"verdicts\"><p><b>{}</b>: {} of {} metrics passed, in {} case{}.</p>\n",
+        if failed.is_empty() { "PASS" } else { "FAIL" },
+        summary.results.len() - failed.len(),
+        summary.results.len(),
+        cases.len(),
+        if cases.len() == 1 { "" } else { "s" }
+    );
+    if !failed.is_empty() {
+        out.push_str("<ul>\n");
+        for r in failed {
+            let _ = writeln!(
+                out,
+                "<li class=\"fail\"><a href=\"#{case}\">{case}</a> {metric}: {note}</li>",
+                case = html(&r.case),
+                metric = html(&r.metric),
+                note = html(if r.note.is_empty() {
+                    "outside its tolerance"
+                } else {
+                    &r.note
+                })
+            );
+        }
+        out.push_str("</ul>\n");
+    }
+    out.push_str("</div>");
+    out
 }

@@ -164,6 +164,9 @@ fn one() -> u32 {
 pub struct Summary {
     pub date: String,
     pub commit: String,
+    /// Host, CPU model and cores of the run.
+    #[serde(default)]
+    pub machine: String,
     pub engine: String,
     pub device: String,
     pub cases: Vec<CaseSummary>,

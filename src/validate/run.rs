@@ -148,6 +148,7 @@ pub fn validate(
         Summary {
             date: humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string(),
             commit: git_commit(&options.reference_dir),
+            machine: machine(),
             engine: engine_name,
             device,
             cases,
@@ -199,14 +200,38 @@ pub(super) fn worker_pool(threads: usize) -> Result<rayon::ThreadPool> {
         })
 }
 
-/// The checkout's commit, or "unknown" outside a git work tree.
+/// The commit of the checkout `dir` is in, else of the current folder's,
+/// else the one talus was built from (marked so), else "unknown".
 pub(super) fn git_commit(dir: &Path) -> String {
-    std::process::Command::new("git")
-        .args(["rev-parse", "--short=12", "HEAD"])
-        .current_dir(dir)
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    let of = |dir: &Path| {
+        std::process::Command::new("git")
+            .args(["rev-parse", "--short=12", "HEAD"])
+            .current_dir(dir)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    of(dir)
+        .or_else(|| of(Path::new(".")))
+        .or_else(|| option_env!("TALUS_BUILD_COMMIT").map(|c| format!("{c} (talus's build)")))
         .unwrap_or_else(|| "unknown".to_string())
+}
+
+/// The machine a run is made on: host name, CPU model and cores.
+pub fn machine() -> String {
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|h| h.trim().to_string())
+        .unwrap_or_else(|_| "unknown host".to_string());
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|info| {
+            info.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_string())
+        })
+        .unwrap_or_else(|| std::env::consts::ARCH.to_string());
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    format!("{host}: {cpu}, {cores} cores")
 }

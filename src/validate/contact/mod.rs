@@ -259,6 +259,7 @@ pub fn validate(
     Ok(Summary {
         date: humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string(),
         commit: super::run::git_commit(thresholds_file.parent().unwrap_or(Path::new("."))),
+        machine: super::run::machine(),
         engine: engine_name.to_string(),
         device,
         cases,
