@@ -75,7 +75,7 @@ fn the_contact_report_draws_the_paper_and_both_laws() {
     talus::report::write(dir.path(), &s, &[], None, None).unwrap_or_else(|e| panic!("{e}"));
     let page = std::fs::read_to_string(dir.path().join("index.html")).unwrap();
     for k in 0..7 {
-        let file = format!("contact-{k}.png");
+        let file = format!("contact-{k}.svg");
         assert!(dir.path().join(&file).is_file(), "{file}");
         assert!(page.contains(&file));
     }

@@ -137,6 +137,41 @@ fn exact_packing_fraction_of_the_references_agrees_with_monte_carlo() {
     }
 }
 
+/// An SVG plot's width and height, its drawn shapes and texts, and the
+/// smallest font size of its texts (px).
+fn svg_content(path: &Path) -> (u32, u32, usize, usize, f64) {
+    let svg = std::fs::read_to_string(path).unwrap();
+    let attribute = |tag: &str, name: &str| -> Option<String> {
+        let start = tag.find(&format!(" {name}=\""))? + name.len() + 3;
+        Some(tag[start..].split('"').next()?.to_string())
+    };
+    let root = &svg[svg.find("<svg").expect("an SVG")..];
+    let root = &root[..root.find('>').unwrap()];
+    let size = |name| {
+        attribute(root, name)
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(0)
+    };
+    let shapes = [
+        "<polyline",
+        "<path",
+        "<circle",
+        "<rect",
+        "<polygon",
+        "<line",
+    ]
+    .iter()
+    .map(|t| svg.matches(t).count())
+    .sum();
+    let texts: Vec<&str> = svg.split("<text").skip(1).collect();
+    let smallest = texts
+        .iter()
+        .filter_map(|t| attribute(&t[..t.find('>').unwrap_or(t.len())], "font-size"))
+        .filter_map(|v| v.trim_end_matches("px").parse::<f64>().ok())
+        .fold(f64::INFINITY, f64::min);
+    (size("width"), size("height"), shapes, texts.len(), smallest)
+}
+
 /// Share of pixels that are not (near) white, and the number of distinct
 /// colours.
 fn image_content(path: &Path) -> (u32, u32, f64, usize) {
@@ -189,10 +224,10 @@ fn the_report_has_real_plots_renders_in_chromium_and_re_renders() {
     let rows = std::fs::read_to_string(&history).unwrap().lines().count();
     assert_eq!(rows, 3, "a header and one row per run");
 
-    let pngs: Vec<_> = std::fs::read_dir(&report)
+    let plots: Vec<_> = std::fs::read_dir(&report)
         .unwrap()
         .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "png"))
+        .filter(|p| p.extension().is_some_and(|e| e == "svg"))
         .collect();
     for kind in [
         "kinetic_energy",
@@ -203,22 +238,29 @@ fn the_report_has_real_plots_renders_in_chromium_and_re_renders() {
         "trend_",
     ] {
         assert!(
-            pngs.iter()
+            plots
+                .iter()
                 .any(|p| p.file_name().unwrap().to_string_lossy().contains(kind)),
             "a {kind} plot"
         );
     }
-    for p in &pngs {
-        let (w, h, inked, colours) = image_content(p);
+    for p in &plots {
+        let (w, h, shapes, texts, smallest_font) = svg_content(p);
         assert!(w >= 600 && h >= 400, "{}", p.display());
         assert!(
-            inked > 0.01 && colours > 8,
-            "{} looks blank: {inked} inked, {colours} colours",
+            shapes > 3 && texts > 5,
+            "{} looks blank: {shapes} shapes, {texts} texts",
+            p.display()
+        );
+        // Legible at the page's width: no text under 14 px.
+        assert!(
+            smallest_font >= 14.0,
+            "{}: a {smallest_font} px text",
             p.display()
         );
     }
     let html = std::fs::read_to_string(report.join("index.html")).unwrap();
-    for p in &pngs {
+    for p in &plots {
         let name = p.file_name().unwrap().to_string_lossy().into_owned();
         assert!(
             html.contains(&format!("src=\"{name}\"")),
@@ -292,8 +334,8 @@ fn the_report_has_real_plots_renders_in_chromium_and_re_renders() {
     assert!(bands.contains("\ncpu,phi_profile,2,"), "talus ran 2");
 
     // Re-render from the saved folder alone: the same pictures.
-    let drawn: Vec<Vec<u8>> = pngs.iter().map(|p| std::fs::read(p).unwrap()).collect();
-    for p in &pngs {
+    let drawn: Vec<Vec<u8>> = plots.iter().map(|p| std::fs::read(p).unwrap()).collect();
+    for p in &plots {
         std::fs::remove_file(p).unwrap();
     }
     std::fs::remove_file(report.join("index.html")).unwrap();
@@ -304,7 +346,7 @@ fn the_report_has_real_plots_renders_in_chromium_and_re_renders() {
         history.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    for (p, before) in pngs.iter().zip(&drawn) {
+    for (p, before) in plots.iter().zip(&drawn) {
         assert!(
             std::fs::read(p).is_ok_and(|now| &now == before),
             "{} re-rendered as drawn",
@@ -497,7 +539,7 @@ fn sensitivity_finds_a_doubled_youngs_modulus_in_the_overlaps() {
             && with_table.contains("<td class=\"fail\"><b>"),
         "{with_table}"
     );
-    assert!(dir.path().join("packing-small_phi_profile.png").exists());
+    assert!(dir.path().join("packing-small_phi_profile.svg").exists());
     std::fs::remove_file(dir.path().join("index.html")).unwrap();
     let o = talus(&["report", dir.path().to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

@@ -59,7 +59,7 @@ pub(super) fn ensemble_plots(
             ));
             curves.push(Curve::line(format!("{name} mean"), mean_line(x, v)));
         }
-        let file = format!("{case}-{}-realizations.png", r.metric);
+        let file = format!("{case}-{}-realizations.svg", r.metric);
         let title = format!(
             "{case}: {} per realization — {} (s = {:.2}, critical {:.2})",
             r.metric,
@@ -102,7 +102,7 @@ pub(super) fn case_plots(dir: &Path, run: &CaseRuns) -> Result<Vec<(String, Stri
     let mut images = Vec::new();
     let mut emit =
         |name: &str, caption: String, draw: &dyn Fn(&Path) -> Result<()>| -> Result<()> {
-            let file = format!("{case}_{name}.png");
+            let file = format!("{case}_{name}.svg");
             draw(&dir.join(&file))?;
             images.push((file, caption));
             Ok(())
@@ -474,7 +474,7 @@ pub(super) fn trend_plots(
             (Some(y), Some(l), Some(tol)) => Some((y.max(l) - tol, y.min(l) + tol)),
             _ => None,
         };
-        let file = format!("trend_{}_{}.png", r.case, r.metric);
+        let file = format!("trend_{}_{}.svg", r.case, r.metric);
         plots::line_plot(
             &dir.join(&file),
             &LinePlot {

@@ -195,7 +195,7 @@ fn render(
     if !summary.figures.is_empty() {
         let _ = writeln!(sections, "<h2 id=\"contact\">Contact suite: talus under both tangential laws against the paper</h2>");
         for (k, figure) in summary.figures.iter().enumerate() {
-            let file = format!("contact-{k}.png");
+            let file = format!("contact-{k}.svg");
             plots::line_plot(
                 &dir.join(&file),
                 &plots::LinePlot {
@@ -250,9 +250,9 @@ fn render(
          body {{ font-family: sans-serif; margin: 2em; }} table {{ border-collapse: collapse; }}\n\
          td, th {{ border: 1px solid #999; padding: 0.2em 0.6em; text-align: right; }} td:first-child, td:nth-child(2) {{ text-align: left; }}\n\
          .pass {{ background: #d8f5d0; }} .fail {{ background: #f8c8c8; }} figure {{ display: inline-block; margin: 0.5em; max-width: 100%; }}\n\
-         img {{ width: 900px; max-width: 100%; height: auto; }} .verdicts {{ font-size: 1.15em; }}\n\
+         img {{ width: 900px; max-width: 100%; height: auto; }} .verdicts {{ font-size: 1.15em; }} .wide {{ overflow-x: auto; }}\n\
          </style></head><body>\n<h1>talus validate: {verdict}</h1>\n\
-         <p>{date}, commit {commit}, engine {engine} on {device}; machine {machine}; {n} metrics in {t:.1} s.</p>\n{verdicts}\n{table}\n{sections}</body></html>\n",
+         <p>{date}, commit {commit}, engine {engine} on {device}; machine {machine}; {n} metrics in {t:.1} s.</p>\n{verdicts}\n<div class=\"wide\">{table}</div>\n{sections}</body></html>\n",
         verdict = if summary.passed() { "PASS" } else { "FAIL" },
         date = html(&summary.date),
         commit = html(&summary.commit),

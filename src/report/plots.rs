@@ -1,4 +1,4 @@
-//! PNG plots with plotters: line plots (optionally log y, with a shaded
+//! Plots with plotters, SVG (the report's) or PNG by the file's extension: line plots (optionally log y, with a shaded
 //! band) and histograms. Text is drawn with DejaVu Sans from the system
 //! (Debian `fonts-dejavu-core`), registered once.
 
@@ -165,8 +165,41 @@ pub fn line_plot(path: &Path, plot: &LinePlot) -> Result<()> {
     }
     let (x0, x1) = padded(x0, x1, false);
     let (y0, y1) = padded(y0, y1, plot.log_y);
-    let root = BitMapBackend::new(path, (900, 540)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| plot_error(path, e))?;
+    let ranges = (x0, x1, y0, y1);
+    if is_svg(path) {
+        draw_line_plot(
+            SVGBackend::new(path, SIZE).into_drawing_area(),
+            plot,
+            &keep,
+            ranges,
+        )
+    } else {
+        draw_line_plot(
+            BitMapBackend::new(path, SIZE).into_drawing_area(),
+            plot,
+            &keep,
+            ranges,
+        )
+    }
+    .map_err(|e| plot_error(path, e))
+}
+
+/// Plots are 900 x 540 pixels (an SVG's user units).
+const SIZE: (u32, u32) = (900, 540);
+
+/// Whether `path` asks for SVG (crisp at any zoom; the report's) rather
+/// than PNG.
+fn is_svg(path: &Path) -> bool {
+    path.extension().is_some_and(|e| e == "svg")
+}
+
+fn draw_line_plot<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    plot: &LinePlot,
+    keep: &dyn Fn(f64) -> bool,
+    (x0, x1, y0, y1): (f64, f64, f64, f64),
+) -> std::result::Result<(), String> {
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
     let mut builder = ChartBuilder::on(&root);
     builder
         .caption(plot.title, ("sans-serif", TITLE_PX))
@@ -176,7 +209,7 @@ pub fn line_plot(path: &Path, plot: &LinePlot) -> Result<()> {
     let result = if plot.log_y {
         let mut chart = builder
             .build_cartesian_2d(x0..x1, (y0..y1).log_scale())
-            .map_err(|e| plot_error(path, e))?;
+            .map_err(|e| e.to_string())?;
         chart
             .configure_mesh()
             .x_desc(plot.x_label)
@@ -186,12 +219,12 @@ pub fn line_plot(path: &Path, plot: &LinePlot) -> Result<()> {
             .label_style(("sans-serif", LABEL_PX))
             .axis_desc_style(("sans-serif", AXIS_PX))
             .draw()
-            .map_err(|e| plot_error(path, e))?;
-        draw_curves(&mut chart, plot, &keep, (x0, x1))
+            .map_err(|e| e.to_string())?;
+        draw_curves(&mut chart, plot, keep, (x0, x1))
     } else {
         let mut chart = builder
             .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|e| plot_error(path, e))?;
+            .map_err(|e| e.to_string())?;
         chart
             .configure_mesh()
             .x_desc(plot.x_label)
@@ -201,18 +234,18 @@ pub fn line_plot(path: &Path, plot: &LinePlot) -> Result<()> {
             .label_style(("sans-serif", LABEL_PX))
             .axis_desc_style(("sans-serif", AXIS_PX))
             .draw()
-            .map_err(|e| plot_error(path, e))?;
-        draw_curves(&mut chart, plot, &keep, (x0, x1))
+            .map_err(|e| e.to_string())?;
+        draw_curves(&mut chart, plot, keep, (x0, x1))
     };
-    result.map_err(|e| plot_error(path, e))?;
-    root.present().map_err(|e| plot_error(path, e))
+    result?;
+    root.present().map_err(|e| e.to_string())
 }
 
-type Chart<'a, Y> =
-    ChartContext<'a, BitMapBackend<'a>, Cartesian2d<plotters::coord::types::RangedCoordf64, Y>>;
+type Chart<'a, DB, Y> =
+    ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, Y>>;
 
-fn draw_curves<'a, Y>(
-    chart: &mut Chart<'a, Y>,
+fn draw_curves<'a, DB: DrawingBackend + 'a, Y>(
+    chart: &mut Chart<'a, DB, Y>,
     plot: &LinePlot,
     keep: &dyn Fn(f64) -> bool,
     (x0, x1): (f64, f64),
@@ -355,8 +388,31 @@ pub fn strip_plot(path: &Path, plot: &StripPlot) -> Result<()> {
             (a.min(y), b.max(y))
         });
     let (y0, y1) = padded(y0, y1, plot.log_y);
-    let root = BitMapBackend::new(path, (900, 540)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| plot_error(path, e))?;
+    if is_svg(path) {
+        draw_strip_plot(
+            SVGBackend::new(path, SIZE).into_drawing_area(),
+            plot,
+            &keep,
+            (y0, y1),
+        )
+    } else {
+        draw_strip_plot(
+            BitMapBackend::new(path, SIZE).into_drawing_area(),
+            plot,
+            &keep,
+            (y0, y1),
+        )
+    }
+    .map_err(|e| plot_error(path, e))
+}
+
+fn draw_strip_plot<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    plot: &StripPlot,
+    keep: &dyn Fn(f64) -> bool,
+    (y0, y1): (f64, f64),
+) -> std::result::Result<(), String> {
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
     let mut builder = ChartBuilder::on(&root);
     builder
         .caption(plot.title, ("sans-serif", TITLE_PX))
@@ -375,7 +431,7 @@ pub fn strip_plot(path: &Path, plot: &StripPlot) -> Result<()> {
     let result = if plot.log_y {
         let mut chart = builder
             .build_cartesian_2d(0.5..3.5, (y0..y1).log_scale())
-            .map_err(|e| plot_error(path, e))?;
+            .map_err(|e| e.to_string())?;
         chart
             .configure_mesh()
             .x_labels(7)
@@ -385,12 +441,12 @@ pub fn strip_plot(path: &Path, plot: &StripPlot) -> Result<()> {
             .label_style(("sans-serif", LABEL_PX))
             .axis_desc_style(("sans-serif", AXIS_PX))
             .draw()
-            .map_err(|e| plot_error(path, e))?;
-        draw_strips(&mut chart, plot, &keep)
+            .map_err(|e| e.to_string())?;
+        draw_strips(&mut chart, plot, keep)
     } else {
         let mut chart = builder
             .build_cartesian_2d(0.5..3.5, y0..y1)
-            .map_err(|e| plot_error(path, e))?;
+            .map_err(|e| e.to_string())?;
         chart
             .configure_mesh()
             .x_labels(7)
@@ -400,15 +456,15 @@ pub fn strip_plot(path: &Path, plot: &StripPlot) -> Result<()> {
             .label_style(("sans-serif", LABEL_PX))
             .axis_desc_style(("sans-serif", AXIS_PX))
             .draw()
-            .map_err(|e| plot_error(path, e))?;
-        draw_strips(&mut chart, plot, &keep)
+            .map_err(|e| e.to_string())?;
+        draw_strips(&mut chart, plot, keep)
     };
-    result.map_err(|e| plot_error(path, e))?;
-    root.present().map_err(|e| plot_error(path, e))
+    result?;
+    root.present().map_err(|e| e.to_string())
 }
 
-fn draw_strips<'a, Y>(
-    chart: &mut Chart<'a, Y>,
+fn draw_strips<'a, DB: DrawingBackend + 'a, Y>(
+    chart: &mut Chart<'a, DB, Y>,
     plot: &StripPlot,
     keep: &dyn Fn(f64) -> bool,
 ) -> std::result::Result<(), String>
