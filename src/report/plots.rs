@@ -200,7 +200,9 @@ fn draw_line_plot<DB: DrawingBackend>(
     (x0, x1, y0, y1): (f64, f64, f64, f64),
 ) -> std::result::Result<(), String> {
     root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let mut builder = ChartBuilder::on(&root);
+    // The legend has a column of its own, right of the data.
+    let (plot_area, legend_area) = root.split_horizontally(SIZE.0 - LEGEND_PX);
+    let mut builder = ChartBuilder::on(&plot_area);
     builder
         .caption(plot.title, ("sans-serif", TITLE_PX))
         .margin(12)
@@ -238,7 +240,49 @@ fn draw_line_plot<DB: DrawingBackend>(
         draw_curves(&mut chart, plot, keep, (x0, x1))
     };
     result?;
+    draw_legend(&legend_area, plot)?;
     root.present().map_err(|e| e.to_string())
+}
+
+/// Width of the legend's column.
+const LEGEND_PX: u32 = 190;
+
+/// One entry per curve (and the pass band), top down, in the legend's
+/// column: a sample of its line or marker, then its name.
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    plot: &LinePlot,
+) -> std::result::Result<(), String> {
+    let font = ("sans-serif", LABEL_PX).into_font().color(&BLACK);
+    let mut entries: Vec<(String, RGBColor, bool)> = Vec::new();
+    if plot.band.is_some() {
+        entries.push(("pass band".into(), RGBColor(120, 120, 120), true));
+    }
+    entries.extend(
+        plot.curves
+            .iter()
+            .map(|c| (c.name.clone(), colour(&c.name), false)),
+    );
+    for (k, (name, colour, filled)) in entries.into_iter().enumerate() {
+        let y = 60 + 28 * k as i32;
+        if filled {
+            area.draw(&Rectangle::new(
+                [(8, y - 6), (32, y + 6)],
+                colour.mix(0.3).filled(),
+            ))
+        } else if plot.markers {
+            area.draw(&Circle::new((20, y), 5, colour.filled()))
+        } else {
+            area.draw(&PathElement::new(
+                vec![(8, y), (32, y)],
+                colour.stroke_width(3),
+            ))
+        }
+        .map_err(|e| e.to_string())?;
+        area.draw(&Text::new(name, (40, y - 10), font.clone()))
+            .map_err(|e| e.to_string())?;
+    }
+    Ok(())
 }
 
 type Chart<'a, DB, Y> =
@@ -259,14 +303,7 @@ where
                 [(x0, a), (x1, b)],
                 RGBColor(120, 120, 120).mix(0.2).filled(),
             )))
-            .map_err(|e| e.to_string())?
-            .label("pass band")
-            .legend(|(x, y)| {
-                Rectangle::new(
-                    [(x, y - 5), (x + 20, y + 5)],
-                    RGBColor(120, 120, 120).mix(0.2).filled(),
-                )
-            });
+            .map_err(|e| e.to_string())?;
     }
     for c in &plot.curves {
         let colour = colour(&c.name);
@@ -286,27 +323,17 @@ where
                 .map_err(|e| e.to_string())?;
         }
         let points: Vec<(f64, f64)> = c.points.iter().copied().filter(|p| keep(p.1)).collect();
-        let drawn = if plot.markers {
+        if plot.markers {
             chart
                 .draw_series(points.iter().map(|&p| Circle::new(p, 4, colour.filled())))
-                .map_err(|e| e.to_string())?
+                .map_err(|e| e.to_string())?;
         } else {
             chart
                 .draw_series(LineSeries::new(points, colour.stroke_width(2)))
-                .map_err(|e| e.to_string())?
-        };
-        drawn.label(c.name.as_str()).legend(move |(x, y)| {
-            PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
-        });
+                .map_err(|e| e.to_string())?;
+        }
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", LABEL_PX))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(|e| e.to_string())
+    Ok(())
 }
 
 /// Histograms of several samples on shared bins, as step outlines.
