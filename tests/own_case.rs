@@ -144,3 +144,83 @@ fn the_readme_adding_a_case_works_as_written() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(!dir.path().join("my-cases/other").exists());
 }
+
+/// A chaotic case of one's own: a 150-sphere pour. One realization per
+/// code gets a warning in its suggested table; an ensemble of 3
+/// (`reference --realizations 3`) gets the statistical rule and validates.
+#[test]
+fn a_pour_of_ones_own_is_suggested_an_ensemble_and_validates_as_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let scenario = std::fs::read_to_string(common::reference_scenario("packing-small"))
+        .unwrap()
+        .replace("count = 1000", "count = 150")
+        .replace("duration_s = 0.8", "duration_s = 0.3")
+        .replace(
+            "region_max_m = [0.02, 0.02, 0.09]",
+            "region_max_m = [0.02, 0.02, 0.04]",
+        );
+    std::fs::write(d.join("pour.toml"), scenario).unwrap();
+    for (name, realizations) in [("one-pour", None), ("pours", Some("3"))] {
+        let o = talus(
+            d,
+            &[
+                "case",
+                "new",
+                name,
+                "--scenario",
+                "pour.toml",
+                "--references",
+                "mine",
+            ],
+        );
+        assert!(o.status.success(), "{}", text(&o));
+        let mut args = vec!["reference", name, "--references", "mine"];
+        if let Some(k) = realizations {
+            args.extend(["--realizations", k]);
+        }
+        let o = talus(d, &args);
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let o = talus(
+        d,
+        &["thresholds", "suggest", "one-pour", "--references", "mine"],
+    );
+    assert!(
+        text(&o).contains("WARNING: 150 spheres from one realization"),
+        "{}",
+        text(&o)
+    );
+    let o = talus(
+        d,
+        &[
+            "thresholds",
+            "suggest",
+            "pours",
+            "--references",
+            "mine",
+            "--write",
+        ],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("realizations = 3"), "{}", text(&o));
+    assert!(
+        text(&o).contains("ke_final_J = { scale = \"log\" }"),
+        "{}",
+        text(&o)
+    );
+    let o = talus(
+        d,
+        &[
+            "validate",
+            "--references",
+            "mine",
+            "--cases",
+            "pours",
+            "--engine",
+            "cpu",
+        ],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("PASS"), "{}", text(&o));
+}

@@ -178,6 +178,13 @@ pub fn suggest(case: &str, case_dir: &Path) -> Result<String> {
         out,
         "# Proposed by `talus thresholds suggest {case}` from the stored references\n# ({k} realization(s) of LIGGGHTS and of YADE; talus's values are not read).\n# Read every line before keeping it: the numbers are the references'\n# agreement, not what the physics guarantees.\n[cases.{case}]"
     );
+    if k == 1 && scenarios[0].spheres.len() >= MIN_BED_SPHERES {
+        let _ = writeln!(
+            out,
+            "# WARNING: {} spheres from one realization per code. A pour or a\n# discharge is chaotic: one run of each code says little, and talus's\n# run may fall outside these tolerances by chance. Store an ensemble\n# instead (talus reference {case} --realizations 8) and suggest again.",
+            scenarios[0].spheres.len()
+        );
+    }
     if k > 1 {
         let _ = writeln!(
             out,
