@@ -196,7 +196,7 @@ pub fn import(scenario: &Scenario, dir: &Path) -> Result<(Code, RunRecord, Refer
             if e.kind() == std::io::ErrorKind::NotFound {
                 refused(
                     &f,
-                    "is missing: the job has not run to its end here".into(),
+                    "is missing: the job has not run to its end here (not started, still running, or failed: its output is in talus-stdout.txt)".into(),
                     "run job.sh (or sbatch job.slurm) in the folder, and import once it has finished",
                 )
             } else {
@@ -262,7 +262,12 @@ pub fn import(scenario: &Scenario, dir: &Path) -> Result<(Code, RunRecord, Refer
     let meta = ReferenceMeta {
         host: Some(host),
         ranks: Some(ranks),
-        imported_from: Some(dir.display().to_string()),
+        imported_from: Some(
+            std::fs::canonicalize(dir)
+                .unwrap_or_else(|_| dir.to_path_buf())
+                .display()
+                .to_string(),
+        ),
         ..ReferenceMeta::of_run(
             scenario,
             code,
