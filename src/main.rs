@@ -87,7 +87,8 @@ enum Command {
         case: PathBuf,
         #[arg(long, value_enum, default_value_t = CodeChoice::All)]
         code: CodeChoice,
-        /// MPI ranks for LIGGGHTS (runs it under mpirun when above 1).
+        /// MPI ranks for LIGGGHTS (runs it under mpirun when above 1),
+        /// OpenMP threads for YADE (-jN).
         #[arg(long, default_value_t = 1)]
         np: usize,
         /// Run only this realization of an ensemble case (default: every

@@ -30,6 +30,11 @@ fn run_job(job: &Path) {
     assert!(o.status.success(), "job.sh: {}\n{stdout}", text(&o));
 }
 
+/// `talus reference CASE --references refs --import job`.
+fn import_args(case: &str) -> [&str; 6] {
+    ["reference", case, "--references", "refs", "--import", "job"]
+}
+
 #[test]
 fn an_mpirun_job_made_by_export_imports_back_and_validates() {
     let dir = tempfile::tempdir().unwrap();
@@ -70,32 +75,12 @@ fn an_mpirun_job_made_by_export_imports_back_and_validates() {
     assert!(input.contains("processors * * 1"), "{input}");
 
     // Not run yet: refused, saying what to do.
-    let o = talus(
-        d,
-        &[
-            "reference",
-            "impacts",
-            "--references",
-            "refs",
-            "--import",
-            "job",
-        ],
-    );
+    let o = talus(d, &import_args("impacts"));
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("run job.sh"), "{}", text(&o));
 
     run_job(&job);
-    let out = ok(
-        d,
-        &[
-            "reference",
-            "impacts",
-            "--references",
-            "refs",
-            "--import",
-            "job",
-        ],
-    );
+    let out = ok(d, &import_args("impacts"));
     assert!(out.contains("2 MPI rank(s) on "), "{out}");
     let meta = std::fs::read_to_string(d.join("refs/impacts/liggghts/meta.toml")).unwrap();
     for key in [
@@ -147,17 +132,7 @@ fn an_mpirun_job_made_by_export_imports_back_and_validates() {
     let mut edited = input.clone();
     edited.push_str("# edited\n");
     std::fs::write(job.join("in.talus"), edited).unwrap();
-    let o = talus(
-        d,
-        &[
-            "reference",
-            "impacts",
-            "--references",
-            "refs",
-            "--import",
-            "job",
-        ],
-    );
+    let o = talus(d, &import_args("impacts"));
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(
         text(&o).contains("in.talus") && text(&o).contains("edited"),
@@ -180,17 +155,7 @@ fn an_mpirun_job_made_by_export_imports_back_and_validates() {
             "refs",
         ],
     );
-    let o = talus(
-        d,
-        &[
-            "reference",
-            "pair",
-            "--references",
-            "refs",
-            "--import",
-            "job",
-        ],
-    );
+    let o = talus(d, &import_args("pair"));
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(
         text(&o).contains("another scenario file or other spheres"),

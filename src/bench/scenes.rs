@@ -63,8 +63,10 @@ impl Regime {
 }
 
 /// Steps of the pour that settle the bed of the dense and discharge scenes
-/// (0.5 s at dt = 2e-5 s: the last spheres land about 0.2 s in, and the
-/// bed comes to rest within 0.3 s more; measured at N = 2000 below).
+/// (0.5 s at dt = 2e-5 s: the last spheres land about 0.2 s in). Measured
+/// at the end (the bench logs it): 4e-11 J of kinetic energy per sphere at
+/// N = 1000 and 8000, 6e-13 at 2000, 2e-10 at 64000, against 8e-7 J that
+/// a 2 mm sphere gains in a 1 mm fall: the beds are at rest.
 pub const SETTLE_STEPS: u64 = 25_000;
 
 const DT_S: f64 = 2.0e-5;

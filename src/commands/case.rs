@@ -12,8 +12,8 @@ use talus::validate::suggest;
 
 use super::load;
 
-/// The references folder a case command works in: `--references DIR`, else
-/// `$TALUS_REFERENCES`, else ./reference/.
+/// The references folder: `--references DIR`, else `$TALUS_REFERENCES`,
+/// else ./reference/ (every command looks it up in this order).
 pub(crate) fn references_dir(given: Option<&Path>) -> PathBuf {
     given
         .map(Path::to_path_buf)

@@ -47,16 +47,14 @@ fn load(path: &Path, force: bool) -> Result<Scenario> {
 /// (never a path fixed when talus was built: a binary copied elsewhere
 /// must not compare with its build tree's files).
 fn reference_folder(given: Option<PathBuf>) -> Result<(PathBuf, &'static str)> {
-    let (folder, how) = match given {
-        Some(dir) => (dir, "--references"),
-        None => match std::env::var_os("TALUS_REFERENCES") {
-            Some(dir) => (PathBuf::from(dir), "TALUS_REFERENCES"),
-            None => (
-                PathBuf::from("reference"),
-                "the current folder's reference/",
-            ),
-        },
+    let how = if given.is_some() {
+        "--references"
+    } else if std::env::var_os("TALUS_REFERENCES").is_some() {
+        "TALUS_REFERENCES"
+    } else {
+        "the current folder's reference/"
     };
+    let folder = case::references_dir(given.as_deref());
     if !folder.join("thresholds.toml").is_file() {
         anyhow::bail!(
             "{}: no thresholds.toml there (the references are looked up from --references, then $TALUS_REFERENCES, then ./reference/; this one came from {how}) (fix: run in the talus checkout, or give --references DIR)",

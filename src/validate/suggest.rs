@@ -20,6 +20,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use super::case_metrics::{Evaluated, Metric};
+use super::statistics::Summary;
 use crate::error::{Error, InputError, Location, Result};
 use crate::metrics::bed::SamplingBox;
 use crate::physics::Vec3;
@@ -142,13 +143,6 @@ fn exact(x: f64) -> String {
     }
 }
 
-fn mean_and_se(values: &[f64]) -> (f64, f64) {
-    let n = values.len() as f64;
-    let mean = values.iter().sum::<f64>() / n;
-    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
-    (mean, (var / n).sqrt())
-}
-
 /// The thresholds table proposed for the case in `case_dir` (its
 /// scenario.toml and stored references), as TOML text with comments.
 pub fn suggest(case: &str, case_dir: &Path) -> Result<String> {
@@ -245,7 +239,8 @@ pub fn suggest(case: &str, case_dir: &Path) -> Result<String> {
             u => format!(" {u}"),
         };
         if k > 1 {
-            let ((ml, sl), (my, sy)) = (mean_and_se(&l), mean_and_se(&y));
+            let (l, y) = (Summary::of(&l), Summary::of(&y));
+            let ((ml, sl), (my, sy)) = ((l.mean, l.se()), (y.mean, y.se()));
             let _ = writeln!(
                 out,
                 "# {}: LIGGGHTS {} ± {}, YADE {} ± {}{unit} (mean ± standard error)",
