@@ -57,6 +57,7 @@ metrics! {
     WallOverlapMaxRel => "wall_overlap_max_rel", "1", "largest δ/r of sphere–wall contacts";
     BedHeight => "bed_height_m", "m", "the free surface: mean top (z + r) of the 5 % highest spheres";
     FinalKineticEnergy => "ke_final_J", "J", "kinetic energy at the end";
+    KineticEnergyHalfTime => "ke_half_time_s", "s", "time from the peak kinetic energy to its fall below half of it";
     DischargeRate => "discharge_rate_kg_s", "kg/s", "least-squares slope of discharged mass in the steady window";
     DischargedMass => "discharged_kg", "kg", "mass discharged by the end";
 }
@@ -203,6 +204,8 @@ impl<'a> Evaluated<'a> {
             )
             .ok_or("the final state holds no sphere")?,
             Metric::FinalKineticEnergy => last.kinetic_energy_j(),
+            Metric::KineticEnergyHalfTime => energy::decay_time_s(&self.record.samples, 0.5)
+                .ok_or("the kinetic energy never falls below half of its peak")?,
             Metric::DischargeRate => {
                 discharge::flow_rate(&self.record.samples)
                     .ok_or("too few samples in the steady discharge window")?

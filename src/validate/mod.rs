@@ -35,8 +35,8 @@ use thresholds::CaseThresholds;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Suite {
-    /// The impacts, energy conservation and the small pour: minutes on
-    /// lavapipe.
+    /// The impacts, energy conservation, the cooling gas and the small
+    /// pour: minutes on lavapipe.
     Ci,
     /// Every stored case, packing-poly and hopper-poly included.
     Full,
@@ -52,12 +52,14 @@ impl Suite {
                 "collision-pair",
                 "collision-pair-elastic",
                 "energy-elastic",
+                "gas-cooling",
                 "packing-small",
             ],
             Suite::Full => &[
                 "collision-pair",
                 "collision-pair-elastic",
                 "energy-elastic",
+                "gas-cooling",
                 "packing-small",
                 "packing-poly",
                 "hopper-poly",

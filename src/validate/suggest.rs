@@ -50,6 +50,7 @@ const PROPOSED: &[Metric] = &[
     Metric::WallOverlapP95Rel,
     Metric::BedHeight,
     Metric::FinalKineticEnergy,
+    Metric::KineticEnergyHalfTime,
     Metric::DischargeRate,
 ];
 
