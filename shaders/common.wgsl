@@ -37,8 +37,7 @@ struct Params {
     law: u32,                    // LAW_HERTZ_MINDLIN, LAW_HOOKE, or 2 (relaxation)
     update_history: u32,         // 0 in the setup force evaluation only
     discharge_on: u32,
-    pad0: u32,
-    sphere_pair: Pair,
+    n_materials: u32,            // particle materials (pairs: n x n, then n per wall)
     count_below_z_m: f32,
     remove_below_z_m: f32,
     characteristic_velocity_m_s: f32, // Hooke's
@@ -62,7 +61,6 @@ struct Wall {
     anchor_offset_m: vec3<f32>,  // the anchor's offset from that cell's centre
     radius_bottom_m: f32,        // kind 3
     shape: vec4<f32>,
-    pair: Pair,                  // sphere-wall
 }
 
 // One workgroup's partial sums (reduce.wgsl; engine/gpu/reduce.rs
@@ -87,10 +85,24 @@ struct ScanParams {
 }
 
 const NO_PARTNER: u32 = 0xffffffffu;
-// Sphere status, in cell_status.w.
+// Sphere status, in cell_status.w's low 8 bits (status_of); the sphere's
+// particle material above them (material_of; params.rs status_word).
 const ACTIVE: i32 = 0;
 const DISCHARGED: i32 = 1;
 const LOST: i32 = 2;
+
+fn status_of(word: i32) -> i32 {
+    return word & 0xff;
+}
+
+fn material_of(word: i32) -> u32 {
+    return u32(word >> 8u);
+}
+
+// The word with its status replaced, its material kept.
+fn with_status(word: i32, status: i32) -> i32 {
+    return (word & ~0xff) | status;
+}
 const LAW_HERTZ_MINDLIN: u32 = 0u;
 const LAW_HOOKE: u32 = 1u;
 const SQRT_FIVE_SIXTHS: f32 = 0.9128709;

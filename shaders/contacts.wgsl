@@ -65,6 +65,8 @@ struct Me {
     cell: vec3<i32>,
     // Sphere i's first history slot.
     row: u32,
+    // Sphere i's particle material (cell_status.w).
+    material: u32,
 }
 
 // Pass 1 of a sphere: are i and j in contact? Only the cheap distance test
@@ -103,7 +105,8 @@ fn sphere_contact(me: Me, v_i: vec4<f32>, w_i: vec4<f32>, entry: vec4<u32>, k: u
     let j = entry.w;
     let a = me.offset_r;
     let b = pos_r_of(j);
-    let delta = separation(params, me.cell, a.xyz, cell_status_of(j).xyz, b.xyz);
+    let home_j = cell_status_of(j);
+    let delta = separation(params, me.cell, a.xyz, home_j.xyz, b.xyz);
     let radius_sum = a.w + b.w;
     let distance = sqrt(dot(delta, delta));
     let overlap = radius_sum - distance;
@@ -115,7 +118,8 @@ fn sphere_contact(me: Me, v_i: vec4<f32>, w_i: vec4<f32>, entry: vec4<u32>, k: u
     let mj = 1.0 / v_j.w;
     let c = kinematics(delta / distance, overlap, v_i.xyz - v_j.xyz, rolling, lever_i,
                        a.w * b.w / radius_sum, mi * mj / (mi + mj));
-    return Pending(c, params.sphere_pair, spring_of(entry), me.row + k, j, 0.5);
+    let pair = pairs[me.material * params.n_materials + material_of(home_j.w)];
+    return Pending(c, pair, spring_of(entry), me.row + k, j, 0.5);
 }
 
 fn wall_contact(me: Me, v_i: vec4<f32>, w_i: vec4<f32>, w: u32) -> Pending {
@@ -124,7 +128,8 @@ fn wall_contact(me: Me, v_i: vec4<f32>, w_i: vec4<f32>, w: u32) -> Pending {
     let prox = wall_proximity(wall, from_anchor(params, wall, me.cell, me.offset_r.xyz), r_i);
     let c = sphere_wall(v_i.xyz, w_i.xyz, r_i, 1.0 / v_i.w, prox.xyz, prox.w);
     let slot = me.row + params.slots + w;
-    return Pending(c, wall.pair, spring_of(history[slot]), slot, 0u, 1.0);
+    let n = params.n_materials;
+    return Pending(c, pairs[n * n + w * n + me.material], spring_of(history[slot]), slot, 0u, 1.0);
 }
 
 // Appends partner j of sphere i with a fresh spring, unless it is one of
@@ -173,8 +178,8 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     // Its loads and counts come out 0 and its row ends at slot 0. (An
     // early return would cost lavapipe its stores at every step: it runs
     // every `if` body, see VERLET_LIST.)
-    let in_play = home.w == ACTIVE;
-    let me = Me(i, pos_r_of(i), home.xyz, history_row(i));
+    let in_play = status_of(home.w) == ACTIVE;
+    let me = Me(i, pos_r_of(i), home.xyz, history_row(i), material_of(home.w));
     let r_i = me.offset_r.w;
     let gravity_n = select(vec3<f32>(0.0), params.gravity_m_s2 / vel_im_of(i).w, in_play);
     var acc = Accumulator(gravity_n, vec3<f32>(0.0), 0.0, 0.0);
@@ -194,7 +199,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         if (j == NO_PARTNER) {
             break;
         }
-        if (cell_status_of(j).w == ACTIVE && touches(me, j)) {
+        if (status_of(cell_status_of(j).w) == ACTIVE && touches(me, j)) {
             if (lasting != k) {
                 history[me.row + lasting] = entry;
             }
@@ -215,7 +220,7 @@ fn compute_loads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         let listed = select(0u, neighbour_count[i], in_play);
         for (var k = 0u; k < listed; k++) {
             let j = neighbour_list[base + k];
-            if (cell_status_of(j).w == ACTIVE) {
+            if (status_of(cell_status_of(j).w) == ACTIVE) {
                 record_contact(me, j, lasting, &n_contacts);
             }
         }

@@ -24,7 +24,7 @@ fn clear_heads(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
 fn insert(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     params = params_buffer;
     let i = thread_index(gid, groups);
-    if (i >= params.n_spheres || cell_status[i].w != ACTIVE) {
+    if (i >= params.n_spheres || status_of(cell_status[i].w) != ACTIVE) {
         return;
     }
     next[i] = atomicExchange(&heads[grid_cell(params, cell_status[i].xyz)], i);

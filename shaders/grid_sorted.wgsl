@@ -23,7 +23,7 @@ fn clear_counts(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
 
 // The bin of slot i: its cell, or the extra bin of removed spheres.
 fn bin(i: u32) -> u32 {
-    if (cell_status[i].w != ACTIVE) {
+    if (status_of(cell_status[i].w) != ACTIVE) {
         return params.n_cells;
     }
     return grid_cell(params, cell_status[i].xyz);

@@ -59,7 +59,7 @@ fn kick_and_drift(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wo
         workgroupBarrier();
     }
     let i = thread_index(gid, groups);
-    if (i < params.n_spheres && cell_status_of(i).w == ACTIVE && advance(i)) {
+    if (i < params.n_spheres && status_of(cell_status_of(i).w) == ACTIVE && advance(i)) {
         atomicStore(&outgrown_here, 1u);
     }
     if (PLAN_REBUILD) {
@@ -92,7 +92,7 @@ fn advance(i: u32) -> bool {
     // The cell and status only where they changed (a sphere crossed into
     // another cell or left), a few spheres a step: lavapipe stores a word
     // and a lane at a time, for the lanes whose condition holds only.
-    let status_now = vec4<i32>(homed.cell, removed);
+    let status_now = vec4<i32>(homed.cell, with_status(status.w, removed));
     if (any(status_now != status)) {
         set_cell_status(i, status_now);
     }
@@ -146,7 +146,7 @@ fn plan_rebuild(lane: u32, workgroups: u32) {
 fn second_half(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     params = params_buffer;
     let i = thread_index(gid, groups);
-    if (i >= params.n_spheres || cell_status_of(i).w != ACTIVE) {
+    if (i >= params.n_spheres || status_of(cell_status_of(i).w) != ACTIVE) {
         return;
     }
     set_velocities(i, kicked(vel_im_of(i), force_e_of(i)), kicked(omega_ii_of(i), torque_o_of(i)));

@@ -86,7 +86,7 @@ fn build_list(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     let home = cell_status[i];
     let offset_r = pos_r_of(i);
     let row = row_of(i) * params.verlet_slots;
-    if (home.w == ACTIVE) {
+    if (status_of(home.w) == ACTIVE) {
         let c = clamp(home.xyz, vec3<i32>(0), vec3<i32>(params.grid_dims) - vec3<i32>(1));
         let lo = max(c - vec3<i32>(1), vec3<i32>(0));
         let hi = min(c + vec3<i32>(1), vec3<i32>(params.grid_dims) - vec3<i32>(1));

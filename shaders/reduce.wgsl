@@ -25,7 +25,7 @@ fn reduce(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index
     var t = vec4<u32>(0u);
     if (i < params.n_spheres) {
         let mass = 1.0 / vel_im[i].w;
-        let s = cell_status[i].w;
+        let s = status_of(cell_status[i].w);
         if (s == ACTIVE) {
             let v = vel_im[i].xyz;
             let w = omega_ii[i];

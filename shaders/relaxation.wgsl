@@ -22,7 +22,7 @@ fn settle(i: u32, offset: vec3<f32>, remove: bool) {
     if (remove) {
         removed = escape_status(params, absolute_position(params, homed.cell, homed.offset));
     }
-    cell_status[i] = vec4<i32>(homed.cell, removed);
+    cell_status[i] = vec4<i32>(homed.cell, with_status(cell_status[i].w, removed));
     if (removed != ACTIVE) {
         vel_im[i] = vec4<f32>(0.0, 0.0, 0.0, vel_im[i].w);
         omega_ii[i] = vec4<f32>(0.0, 0.0, 0.0, omega_ii[i].w);
@@ -33,7 +33,7 @@ fn settle(i: u32, offset: vec3<f32>, remove: bool) {
 fn predict(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     params = params_buffer;
     let i = thread_index(gid, groups);
-    if (i >= params.n_spheres || cell_status[i].w != ACTIVE) {
+    if (i >= params.n_spheres || status_of(cell_status[i].w) != ACTIVE) {
         return;
     }
     let dt = params.dt_s;
@@ -127,7 +127,7 @@ fn corrections(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
     correction[i] = vec4<f32>(0.0);
     torque_o[i] = vec4<f32>(0.0);
     counts[i] = vec2<u32>(0u);
-    if (cell_status[i].w == ACTIVE) {
+    if (status_of(cell_status[i].w) == ACTIVE) {
         overlaps(i);
     }
 }
@@ -136,7 +136,7 @@ fn corrections(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
 fn apply(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     params = params_buffer;
     let i = thread_index(gid, groups);
-    if (i >= params.n_spheres || cell_status[i].w != ACTIVE) {
+    if (i >= params.n_spheres || status_of(cell_status[i].w) != ACTIVE) {
         return;
     }
     settle(i, pos_r[i].xyz + params.relaxation_factor * correction[i].xyz, false);
@@ -146,7 +146,7 @@ fn apply(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
 fn finish(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     params = params_buffer;
     let i = thread_index(gid, groups);
-    if (i >= params.n_spheres || cell_status[i].w != ACTIVE) {
+    if (i >= params.n_spheres || status_of(cell_status[i].w) != ACTIVE) {
         return;
     }
     let v = (pos_r[i].xyz - previous[i].xyz) / params.dt_s;

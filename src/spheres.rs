@@ -36,6 +36,9 @@ pub fn write_csv<W: Write>(out: W, spheres: &[(usize, Sphere)]) -> std::io::Resu
     w.flush()
 }
 
+/// The optional column naming each row's material (a `[materials]` name).
+const MATERIAL_COLUMN: (&str, &str) = ("material", "material");
+
 /// The accepted names of each input column (short, long), `id` first.
 const INPUT_COLUMNS: [(&str, &str); 11] = [
     ("id", "id"),
@@ -54,6 +57,8 @@ const INPUT_COLUMNS: [(&str, &str); 11] = [
 /// Column of each quantity, found by either of its accepted names.
 struct Columns {
     id: Option<usize>,
+    /// Each row's material, by name (input only).
+    material: Option<usize>,
     position: [usize; 3],
     radius: usize,
     velocity: [Option<usize>; 3],
@@ -76,14 +81,17 @@ impl Columns {
         let mut seen: Vec<&str> = Vec::new();
         for (k, h) in header.iter().enumerate() {
             let h = h.trim();
-            let Some(&(short, long)) = INPUT_COLUMNS.iter().find(|(s, l)| h == *s || h == *l)
+            let Some(&(short, long)) = INPUT_COLUMNS
+                .iter()
+                .chain([&MATERIAL_COLUMN])
+                .find(|(s, l)| h == *s || h == *l)
             else {
                 return Err(InputError::line(
                     file,
                     1,
                     format!("column {} is named {h:?}, which talus does not read", k + 1),
                     format!(
-                        "remove the column, or use the known names: {} (or their short forms x, y, z, r, vx, …)",
+                        "remove the column, or use the known names: {}, material (or their short forms x, y, z, r, vx, …)",
                         known()
                     ),
                 ));
@@ -111,6 +119,7 @@ impl Columns {
         let optional = |short: &str, long: &str| find(header, &[short, long]);
         Ok(Columns {
             id: find(header, &["id"]),
+            material: find(header, &[MATERIAL_COLUMN.0]),
             position: [
                 required("x", "x_m")?,
                 required("y", "y_m")?,
@@ -135,13 +144,23 @@ impl Columns {
 pub fn read_csv(file: &Path) -> Result<Vec<Sphere>, InputError> {
     Ok(read_csv_with_lines(file)?
         .into_iter()
-        .map(|(_, s)| s)
+        .map(|row| row.sphere)
         .collect())
 }
 
-/// As `read_csv`, with the line each sphere was read from (for later
-/// checks that name it).
-pub fn read_csv_with_lines(file: &Path) -> Result<Vec<(u64, Sphere)>, InputError> {
+/// One row of an input sphere file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SphereRow {
+    /// The file's line, for later checks that name it.
+    pub line: u64,
+    pub sphere: Sphere,
+    /// The `material` column's name, if the file has one and the row
+    /// fills it.
+    pub material: Option<String>,
+}
+
+/// As `read_csv`, with each row's line and material name.
+pub fn read_csv_with_lines(file: &Path) -> Result<Vec<SphereRow>, InputError> {
     let text = std::fs::read_to_string(file).map_err(|e| {
         InputError::new(
             file,
@@ -157,11 +176,11 @@ pub fn read_csv_with_lines(file: &Path) -> Result<Vec<(u64, Sphere)>, InputError
 pub fn parse_csv(file: &Path, text: &str) -> Result<Vec<Sphere>, InputError> {
     Ok(parse_csv_with_lines(file, text)?
         .into_iter()
-        .map(|(_, s)| s)
+        .map(|row| row.sphere)
         .collect())
 }
 
-fn parse_csv_with_lines(file: &Path, text: &str) -> Result<Vec<(u64, Sphere)>, InputError> {
+pub fn parse_csv_with_lines(file: &Path, text: &str) -> Result<Vec<SphereRow>, InputError> {
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .comment(Some(b'#'))
@@ -236,7 +255,16 @@ fn parse_csv_with_lines(file: &Path, text: &str) -> Result<Vec<(u64, Sphere)>, I
                 "every sphere needs r_m > 0",
             ));
         }
-        spheres.push((line, sphere));
+        let material = columns
+            .material
+            .and_then(|c| record.get(c))
+            .filter(|name| !name.is_empty())
+            .map(str::to_string);
+        spheres.push(SphereRow {
+            line,
+            sphere,
+            material,
+        });
     }
     if spheres.is_empty() {
         return Err(InputError::new(
@@ -268,6 +296,18 @@ mod tests {
     }
 
     #[test]
+    fn a_material_column_names_each_row_and_may_be_left_empty() {
+        let rows = parse_csv_with_lines(
+            Path::new("x.csv"),
+            "x,y,z,r,material\n0,0,1,0.5,steel\n0,0,3,0.5,\n",
+        )
+        .unwrap();
+        assert_eq!(rows[0].material.as_deref(), Some("steel"));
+        assert_eq!(rows[1].material, None);
+        assert_eq!(rows[1].line, 3);
+    }
+
+    #[test]
     fn short_names_and_missing_velocities_are_accepted() {
         let back = parse_csv(Path::new("x.csv"), "x,y,z,r\n0,0,1,0.5\n").unwrap();
         assert_eq!(back[0].velocity_m_s, Vec3::zeros());
@@ -296,7 +336,7 @@ mod tests {
             ("id,x,y,z,r\n3,0,0,0,1\n7,3,0,0,1\n", 2, "id `3`"),
             ("id,x,y,z,r\n0,0,0,0,1\n0,3,0,0,1\n", 3, "id `0`"),
             ("id,x,y,z,r\n0,0,0,0,1\nx,3,0,0,1\n", 3, "id `x`"),
-            ("x,y,z,r,material\n0,0,0,1,glass\n", 1, "\"material\""),
+            ("x,y,z,r,density\n0,0,0,1,2500\n", 1, "\"density\""),
             ("x,y,z,r,color\n0,0,0,1,red\n", 1, "\"color\""),
             ("x,y,z,r,x_m\n0,0,0,1,0\n", 1, "repeats `x_m`"),
             ("x,y,z,r,r\n0,0,0,1,1\n", 1, "repeats `r_m`"),

@@ -35,7 +35,7 @@ fn hooke_impacts_follow_the_damped_linear_oscillator() {
         let path = common::variant(case, dir.path(), &[("kind = \"hertz-mindlin\"", HOOKE)]);
         let s = common::load(&path);
         for (engine, record) in on_every_engine(&s) {
-            let m = &s.particle_material;
+            let m = &s.particle_materials[0];
             let e_star = m.youngs_modulus_pa / (2.0 * (1.0 - m.poisson_ratio.powi(2)));
             let mass = m.density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * 0.002f64.powi(3);
             for (m_eff, r_eff, n) in [(mass / 2.0, 0.001_f64, 0), (mass, 0.002, 1)] {

@@ -14,19 +14,6 @@ fn talus() -> Command {
     Command::new(env!("CARGO_BIN_EXE_talus"))
 }
 
-fn reference_codes_present() -> bool {
-    let present = ["liggghts", "yade"].iter().all(|code| {
-        std::env::split_paths(&std::env::var_os("PATH").unwrap_or_default())
-            .any(|dir| dir.join(code).is_file())
-    });
-    // scripts/test installs both: a missing one fails there, never skips.
-    assert!(
-        present || std::env::var_os("TALUS_REQUIRE_GPU").is_none(),
-        "liggghts and yade are required (scripts/test installs them)"
-    );
-    present
-}
-
 /// `talus reference CASE_DIR --code all`, which exports, runs both codes
 /// and stores their results beside the scenario.
 fn reference_all(case: &Path, cwd: &Path) -> (bool, String) {
@@ -57,7 +44,7 @@ fn files_under(dir: &Path) -> Vec<PathBuf> {
 
 #[test]
 fn a_glass_silo_of_three_mesh_walls_runs_to_its_end_in_liggghts_and_yade() {
-    if !reference_codes_present() {
+    if !common::reference_codes_present() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
@@ -100,7 +87,7 @@ fn a_glass_silo_of_three_mesh_walls_runs_to_its_end_in_liggghts_and_yade() {
 
 #[test]
 fn hostile_text_in_a_folder_name_and_a_description_stays_a_comment_in_both_codes() {
-    if !reference_codes_present() {
+    if !common::reference_codes_present() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();

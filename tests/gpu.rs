@@ -100,8 +100,7 @@ fn hertz_error_bound(e_star: f64, r_eff: f64, overlap: f64, eps_delta: f64, d: f
 /// off by at most ε_δ = 16 ε (r_i + r_j + cell). Against walls, distances
 /// come from absolute f32 coordinates, off by 8 ε × (largest coordinate).
 fn force_bounds(s: &Scenario) -> Vec<f64> {
-    let pm = &s.particle_material;
-    let pair = s.sphere_pair;
+    let material = |k: usize| s.sphere_materials[k] as usize;
     let body = |k: usize| {
         let x = &s.spheres[k];
         Body {
@@ -109,7 +108,7 @@ fn force_bounds(s: &Scenario) -> Vec<f64> {
             velocity_m_s: x.velocity_m_s,
             angular_velocity_rad_s: x.angular_velocity_rad_s,
             radius_m: x.radius_m,
-            mass_kg: sphere_mass_kg(x.radius_m, pm.density_kg_m3),
+            mass_kg: s.mass_kg(k),
         }
     };
     let cell_m = 2.0 * s.max_radius_m();
@@ -123,7 +122,7 @@ fn force_bounds(s: &Scenario) -> Vec<f64> {
                     let eps_delta = 16.0 * EPS * (me.radius_m + s.spheres[j].radius_m + cell_m);
                     let d = me.radius_m + s.spheres[j].radius_m - c.overlap_m;
                     bound += hertz_error_bound(
-                        pair.effective_youngs_pa,
+                        s.sphere_pair(material(i), material(j)).effective_youngs_pa,
                         c.effective_radius_m,
                         c.overlap_m,
                         eps_delta,
@@ -133,7 +132,7 @@ fn force_bounds(s: &Scenario) -> Vec<f64> {
             }
             for wall in s.walls.iter().filter(|w| w.enabled) {
                 if let Some(p) = wall.geometry.proximity(&me.position_m, me.radius_m) {
-                    let wp = wall.pair;
+                    let wp = wall.pairs[material(i)];
                     let overlap = me.radius_m - p.distance_m;
                     // Box faces have exact axis normals: no direction error.
                     bound += hertz_error_bound(
@@ -194,12 +193,7 @@ fn tangential_history_after_a_step_matches_with_either_grid() {
     let cloud = common::overlapping_cloud(dir.path());
     let bounds = force_bounds(&cloud);
     let dt = cloud.run.dt_s;
-    let mass = |k: usize| {
-        sphere_mass_kg(
-            cloud.spheres[k].radius_m,
-            cloud.particle_material.density_kg_m3,
-        )
-    };
+    let mass = |k: usize| cloud.mass_kg(k);
     for grid in [GridKind::LinkedList, GridKind::Sorted] {
         let s = with_grid(&cloud, grid);
         let Some(mut gpu) = common::gpu_engine(&s) else {

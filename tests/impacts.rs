@@ -144,7 +144,7 @@ fn low_restitutions_restitute_e_and_zero_gives_no_rebound() {
         )
         .unwrap();
         let s = common::load(&path);
-        assert_eq!(s.particle_material.restitution, e);
+        assert_eq!(s.particle_materials[0].restitution, e);
         let mut runs = vec![("cpu", common::run_cpu(&s))];
         if let Some(record) = common::run_gpu(&s) {
             runs.push(("gpu", record));

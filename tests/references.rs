@@ -92,7 +92,8 @@ fn every_stored_reference_is_current_and_complete() {
                 // Its t = 0 row is the cloud talus gave it (initial.csv):
                 // the same spheres, potential and kinetic energy.
                 let first = &r.record.samples[0];
-                let density = s.particle_material.density_kg_m3;
+                let density = s.particle_materials[0].density_kg_m3;
+                assert_eq!(s.particle_materials.len(), 1, "{case}: one material");
                 let mass = |b: &talus::physics::sphere::Sphere| {
                     talus::scenario::sphere_mass_kg(b.radius_m, density)
                 };

@@ -172,7 +172,11 @@ fn time_step_cause(scenario: &Scenario, t_s: f64) -> String {
         format!(
             "time step too large for the stiffness: dt = {dt:e} s is {fraction:.3} of the Rayleigh time {rayleigh:e} s \
              (E = {:e} Pa, limit {MAX_RAYLEIGH_FRACTION}); lower run.dt_s, or use dt_s = \"auto\"",
-            scenario.particle_material.youngs_modulus_pa
+            scenario
+                .particle_materials
+                .iter()
+                .map(|m| m.youngs_modulus_pa)
+                .fold(0.0, f64::max)
         )
     } else if let Some(cause) = gravity_or_speed_cause(scenario, t_s) {
         cause
@@ -197,14 +201,21 @@ fn gravity_or_speed_cause(scenario: &Scenario, t_s: f64) -> Option<String> {
              within the run: check gravity_m_s2 (Earth's is 9.81 m/s²), or raise run.max_speed_m_s"
         ));
     }
-    // The largest sphere at rest on a floor of its own material: its Hertz
-    // overlap under its weight, δ = (3 m g / (4 E* √r))^(2/3) with
-    // E* = E / (2 (1 − ν²)), as a fraction of its radius.
-    let m = &scenario.particle_material;
-    let r = scenario.max_radius_m();
-    let weight_n = crate::scenario::sphere_mass_kg(r, m.density_kg_m3) * g;
-    let e_star = m.youngs_modulus_pa / (2.0 * (1.0 - m.poisson_ratio * m.poisson_ratio));
-    let resting_overlap = (3.0 * weight_n / (4.0 * e_star * r.sqrt())).powf(2.0 / 3.0) / r;
+    // The largest sphere of each material at rest on a floor of its own
+    // material: its Hertz overlap under its weight, δ = (3 m g / (4 E* √r))^(2/3)
+    // with E* = E / (2 (1 − ν²)), as a fraction of its radius; the deepest.
+    let resting_overlap = (0..scenario.particle_materials.len())
+        .map(|k| {
+            let m = &scenario.particle_materials[k];
+            let r = (0..scenario.spheres.len())
+                .filter(|&id| scenario.sphere_materials[id] as usize == k)
+                .map(|id| scenario.spheres[id].radius_m)
+                .fold(0.0, f64::max);
+            let weight_n = crate::scenario::sphere_mass_kg(r, m.density_kg_m3) * g;
+            let e_star = m.youngs_modulus_pa / (2.0 * (1.0 - m.poisson_ratio * m.poisson_ratio));
+            (3.0 * weight_n / (4.0 * e_star * r.sqrt())).powf(2.0 / 3.0) / r
+        })
+        .fold(0.0, f64::max);
     let limit = scenario.run.max_overlap_per_radius;
     if resting_overlap > 0.5 * limit {
         return Some(format!(

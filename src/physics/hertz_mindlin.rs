@@ -44,7 +44,7 @@ mod tests {
             restitution: 0.5,
             friction: 0.5,
         };
-        let pair = PairMaterial::between(&m, &m, &m);
+        let pair = PairMaterial::between(&m, &m, crate::physics::material::PairRules::of(&m));
         for overlap_m in [0.0, -f64::MIN_POSITIVE, -1e-12, -4.0 * f64::EPSILON * 0.004] {
             let c = ContactKinematics {
                 normal: Vec3::x(),
@@ -69,6 +69,7 @@ mod tests {
             effective_youngs_pa: 3.0e6,
             effective_shear_pa: 1.0e6,
             friction: 0.0,
+            restitution: 1.0,
             damping_beta: 0.0,
         };
         let c = ContactKinematics {

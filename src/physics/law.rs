@@ -92,7 +92,7 @@ mod tests {
             restitution: 0.5,
             friction: 0.5,
         };
-        let pair = PairMaterial::between(&m, &m, &m);
+        let pair = PairMaterial::between(&m, &m, crate::physics::material::PairRules::of(&m));
         let c = ContactKinematics {
             normal: Vec3::z(),
             overlap_m: 1e-5,

@@ -88,7 +88,6 @@ fn sim_box(scenario: &Scenario) -> (Vec3, Vec3) {
 
 fn data_file(scenario: &Scenario, plan: &Plan) -> String {
     let (lo, hi) = sim_box(scenario);
-    let density = scenario.particle_material.density_kg_m3;
     let mut out = format!(
         "LIGGGHTS data file written by talus from {} ({})\n\n{} atoms\n{} atom types\n\n",
         comment(&scenario.path.display().to_string()),
@@ -104,10 +103,11 @@ fn data_file(scenario: &Scenario, plan: &Plan) -> String {
         let x = s.position_m;
         let _ = writeln!(
             out,
-            "{} 1 {} {} {} {} {}",
+            "{} {} {} {} {} {} {}",
             id + 1,
+            scenario.sphere_materials[id] as usize + 1,
             num(2.0 * s.radius_m),
-            num(density),
+            num(scenario.material_of(id).density_kg_m3),
             num(x.x),
             num(x.y),
             num(x.z)

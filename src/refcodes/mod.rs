@@ -92,8 +92,12 @@ pub struct PlannedEvent {
 /// What both exporters write, derived from the scenario.
 #[derive(Debug, Clone)]
 pub struct Plan {
-    /// Type k + 1 is `materials[k]`; type 1 is the spheres' material.
+    /// Type k + 1 is `materials[k]`; types 1..=n_particle_materials are the
+    /// spheres' (a sphere of scenario material m is type m + 1).
     pub materials: Vec<Material>,
+    pub n_particle_materials: usize,
+    /// (restitution, friction) of types a, b at [(a − 1) × n + (b − 1)].
+    pair_rules: Vec<(f64, f64)>,
     pub walls: Vec<PlannedWall>,
     pub events: Vec<PlannedEvent>,
     /// Steps at which the state is dumped: every sample, the snapshots and
@@ -141,7 +145,9 @@ impl Plan {
                 ));
             }
         }
-        let mut materials = vec![scenario.particle_material.clone()];
+        // Types 1..=n are the particle materials, then the walls' others.
+        let mut materials = scenario.particle_materials.clone();
+        let n_particle = materials.len();
         let mut walls = Vec::new();
         for (index, wall) in scenario.walls.iter().enumerate() {
             let material_type = match materials.iter().position(|m| m.name == wall.material.name) {
@@ -215,8 +221,53 @@ impl Plan {
                 ),
             ));
         }
+        // The rules of every pair of types, as talus: two particle materials
+        // by the scenario's sphere pairs, a particle material and a wall's
+        // by that wall's pairs. Two wall types never touch; they get the
+        // later type's own rules (LIGGGHTS wants the whole table).
+        let n_types = materials.len();
+        let mut pair_rules = vec![(0.0, 0.0); n_types * n_types];
+        for a in 0..n_types {
+            for b in 0..n_types {
+                let m = &materials[a.max(b)];
+                pair_rules[a * n_types + b] = (m.restitution, m.friction);
+            }
+        }
+        for (planned, wall) in walls.iter().zip(&scenario.walls) {
+            let w = planned.material_type - 1;
+            for (p, pair) in wall.pairs.iter().enumerate() {
+                pair_rules[p * n_types + w] = (pair.restitution, pair.friction);
+                pair_rules[w * n_types + p] = (pair.restitution, pair.friction);
+            }
+        }
+        for a in 0..n_particle {
+            for b in 0..n_particle {
+                let pair = scenario.sphere_pair(a, b);
+                pair_rules[a * n_types + b] = (pair.restitution, pair.friction);
+            }
+        }
+        let lowest_rule = pair_rules
+            .iter()
+            .map(|&(e, _)| e)
+            .fold(f64::INFINITY, f64::min);
+        if lowest_rule <= lowest.0 {
+            return Err(refuse(
+                "material_pairs",
+                format!(
+                    "{}: a pair's restitution {lowest_rule} cannot be exported",
+                    lowest.1
+                ),
+                &format!(
+                    "give every [[material_pairs]] restitution in {} to compare with {}",
+                    lowest.2,
+                    code.name()
+                ),
+            ));
+        }
         Ok(Plan {
             materials,
+            n_particle_materials: n_particle,
+            pair_rules,
             walls,
             events,
             dump_every_steps: every,
@@ -224,10 +275,11 @@ impl Plan {
     }
 
     /// Restitution and friction of a contact between material types `a` and
-    /// `b` (1-based): the wall's rules for a sphere–wall contact, as talus.
+    /// `b` (1-based), as talus: the sphere pair's for two particle
+    /// materials, the wall's (or their `[[material_pairs]]` entry) for a
+    /// sphere–wall contact.
     pub fn pair_rules(&self, a: usize, b: usize) -> (f64, f64) {
-        let rules = &self.materials[a.max(b) - 1];
-        (rules.restitution, rules.friction)
+        self.pair_rules[(a - 1) * self.materials.len() + (b - 1)]
     }
 }
 

@@ -131,6 +131,19 @@ fn script(scenario: &Scenario, plan: &Plan, walls: &[String]) -> String {
             );
         }
     }
+    // Each sphere's material as runs of ids: (first id, count, index).
+    let mut runs: Vec<(usize, usize, u8)> = Vec::new();
+    for (id, &m) in scenario.sphere_materials.iter().enumerate() {
+        match runs.last_mut() {
+            Some(run) if run.2 == m => run.1 += 1,
+            _ => runs.push((id, 1, m)),
+        }
+    }
+    let sphere_materials: Vec<String> = runs
+        .iter()
+        .map(|(first, count, m)| format!("({first}, {count}, {m})"))
+        .collect();
+    let sphere_materials = sphere_materials.join(", ");
     let mut events = String::new();
     for e in &plan.events {
         let switches: Vec<String> = e
@@ -157,11 +170,14 @@ EVERY = {every}
 GRAVITY = Vector3{gravity}
 REMOVE_BELOW_Z = {remove_below}
 
-# Index = talus material type - 1; 0 is the spheres'.
+# Index = talus material type - 1; the spheres' first, then the walls'.
 MATERIALS = [
 {materials}]
+# Each sphere's index into MATERIALS, as runs (first id, count, index).
+SPHERE_MATERIALS = [{sphere_materials}]
 # (material a, material b, restitution, friction) of each pair, as talus:
-# sphere-wall contacts follow the wall's material.
+# a sphere-wall contact follows the wall's material unless a pair entry
+# of the scenario names the two.
 PAIR_RULES = [
 {rules}]
 WALLS = [
@@ -180,12 +196,13 @@ def rows(name):
     with open(os.path.join(HERE, name)) as f:
         return list(csv.DictReader(line for line in f if not line.startswith("#")))
 
+material_of = [m for first, count, m in SPHERE_MATERIALS for _ in range(count)]
 spheres = []
 for k, row in enumerate(rows("initial.csv")):
     if int(row["id"]) != k:
         sys.exit("initial.csv: ids must be 0, 1, 2, ... in order")
     x = Vector3(float(row["x_m"]), float(row["y_m"]), float(row["z_m"]))
-    b = sphere(x, float(row["r_m"]), material=mats[0])
+    b = sphere(x, float(row["r_m"]), material=mats[material_of[k]])
     b.state.vel = Vector3(float(row["vx_m_s"]), float(row["vy_m_s"]), float(row["vz_m_s"])) - GRAVITY * (DT / 2)
     b.state.angVel = Vector3(float(row["wx_rad_s"]), float(row["wy_rad_s"]), float(row["wz_rad_s"]))
     spheres.append(O.bodies.append(b))

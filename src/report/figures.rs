@@ -12,7 +12,7 @@ use crate::physics::sphere::Sphere;
 use crate::physics::walls::{Hole, WallGeometry};
 use crate::physics::Vec3;
 use crate::record::RunRecord;
-use crate::scenario::{sphere_mass_kg, Scenario};
+use crate::scenario::Scenario;
 
 /// The slabs of the report's φ(z): 1 mm, under half a diameter of the
 /// stored cases' spheres, so the layering at the floor shows.
@@ -250,7 +250,13 @@ pub(super) fn case_plots(dir: &Path, run: &CaseRuns) -> Result<Vec<(String, Stri
         let first = &run.records[0].1;
         let spheres = &run.scenario.spheres;
         let mean_d = 2.0 * spheres.iter().map(|s| s.radius_m).sum::<f64>() / spheres.len() as f64;
-        let rho = run.scenario.particle_material.density_kg_m3;
+        // The solid density, volume-weighted over the spheres' materials.
+        let sc = &run.scenario;
+        let volume = |id: usize| sc.spheres[id].radius_m.powi(3);
+        let rho = (0..spheres.len())
+            .map(|id| volume(id) * sc.material_of(id).density_kg_m3)
+            .sum::<f64>()
+            / (0..spheres.len()).map(volume).sum::<f64>();
         // Bulk density: the talus bed's packing fraction before the gate opens
         // is not stored, so the random-close-packing value 0.6 is used.
         let (diameter, factor, about) = match outlet {
@@ -315,10 +321,19 @@ pub(super) fn case_plots(dir: &Path, run: &CaseRuns) -> Result<Vec<(String, Stri
     }
     if metrics.contains(&Metric::ContactTimeWall) {
         let s = &run.scenario;
-        let m = &s.particle_material;
         let r = s.spheres.get(2).map_or(0.0, |x| x.radius_m);
-        let mass = sphere_mass_kg(r, m.density_kg_m3);
-        let e_star = s.sphere_pair.effective_youngs_pa;
+        let mass = if s.spheres.len() > 2 {
+            s.mass_kg(2)
+        } else {
+            0.0
+        };
+        // Sphere 2's contact with the floor: the first wall facing up.
+        let e_star = s
+            .walls
+            .iter()
+            .find(|w| matches!(w.geometry, crate::physics::walls::WallGeometry::HalfSpace { normal, .. } if normal.z > 0.5))
+            .zip(s.sphere_materials.get(2))
+            .map_or(f64::NAN, |(w, &m)| w.pairs[m as usize].effective_youngs_pa);
         emit("impact_force", format!("{case}: sphere 2 on the floor: contact force (m dv/dt) against overlap, and Hertz F = 4/3 E* √r δ^1.5"), &|p| {
             let mut c = curves(&|rec| wall_force_overlap(rec, mass));
             let peak = c.iter().flat_map(|c| c.points.iter().map(|p| p.0)).fold(0.0, f64::max);

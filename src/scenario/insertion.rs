@@ -15,18 +15,39 @@ pub struct PlacementFailure {
     pub attempts: u32,
 }
 
-/// Centres for `radii_m` (returned in the same order) in the box [lo, hi].
+/// Centres for `radii_m` (returned in the same order) in the box [lo, hi],
+/// each at least `min_gap_m` from the others and from every one of
+/// `obstacles` (spheres placed before, e.g. by an earlier particle group).
 pub fn random_sequential_addition(
     radii_m: &[f64],
     lo: Vec3,
     hi: Vec3,
     min_gap_m: f64,
     max_attempts: u32,
+    obstacles: &[crate::physics::sphere::Sphere],
     rng: &mut SeededRng,
 ) -> Result<Vec<Vec3>, PlacementFailure> {
-    let max_radius = radii_m.iter().copied().fold(0.0, f64::max);
-    // Any two spheres that could violate the gap are in neighbouring cells.
+    // Obstacles that could reach into the region; the others cannot touch a
+    // sphere placed inside it.
+    let reaching: Vec<_> = obstacles
+        .iter()
+        .filter(|o| {
+            let reach = o.radius_m + min_gap_m;
+            (0..3).all(|a| o.position_m[a] > lo[a] - reach && o.position_m[a] < hi[a] + reach)
+        })
+        .collect();
+    let max_radius = radii_m
+        .iter()
+        .copied()
+        .chain(reaching.iter().map(|o| o.radius_m))
+        .fold(0.0, f64::max);
+    // Any two spheres that could violate the gap are in neighbouring cells
+    // (an obstacle centred outside the region is binned in its edge cell,
+    // at most one cell from where it could touch).
     let mut placed = PlacedSpheres::new(lo, hi, 2.0 * max_radius + min_gap_m);
+    for o in reaching {
+        placed.push(o.position_m, o.radius_m);
+    }
     let mut centres: Vec<Vec3> = vec![Vec3::zeros(); radii_m.len()];
     let mut order: Vec<usize> = (0..radii_m.len()).collect();
     // Stable, so equal radii keep their drawn order: deterministic.
@@ -177,7 +198,8 @@ mod tests {
         let radii: Vec<f64> = (0..300).map(|_| rng.uniform_in(0.5, 1.0)).collect();
         let lo = Vec3::zeros();
         let hi = Vec3::new(20.0, 20.0, 20.0);
-        let centres = random_sequential_addition(&radii, lo, hi, 0.1, 10_000, &mut rng).unwrap();
+        let centres =
+            random_sequential_addition(&radii, lo, hi, 0.1, 10_000, &[], &mut rng).unwrap();
         for i in 0..radii.len() {
             for a in 0..3 {
                 assert!(centres[i][a] - radii[i] >= lo[a] && centres[i][a] + radii[i] <= hi[a]);
@@ -217,7 +239,8 @@ mod tests {
         radii.push(1.5);
         let hi = Vec3::new(12.0, 12.0, 12.0);
         let centres =
-            random_sequential_addition(&radii, Vec3::zeros(), hi, 0.05, 10_000, &mut rng).unwrap();
+            random_sequential_addition(&radii, Vec3::zeros(), hi, 0.05, 10_000, &[], &mut rng)
+                .unwrap();
         for i in 0..radii.len() {
             for j in 0..i {
                 let d = (centres[i] - centres[j]).norm();
@@ -227,13 +250,46 @@ mod tests {
     }
 
     #[test]
+    fn obstacles_are_kept_clear_even_when_larger_or_centred_outside() {
+        // Two large earlier spheres: one inside the region, one centred just
+        // outside its face and reaching in; small spheres fill around them.
+        let mut rng = SeededRng::new(3);
+        let hi = Vec3::new(10.0, 10.0, 10.0);
+        let obstacles = [
+            crate::physics::sphere::Sphere::at_rest(Vec3::new(5.0, 5.0, 5.0), 2.0),
+            crate::physics::sphere::Sphere::at_rest(Vec3::new(5.0, 5.0, 11.0), 2.5),
+        ];
+        let radii = vec![0.3; 600];
+        let centres = random_sequential_addition(
+            &radii,
+            Vec3::zeros(),
+            hi,
+            0.01,
+            10_000,
+            &obstacles,
+            &mut rng,
+        )
+        .unwrap();
+        let mut nearest = f64::INFINITY;
+        for (c, r) in centres.iter().zip(&radii) {
+            for o in &obstacles {
+                let gap = (c - o.position_m).norm() - r - o.radius_m;
+                nearest = nearest.min(gap);
+                assert!(gap >= 0.01, "a sphere at {c:?} cuts into an obstacle");
+            }
+        }
+        // The obstacles were approached: the test would see a wrong gap.
+        assert!(nearest < 0.2, "{nearest}");
+    }
+
+    #[test]
     fn an_impossible_packing_is_reported() {
         // At most 8 unit spheres fit in a cube of edge 4.
         let mut rng = SeededRng::new(1);
         let radii = vec![1.0; 10];
         let hi = Vec3::new(4.0, 4.0, 4.0);
-        let err =
-            random_sequential_addition(&radii, Vec3::zeros(), hi, 0.0, 1000, &mut rng).unwrap_err();
+        let err = random_sequential_addition(&radii, Vec3::zeros(), hi, 0.0, 1000, &[], &mut rng)
+            .unwrap_err();
         assert!(err.index >= 1 && err.index <= 8, "{err:?}");
     }
 }

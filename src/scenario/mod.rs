@@ -38,10 +38,15 @@ pub struct Scenario {
     pub file_sha256: String,
     pub gravity_m_s2: Vec3,
     pub domain: Domain,
-    pub particle_material: Material,
-    /// The effective properties of a sphere–sphere contact, derived once
-    /// here for every engine, exporter and report.
-    pub sphere_pair: PairMaterial,
+    /// The spheres' materials, in the order the particle groups first use
+    /// them (at most `MAX_PARTICLE_MATERIALS`).
+    pub particle_materials: Vec<Material>,
+    /// Each sphere's index into `particle_materials`, by id.
+    pub sphere_materials: Vec<u8>,
+    /// The effective properties of a sphere–sphere contact between
+    /// materials a and b at [a * n + b] (n = `particle_materials.len()`),
+    /// derived once here for every engine, exporter and report.
+    pub sphere_pairs: Vec<PairMaterial>,
     /// The initial spheres; their index is their id.
     pub spheres: Vec<Sphere>,
     /// Wall primitives (a box contributes one per closed face).
@@ -75,9 +80,10 @@ pub struct Wall {
     pub name: String,
     pub geometry: WallGeometry,
     pub material: Material,
-    /// The effective properties of a sphere's contact with this wall (the
-    /// wall's restitution and friction govern it).
-    pub pair: PairMaterial,
+    /// The effective properties of a sphere's contact with this wall, per
+    /// particle material (the wall's restitution and friction govern it,
+    /// unless a `[[material_pairs]]` entry names the two).
+    pub pairs: Vec<PairMaterial>,
     pub enabled: bool,
 }
 
@@ -274,10 +280,34 @@ impl Scenario {
 
     /// Total mass of the initial spheres, kg.
     pub fn total_mass_kg(&self) -> f64 {
-        self.spheres
-            .iter()
-            .map(|s| sphere_mass_kg(s.radius_m, self.particle_material.density_kg_m3))
-            .sum()
+        (0..self.spheres.len()).map(|id| self.mass_kg(id)).sum()
+    }
+
+    /// The material of sphere `id`.
+    pub fn material_of(&self, id: usize) -> &Material {
+        &self.particle_materials[self.sphere_materials[id] as usize]
+    }
+
+    /// The mass of sphere `id`, kg.
+    pub fn mass_kg(&self, id: usize) -> f64 {
+        sphere_mass_kg(
+            self.spheres[id].radius_m,
+            self.material_of(id).density_kg_m3,
+        )
+    }
+
+    /// The contact of two spheres of materials a and b (indices into
+    /// `particle_materials`).
+    pub fn sphere_pair(&self, a: usize, b: usize) -> &PairMaterial {
+        &self.sphere_pairs[a * self.particle_materials.len() + b]
+    }
+
+    /// The one material of the spheres, or `None` if they are of several.
+    pub fn single_material(&self) -> Option<&Material> {
+        match self.particle_materials.as_slice() {
+            [m] => Some(m),
+            _ => None,
+        }
     }
 
     pub fn duration_s(&self) -> f64 {

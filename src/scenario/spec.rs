@@ -17,7 +17,14 @@ pub struct ScenarioSpec {
     pub gravity_m_s2: [f64; 3],
     pub domain: DomainSpec,
     pub materials: BTreeMap<String, MaterialSpec>,
-    pub particles: ParticlesSpec,
+    /// One group (`[particles]`) or several (`[[particles]]`), their spheres
+    /// numbered in the order written.
+    pub particles: ParticleGroups,
+    /// Restitution and friction of contacts between two different particle
+    /// materials (and, when one names a wall's material, of that wall's
+    /// contacts with the other).
+    #[serde(default)]
+    pub material_pairs: Vec<MaterialPairSpec>,
     #[serde(default)]
     pub walls: Vec<WallSpec>,
     #[serde(default)]
@@ -48,11 +55,50 @@ pub struct MaterialSpec {
     pub friction: f64,
 }
 
-/// Either `file` (a sphere CSV) or `count` + `distribution` + `insertion`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialPairSpec {
+    /// The two materials' names.
+    pub materials: [String; 2],
+    pub restitution: f64,
+    pub friction: f64,
+}
+
+/// The particle groups: `[particles]` is one, `[[particles]]` a list.
+#[derive(Debug, Clone)]
+pub struct ParticleGroups(pub Vec<ParticlesSpec>);
+
+impl<'de> Deserialize<'de> for ParticleGroups {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct GroupsVisitor;
+        impl<'de> Visitor<'de> for GroupsVisitor {
+            type Value = ParticleGroups;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a [particles] table or a list of [[particles]] tables")
+            }
+            fn visit_map<A: de::MapAccess<'de>>(self, map: A) -> Result<Self::Value, A::Error> {
+                let one = ParticlesSpec::deserialize(de::value::MapAccessDeserializer::new(map))?;
+                Ok(ParticleGroups(vec![one]))
+            }
+            fn visit_seq<A: de::SeqAccess<'de>>(self, seq: A) -> Result<Self::Value, A::Error> {
+                let many =
+                    Vec::<ParticlesSpec>::deserialize(de::value::SeqAccessDeserializer::new(seq))?;
+                Ok(ParticleGroups(many))
+            }
+        }
+        deserializer.deserialize_any(GroupsVisitor)
+    }
+}
+
+/// One group of spheres: either `file` (a sphere CSV) or `count` +
+/// `distribution` + `insertion`, of one material (or, for a file with a
+/// `material` column, of the materials its rows name).
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ParticlesSpec {
-    pub material: String,
+    /// The group's material; for a sphere file with a `material` column, the
+    /// material of rows that leave it empty (optional there).
+    pub material: Option<String>,
     /// Sphere CSV, relative to the scenario file.
     pub file: Option<String>,
     pub count: Option<usize>,

@@ -197,7 +197,20 @@ pub fn suggest(case: &str, case_dir: &Path) -> Result<String> {
         );
     }
     let _ = writeln!(out, "[cases.{case}.metrics]");
-    let restitution = scenarios[0].particle_material.restitution;
+    // The input restitution of the two impacts the metrics time: spheres 0
+    // and 1, and sphere 2 on the floor (the first wall facing up).
+    let first = &scenarios[0];
+    let material = |id: usize| first.sphere_materials.get(id).map(|&m| m as usize);
+    let pair_restitution = match (material(0), material(1)) {
+        (Some(a), Some(b)) => first.sphere_pair(a, b).restitution,
+        _ => f64::NAN,
+    };
+    let wall_restitution = first
+        .walls
+        .iter()
+        .find(|w| matches!(w.geometry, crate::physics::walls::WallGeometry::HalfSpace { normal, .. } if normal.z > 0.5))
+        .zip(material(2))
+        .map_or(f64::NAN, |(w, m)| w.pairs[m].restitution);
     let mut proposed = 0;
     for &metric in PROPOSED {
         // A bed metric needs a bed: the sampling box, or for the free
@@ -271,6 +284,11 @@ pub fn suggest(case: &str, case_dir: &Path) -> Result<String> {
             );
             let theory = match metric {
                 Metric::RestitutionPair | Metric::RestitutionWall => {
+                    let restitution = if metric == Metric::RestitutionPair {
+                        pair_restitution
+                    } else {
+                        wall_restitution
+                    };
                     let _ = writeln!(out, "# Theory: the input restitution {restitution} ± 1 %.");
                     format!(
                         ", theory = [{}, {}]",

@@ -29,7 +29,7 @@ pub fn hertz(m_eff: f64, r_eff: f64, e_eff: f64, v: f64) -> Impact {
 }
 
 pub fn material(s: &Scenario) -> (f64, f64) {
-    let m = &s.particle_material;
+    let m = &s.particle_materials[0];
     let e_star = m.youngs_modulus_pa / (2.0 * (1.0 - m.poisson_ratio.powi(2)));
     let mass = m.density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * s.spheres[0].radius_m.powi(3);
     (e_star, mass)
@@ -135,7 +135,7 @@ pub fn damped_hertz(m_eff: f64, r_eff: f64, e_eff: f64, e: f64, v: f64) -> (f64,
 /// collision-pair scenario.
 pub fn damped_theory(s: &Scenario) -> (f64, f64) {
     let (e_star, mass) = material(s);
-    let e = s.particle_material.restitution;
+    let e = s.particle_materials[0].restitution;
     let pair = damped_hertz(mass / 2.0, s.spheres[0].radius_m / 2.0, e_star, e, 1.0);
     let wall = damped_hertz(mass, s.spheres[2].radius_m, e_star, e, 1.0);
     (pair.0, wall.0)
@@ -164,7 +164,7 @@ pub fn check_damped_contact_times(s: &Scenario, record: &RunRecord) {
 /// The e = 0.5 impacts: both contacts end within the run, restitution
 /// within 1e-3 of e.
 pub fn check_damped(s: &Scenario, record: &RunRecord) {
-    let e = s.particle_material.restitution;
+    let e = s.particle_materials[0].restitution;
     assert_eq!(e, 0.5);
     impact(&overlaps(record, pair_overlap, &[0, 1]));
     impact(&overlaps(record, wall_overlap, &[2]));

@@ -314,3 +314,17 @@ pub fn orifice_tiny(dir: &Path) -> PathBuf {
     std::fs::write(dir.join("scenario.toml"), ORIFICE_TINY).unwrap();
     dir.join("scenario.toml")
 }
+
+/// Whether liggghts and yade are on PATH. scripts/test installs both (and
+/// sets TALUS_REQUIRE_GPU): a missing one fails there, never skips.
+pub fn reference_codes_present() -> bool {
+    let present = ["liggghts", "yade"].iter().all(|code| {
+        std::env::split_paths(&std::env::var_os("PATH").unwrap_or_default())
+            .any(|dir| dir.join(code).is_file())
+    });
+    assert!(
+        present || std::env::var_os("TALUS_REQUIRE_GPU").is_none(),
+        "liggghts and yade are required (scripts/test installs them)"
+    );
+    present
+}

@@ -20,8 +20,11 @@ struct ForceContext<'a> {
     neighbours: &'a NeighbourList,
     law: ContactLaw,
     tangential: TangentialLaw,
-    sphere_pair: &'a PairMaterial,
+    /// [a * n_materials + b]: spheres of materials a and b.
+    sphere_pairs: &'a [PairMaterial],
+    n_materials: usize,
     walls: &'a [WallGeometry],
+    /// [w * n_materials + m]: wall w and a sphere of material m.
     wall_pairs: &'a [PairMaterial],
     wall_enabled: &'a [bool],
     gravity_m_s2: Vec3,
@@ -36,7 +39,8 @@ impl CpuEngine {
             neighbours: &self.neighbours,
             law,
             tangential: self.tangential,
-            sphere_pair: &self.sphere_pair,
+            sphere_pairs: &self.sphere_pairs,
+            n_materials: self.n_materials,
             walls: &self.walls,
             wall_pairs: &self.wall_pairs,
             wall_enabled: &self.wall_enabled,
@@ -221,8 +225,10 @@ fn sphere_load(
         let j = j as u32;
         let (partners, shear) = (&rows.partners[..old], &rows.shear_m[..old]);
         let spring = history::kept_spring(partners, shear, j, n_contacts);
+        let pair = &ctx.sphere_pairs
+            [ctx.n_materials * usize::from(s.material[i]) + usize::from(s.material[j as usize])];
         let r = ctx.law.respond(
-            ctx.sphere_pair,
+            pair,
             &c,
             spring,
             ctx.dt_s,
@@ -264,7 +270,7 @@ fn sphere_load(
             Vec3::zeros()
         };
         let r = ctx.law.respond(
-            &ctx.wall_pairs[w],
+            &ctx.wall_pairs[w * ctx.n_materials + usize::from(s.material[i])],
             &c,
             old,
             ctx.dt_s,

@@ -12,8 +12,9 @@ use crate::scenario::Scenario;
 impl CpuEngine {
     /// Bytes the engine holds per sphere, for memory estimates.
     pub fn bytes_per_sphere(scenario: &Scenario) -> usize {
-        // State (with id and slot), and one table at a time re-sorted.
-        let state = std::mem::size_of::<Vec3>() * 4 + std::mem::size_of::<f64>() * 4 + 1 + 8;
+        // State (with the active flag, material, id and slot), and one
+        // table at a time re-sorted.
+        let state = std::mem::size_of::<Vec3>() * 4 + std::mem::size_of::<f64>() * 4 + 1 + 1 + 8;
         let load = std::mem::size_of::<Load>();
         let history = ContactHistory::bytes_per_sphere(scenario.run.max_contacts_per_particle);
         let walls = scenario.walls.len().max(1) * std::mem::size_of::<Vec3>() + 8;

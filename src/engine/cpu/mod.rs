@@ -42,7 +42,7 @@ use crate::physics::tangential_history::TangentialLaw;
 use crate::physics::walls::WallGeometry;
 use crate::physics::Vec3;
 use crate::record::Sample;
-use crate::scenario::{sphere_mass_kg, Discharge, Domain, Model, Scenario};
+use crate::scenario::{Discharge, Domain, Model, Scenario};
 
 /// Sphere state, one entry per slot (removed spheres stay, inactive). Slots
 /// are kept in grid-cell order (see `order`); `id` names each slot's sphere.
@@ -55,6 +55,8 @@ struct Spheres {
     mass_kg: Vec<f64>,
     inv_mass: Vec<f64>,
     inv_inertia: Vec<f64>,
+    /// Index into the scenario's particle materials.
+    material: Vec<u8>,
     active: Vec<bool>,
     /// Position one step ago (the relaxation model's implicit velocity).
     previous_position_m: Vec<Vec3>,
@@ -122,9 +124,12 @@ pub struct CpuEngine {
     domain: Domain,
     model: Model,
     discharge: Option<Discharge>,
-    sphere_pair: PairMaterial,
+    /// Sphere–sphere contacts of materials a and b at [a * n + b].
+    sphere_pairs: Vec<PairMaterial>,
+    n_materials: usize,
     tangential: TangentialLaw,
     walls: Vec<WallGeometry>,
+    /// Wall w's contact with a sphere of material m at [w * n_materials + m].
     wall_pairs: Vec<PairMaterial>,
     wall_enabled: Vec<bool>,
     spheres: Spheres,
@@ -157,12 +162,7 @@ impl CpuEngine {
 
     fn build(scenario: &Scenario) -> Result<Self> {
         let n = scenario.spheres.len();
-        let density = scenario.particle_material.density_kg_m3;
-        let mass_kg: Vec<f64> = scenario
-            .spheres
-            .iter()
-            .map(|s| sphere_mass_kg(s.radius_m, density))
-            .collect();
+        let mass_kg: Vec<f64> = (0..n).map(|id| scenario.mass_kg(id)).collect();
         let spheres = Spheres {
             position_m: scenario.spheres.iter().map(|s| s.position_m).collect(),
             velocity_m_s: scenario.spheres.iter().map(|s| s.velocity_m_s).collect(),
@@ -180,6 +180,7 @@ impl CpuEngine {
                 .map(|(s, &m)| 1.0 / sphere_inertia_kg_m2(m, s.radius_m))
                 .collect(),
             mass_kg,
+            material: scenario.sphere_materials.clone(),
             active: vec![true; n],
             previous_position_m: scenario
                 .spheres
@@ -196,10 +197,15 @@ impl CpuEngine {
             domain: scenario.domain,
             model: scenario.run.model,
             discharge: scenario.discharge,
-            sphere_pair: scenario.sphere_pair,
+            sphere_pairs: scenario.sphere_pairs.clone(),
+            n_materials: scenario.particle_materials.len(),
             tangential: scenario.run.tangential,
             walls: scenario.walls.iter().map(|w| w.geometry).collect(),
-            wall_pairs: scenario.walls.iter().map(|w| w.pair).collect(),
+            wall_pairs: scenario
+                .walls
+                .iter()
+                .flat_map(|w| w.pairs.iter().copied())
+                .collect(),
             wall_enabled: scenario.walls.iter().map(|w| w.enabled).collect(),
             spheres,
             slot_of_id: (0..n as u32).collect(),

@@ -67,6 +67,7 @@ impl CpuEngine {
         gather(&mut s.mass_kg, order);
         gather(&mut s.inv_mass, order);
         gather(&mut s.inv_inertia, order);
+        gather(&mut s.material, order);
         gather(&mut s.active, order);
         gather(&mut s.previous_position_m, order);
         gather(&mut s.id, order);

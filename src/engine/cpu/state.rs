@@ -121,7 +121,7 @@ impl CpuEngine {
                 _ => return Err(bad("sphere_id_of_slot")),
             }
         }
-        // Radius, mass and inertia are the scenario's (not saved): moved
+        // Radius, mass, inertia and material are the scenario's (not saved): moved
         // from this engine's slots to the saved ones.
         let order: Vec<u32> = id.iter().map(|&i| self.slot_of_id[i as usize]).collect();
         let s = &mut self.spheres;
@@ -129,6 +129,7 @@ impl CpuEngine {
         super::order::gather(&mut s.mass_kg, &order);
         super::order::gather(&mut s.inv_mass, &order);
         super::order::gather(&mut s.inv_inertia, &order);
+        super::order::gather(&mut s.material, &order);
         s.id = id;
         self.slot_of_id = slot_of_id;
         s.position_m = state.vec3s("position_m", n)?;

@@ -38,6 +38,9 @@ impl WgContacts {
                 .read("grid_a", u32s, &g.a)
                 .read("grid_b", u32s, &g.b)
                 .read("walls", "array<Wall>", &data.walls)
+                // Each kind of contact's effective material (params.rs
+                // pair_table).
+                .read("pairs", "array<Pair>", &data.pairs)
                 // Slot: the spring's f32 bits in xyz, the partner
                 // (NO_PARTNER past the last contact) in w (buffers.rs
                 // GpuHistory); chunk c's rows only.

@@ -5,8 +5,8 @@ use std::sync::{Arc, Mutex};
 
 use crate::error::GpuError;
 
-/// Storage buffers one kernel binds at most (contacts.wgsl binds 16).
-pub const STORAGE_BUFFERS_PER_STAGE: u32 = 16;
+/// Storage buffers one kernel binds at most (contacts.wgsl binds 17).
+pub const STORAGE_BUFFERS_PER_STAGE: u32 = 17;
 
 /// The largest staging buffer a read-back uses (see `GpuContext::read`).
 pub const STAGING_LIMIT_BYTES: u64 = 256 << 20;

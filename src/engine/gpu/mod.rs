@@ -142,7 +142,7 @@ impl GpuEngine {
         let walls: Vec<GpuWall> = scenario
             .walls
             .iter()
-            .map(|w| GpuWall::new(&w.geometry, &w.pair, w.enabled, &CellFrame::new(&params)))
+            .map(|w| GpuWall::new(&w.geometry, w.enabled, &CellFrame::new(&params)))
             .collect();
         let data = GpuData::new(&ctx, scenario, &params, &walls)?;
         let n = scenario.spheres.len() as u32;

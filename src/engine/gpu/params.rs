@@ -93,8 +93,9 @@ shared_with_wgsl! {
         /// 0 in the setup force evaluation only (no history advance).
         pub update_history: u32,
         pub discharge_on: u32,
-        pub pad0: u32,
-        pub sphere_pair: GpuPair,
+        /// Particle materials: `pairs` holds their n × n sphere pairs, then
+        /// each wall's n (buffers.rs `GpuData::pairs`).
+        pub n_materials: u32,
         pub count_below_z_m: f32,
         pub remove_below_z_m: f32,
         /// Hooke's characteristic velocity.
@@ -103,7 +104,7 @@ shared_with_wgsl! {
     }
 }
 
-const _: () = assert!(std::mem::size_of::<GpuParams>() == 128);
+const _: () = assert!(std::mem::size_of::<GpuParams>() == 112);
 
 pub const LAW_HERTZ_MINDLIN: u32 = 0;
 pub const LAW_HOOKE: u32 = 1;
@@ -161,8 +162,7 @@ impl GpuParams {
             law,
             update_history: 0,
             discharge_on: discharge.is_some() as u32,
-            pad0: 0,
-            sphere_pair: GpuPair::of(&scenario.sphere_pair),
+            n_materials: scenario.particle_materials.len() as u32,
             count_below_z_m: discharge.map_or(0.0, |d| d.count_below_z_m) as f32,
             remove_below_z_m: discharge.map_or(0.0, |d| d.remove_below_z_m) as f32,
             characteristic_velocity_m_s: characteristic_velocity as f32,
@@ -220,11 +220,10 @@ shared_with_wgsl! {
         /// By kind: a normal, a hole's radius or half sizes, a height and
         /// top radius.
         pub shape: [f32; 4],
-        pub pair: GpuPair,
     }
 }
 
-const _: () = assert!(std::mem::size_of::<GpuWall>() == 80);
+const _: () = assert!(std::mem::size_of::<GpuWall>() == 64);
 
 impl GpuWall {
     /// A wall's anchor (a half-space's point, a plate's centre, a surface
@@ -233,12 +232,7 @@ impl GpuWall {
     /// relative to it from cell differences and offsets (common.wgsl
     /// `from_anchor`), exact where absolute f32 coordinates would round a
     /// wall overlap to 1 µm at 10 m from the origin.
-    pub fn new(
-        geometry: &WallGeometry,
-        pair: &PairMaterial,
-        enabled: bool,
-        frame: &CellFrame,
-    ) -> Self {
+    pub fn new(geometry: &WallGeometry, enabled: bool, frame: &CellFrame) -> Self {
         let f = |v: f64| v as f32;
         let (kind, anchor, a_w, b) = match *geometry {
             WallGeometry::HalfSpace { point_m, normal } => (
@@ -272,7 +266,26 @@ impl GpuWall {
             anchor_offset_m: [f(offset.x), f(offset.y), f(offset.z)],
             radius_bottom_m: f(a_w),
             shape: b,
-            pair: GpuPair::of(pair),
         }
     }
+}
+
+/// The contact table of a scenario, as `pairs` binds it: the sphere pairs
+/// of materials a, b at a × n + b, then wall w's pair with material m at
+/// n × n + w × n + m (n particle materials).
+pub fn pair_table(scenario: &Scenario) -> Vec<GpuPair> {
+    let spheres = scenario.sphere_pairs.iter();
+    let walls = scenario.walls.iter().flat_map(|w| w.pairs.iter());
+    spheres.chain(walls).map(GpuPair::of).collect()
+}
+
+/// cell_status.w of a sphere: its status (common.wgsl ACTIVE, DISCHARGED,
+/// LOST) in the low 8 bits, its particle material above them.
+pub fn status_word(status: i32, material: u8) -> i32 {
+    status | (i32::from(material) << 8)
+}
+
+/// The status alone of a cell_status.w (see `status_word`).
+pub fn status_of(word: i32) -> i32 {
+    word & 0xff
 }

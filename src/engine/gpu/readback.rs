@@ -334,7 +334,7 @@ impl GpuEngine {
         let frame = CellFrame::new(&self.params);
         let v3 = |v: &[f32; 4]| Vec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
         let mut spheres: Vec<(usize, Sphere)> = (0..n)
-            .filter(|&k| cell_status[k][3] == 0)
+            .filter(|&k| super::params::status_of(cell_status[k][3]) == 0)
             .map(|k| {
                 (
                     ids[k] as usize,

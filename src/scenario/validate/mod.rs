@@ -11,7 +11,7 @@ mod walls;
 use std::path::Path;
 
 use crate::error::InputError;
-use crate::physics::material::PairMaterial;
+use crate::physics::material::{Material, PairMaterial, PairRules};
 use crate::physics::timestep::rayleigh_time_s;
 use crate::physics::Vec3;
 use crate::scenario::spec::*;
@@ -128,29 +128,20 @@ impl Validator<'_> {
             self.name(&format!("materials.{name:?}"), name)?;
             materials.push(self.material(name, m)?);
         }
-        let material_named = |key: &str, name: &str| {
-            materials
-                .iter()
-                .find(|m| m.name == name)
-                .cloned()
-                .ok_or_else(|| {
-                    self.err(
-                        key,
-                        format!("no material named {name:?}"),
-                        format!(
-                            "use one of: {}",
-                            materials
-                                .iter()
-                                .map(|m| m.name.as_str())
-                                .collect::<Vec<_>>()
-                                .join(", ")
-                        ),
-                    )
-                })
-        };
-        let particle_material = material_named("particles.material", &spec.particles.material)?;
-        let (spheres, sphere_lines) = self.spheres(&spec.particles, &domain)?;
-
+        let particles = self.particles(&spec.particles.0, &materials, &domain)?;
+        let pair_rules = self.material_pairs(&spec.material_pairs, &materials, &particles)?;
+        let n_materials = particles.materials.len();
+        let mut sphere_pairs = Vec::with_capacity(n_materials * n_materials);
+        for a in &particles.materials {
+            for b in &particles.materials {
+                let rules = if a.name == b.name {
+                    PairRules::of(a)
+                } else {
+                    self.unlike_pair_rules(&pair_rules, a, b)?
+                };
+                sphere_pairs.push(PairMaterial::between(a, b, rules));
+            }
+        }
         let mut walls = Vec::new();
         let mut wall_names: Vec<&str> = Vec::new();
         for (k, w) in spec.walls.iter().enumerate() {
@@ -165,15 +156,37 @@ impl Validator<'_> {
             }
             wall_names.push(&w.name);
             let material = match &w.material {
-                Some(name) => material_named(&format!("{key}.material"), name)?,
-                None => particle_material.clone(),
+                Some(name) => self
+                    .material_named(&format!("{key}.material"), &materials, name)?
+                    .clone(),
+                None if n_materials == 1 => particles.materials[0].clone(),
+                None => {
+                    return Err(self.err(
+                        &format!("{key}.material"),
+                        "the spheres are of several materials, so a wall has no default",
+                        "name the wall's material",
+                    ))
+                }
             };
+            // The wall's rules govern its contacts, unless a
+            // [[material_pairs]] entry names it with the sphere's material.
+            let pairs = particles
+                .materials
+                .iter()
+                .map(|m| {
+                    let rules = pair_rules
+                        .iter()
+                        .find(|(names, _)| names_pair(names, &m.name, &material.name))
+                        .map_or(PairRules::of(&material), |(_, r)| *r);
+                    PairMaterial::between(m, &material, rules)
+                })
+                .collect::<Vec<_>>();
             for geometry in self.wall_geometry(&format!("{key}.shape"), &w.shape, &domain)? {
                 walls.push(Wall {
                     name: w.name.clone(),
                     geometry,
                     material: material.clone(),
-                    pair: PairMaterial::between(&particle_material, &material, &material),
+                    pairs: pairs.clone(),
                     enabled: w.enabled,
                 });
             }
@@ -189,19 +202,35 @@ impl Validator<'_> {
                 format!("use at most {MAX_WALL_SURFACES} wall surfaces"),
             ));
         }
-        self.initial_wall_overlaps(&spec.particles, &spheres, sphere_lines.as_deref(), &walls)?;
-        self.grid_fits(&domain, &spheres)?;
+        self.initial_wall_overlaps(&particles, &walls)?;
+        let spheres = &particles.spheres;
+        self.grid_fits(&domain, spheres)?;
 
         let min_radius = spheres
             .iter()
             .map(|s| s.radius_m)
             .fold(f64::INFINITY, f64::min);
-        let rayleigh = rayleigh_time_s(
-            min_radius,
-            particle_material.density_kg_m3,
-            particle_material.youngs_modulus_pa,
-            particle_material.poisson_ratio,
-        );
+        // The shortest of the materials' Rayleigh times, each at its own
+        // smallest sphere.
+        let rayleigh = particles
+            .materials
+            .iter()
+            .enumerate()
+            .map(|(k, m)| {
+                let smallest = spheres
+                    .iter()
+                    .zip(&particles.material_of)
+                    .filter(|(_, &of)| of as usize == k)
+                    .map(|(s, _)| s.radius_m)
+                    .fold(f64::INFINITY, f64::min);
+                rayleigh_time_s(
+                    smallest,
+                    m.density_kg_m3,
+                    m.youngs_modulus_pa,
+                    m.poisson_ratio,
+                )
+            })
+            .fold(f64::INFINITY, f64::min);
         let max_radius = spheres.iter().map(|s| s.radius_m).fold(0.0, f64::max);
         let sample_interval =
             self.positive("output.sample_interval_s", spec.output.sample_interval_s)?;
@@ -333,13 +362,10 @@ impl Validator<'_> {
             file_sha256,
             gravity_m_s2,
             domain,
-            sphere_pair: PairMaterial::between(
-                &particle_material,
-                &particle_material,
-                &particle_material,
-            ),
-            particle_material,
-            spheres,
+            particle_materials: particles.materials,
+            sphere_materials: particles.material_of,
+            sphere_pairs,
+            spheres: particles.spheres,
             walls,
             events,
             discharge,
@@ -352,5 +378,105 @@ impl Validator<'_> {
             rayleigh_time_s: rayleigh,
             realization: self.realization,
         })
+    }
+}
+
+/// Whether `names` are the two materials `a` and `b`, in either order.
+fn names_pair(names: &[String; 2], a: &str, b: &str) -> bool {
+    (names[0] == a && names[1] == b) || (names[0] == b && names[1] == a)
+}
+
+impl Validator<'_> {
+    /// The `[[material_pairs]]` entries, checked: two different defined
+    /// materials, at least one of them a particle material, each pair once,
+    /// restitution in [0, 1] and friction >= 0.
+    fn material_pairs(
+        &self,
+        specs: &[MaterialPairSpec],
+        materials: &[Material],
+        particles: &particles::Particles,
+    ) -> Result<Vec<([String; 2], PairRules)>, InputError> {
+        let mut out: Vec<([String; 2], PairRules)> = Vec::new();
+        for (k, p) in specs.iter().enumerate() {
+            let key = |name: &str| format!("material_pairs[{k}].{name}");
+            for name in &p.materials {
+                self.material_named(&key("materials"), materials, name)?;
+            }
+            let [a, b] = &p.materials;
+            if a == b {
+                return Err(self.err(
+                    &key("materials"),
+                    format!("names {a:?} twice: a material's own restitution and friction govern its contacts"),
+                    "name two different materials (or change the material's own values)",
+                ));
+            }
+            if !particles
+                .materials
+                .iter()
+                .any(|m| m.name == *a || m.name == *b)
+            {
+                return Err(self.err(
+                    &key("materials"),
+                    format!("no sphere is of {a:?} or {b:?}, so no contact uses this pair"),
+                    "name a material of the spheres, or remove the entry",
+                ));
+            }
+            if let Some(other) = out.iter().position(|(names, _)| names_pair(names, a, b)) {
+                return Err(self.err(
+                    &key("materials"),
+                    format!("material_pairs[{other}] already sets the pair {a:?}, {b:?}"),
+                    "give each pair of materials one entry",
+                ));
+            }
+            let restitution = self.finite(&key("restitution"), p.restitution)?;
+            if !(0.0..=1.0).contains(&restitution) {
+                return Err(self.err(
+                    &key("restitution"),
+                    format!("{restitution} is outside [0, 1]"),
+                    "give a restitution coefficient in [0, 1]",
+                ));
+            }
+            let friction = self.non_negative(&key("friction"), p.friction)?;
+            out.push((
+                p.materials.clone(),
+                PairRules {
+                    restitution,
+                    friction,
+                },
+            ));
+        }
+        Ok(out)
+    }
+
+    /// The rules of two different particle materials: their
+    /// `[[material_pairs]]` entry, else their common restitution and
+    /// friction; two materials that differ in either need an entry (as
+    /// LIGGGHTS needs the whole table, talus guesses no mixing rule).
+    fn unlike_pair_rules(
+        &self,
+        rules: &[([String; 2], PairRules)],
+        a: &Material,
+        b: &Material,
+    ) -> Result<PairRules, InputError> {
+        if let Some((_, r)) = rules
+            .iter()
+            .find(|(names, _)| names_pair(names, &a.name, &b.name))
+        {
+            return Ok(*r);
+        }
+        if PairRules::of(a) == PairRules::of(b) {
+            return Ok(PairRules::of(a));
+        }
+        Err(self.err(
+            "material_pairs",
+            format!(
+                "spheres of {:?} (e = {}, μ = {}) and {:?} (e = {}, μ = {}) can touch, and no entry sets their contact's restitution and friction",
+                a.name, a.restitution, a.friction, b.name, b.restitution, b.friction
+            ),
+            format!(
+                "add [[material_pairs]] materials = [{:?}, {:?}], restitution = E, friction = MU",
+                a.name, b.name
+            ),
+        ))
     }
 }

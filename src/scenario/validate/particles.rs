@@ -45,51 +45,213 @@ impl Validator<'_> {
         })
     }
 
-    /// The initial spheres, with the line of each in the sphere file when
-    /// they come from one.
-    pub(super) fn spheres(
+    /// Every particle group's spheres, numbered in the order the groups are
+    /// written, with each sphere's material. A generated group keeps clear
+    /// of the groups before it; a file's spheres may not overlap another
+    /// group's by more than its `max_initial_overlap`.
+    pub(super) fn particles(
+        &self,
+        groups: &[ParticlesSpec],
+        materials: &[Material],
+        domain: &Domain,
+    ) -> Result<Particles, InputError> {
+        if groups.is_empty() {
+            return Err(self.err(
+                "particles",
+                "no particle group is given",
+                "add a [particles] table (or [[particles]] tables, one per group)",
+            ));
+        }
+        let mut out = Particles {
+            spheres: Vec::new(),
+            material_of: Vec::new(),
+            materials: Vec::new(),
+            groups: Vec::new(),
+        };
+        for (k, p) in groups.iter().enumerate() {
+            let key = if groups.len() == 1 {
+                "particles".to_string()
+            } else {
+                format!("particles[{k}]")
+            };
+            let first = out.spheres.len();
+            let group_material = match &p.material {
+                Some(name) => {
+                    Some(self.material_named(&format!("{key}.material"), materials, name)?)
+                }
+                None => None,
+            };
+            let (spheres, file) = self.group_spheres(p, &key, domain, &out.spheres)?;
+            for n in 0..spheres.len() {
+                let material = match file.as_ref().and_then(|f| f.materials[n].as_deref()) {
+                    Some(name) => {
+                        let f = file.as_ref().expect("a row's material comes from a file");
+                        materials.iter().find(|m| m.name == name).ok_or_else(|| {
+                            InputError::line(
+                                &f.path,
+                                f.lines[n],
+                                format!("the material column names {name:?}, which [materials] does not define"),
+                                format!("use one of: {}", material_names(materials)),
+                            )
+                        })?
+                    }
+                    None => match group_material {
+                        Some(m) => m,
+                        None => {
+                            return Err(match &file {
+                                Some(f) => InputError::line(
+                                    &f.path,
+                                    f.lines[n],
+                                    "the row names no material and its group sets none",
+                                    format!(
+                                        "fill the row's material column, or set {key}.material"
+                                    ),
+                                ),
+                                None => self.err(
+                                    &format!("{key}.material"),
+                                    "is required for generated spheres",
+                                    format!("add {key}.material = \"NAME\""),
+                                ),
+                            })
+                        }
+                    },
+                };
+                let index = match out.materials.iter().position(|m| m.name == material.name) {
+                    Some(i) => i,
+                    None => {
+                        if out.materials.len() == MAX_PARTICLE_MATERIALS {
+                            return Err(self.err(
+                                &format!("{key}.material"),
+                                format!("more than {MAX_PARTICLE_MATERIALS} particle materials"),
+                                format!("use at most {MAX_PARTICLE_MATERIALS} materials for the spheres"),
+                            ));
+                        }
+                        out.materials.push(material.clone());
+                        out.materials.len() - 1
+                    }
+                };
+                out.material_of.push(index as u8);
+            }
+            out.groups.push(Group {
+                key,
+                first,
+                file: file.map(|f| (f.path, f.lines)),
+                overlap_limit: match p.max_initial_overlap {
+                    Some(v) => v,
+                    None => DEFAULT_MAX_INITIAL_OVERLAP,
+                },
+            });
+            out.spheres.extend(spheres);
+        }
+        self.groups_apart(&out)?;
+        Ok(out)
+    }
+
+    /// `name` among the defined materials, or an error naming `key`.
+    pub(super) fn material_named<'m>(
+        &self,
+        key: &str,
+        materials: &'m [Material],
+        name: &str,
+    ) -> Result<&'m Material, InputError> {
+        materials.iter().find(|m| m.name == name).ok_or_else(|| {
+            self.err(
+                key,
+                format!("no material named {name:?}"),
+                format!("use one of: {}", material_names(materials)),
+            )
+        })
+    }
+
+    /// Refuses two spheres of different groups that overlap by more than
+    /// the later group's `max_initial_overlap` of the smaller radius (a
+    /// generated group cannot: it keeps clear of the earlier ones; a file
+    /// may, and so may a generated group before a file).
+    fn groups_apart(&self, p: &Particles) -> Result<(), InputError> {
+        if p.groups.len() < 2 {
+            return Ok(());
+        }
+        let group_of = |id: usize| p.groups.iter().rposition(|g| g.first <= id).unwrap_or(0);
+        let contacts = crate::metrics::contacts::Contacts::find(&p.spheres, &[]);
+        let worst = contacts
+            .pairs
+            .iter()
+            .map(|c| (c.i.min(c.j), c.i.max(c.j), c.overlap_m))
+            .filter(|&(a, b, overlap)| {
+                let (ga, gb) = (group_of(a), group_of(b));
+                let smaller = p.spheres[a].radius_m.min(p.spheres[b].radius_m);
+                ga != gb && overlap > p.groups[gb].overlap_limit * smaller
+            })
+            .min_by_key(|&(a, b, _)| (b, a));
+        let Some((a, b, overlap)) = worst else {
+            return Ok(());
+        };
+        let (ga, gb) = (&p.groups[group_of(a)], &p.groups[group_of(b)]);
+        let what = format!(
+            "sphere {b} (group {}) overlaps sphere {a} of group {} by {overlap:.3e} m (limit {} of the smaller radius)",
+            gb.key, ga.key, gb.overlap_limit
+        );
+        let fix = "move one of them, or list a generated group after the files it must avoid (a generated group keeps clear of the groups before it)";
+        Err(match &gb.file {
+            Some((path, lines)) => InputError::line(path, lines[b - gb.first], what, fix),
+            None => self.err(&gb.key, what, fix),
+        })
+    }
+
+    /// One group's spheres: read from its file (with each row's line and
+    /// material name), or generated clear of `earlier`.
+    fn group_spheres(
         &self,
         p: &ParticlesSpec,
+        key: &str,
         domain: &Domain,
-    ) -> Result<(Vec<Sphere>, Option<Vec<u64>>), InputError> {
+        earlier: &[Sphere],
+    ) -> Result<(Vec<Sphere>, Option<GroupFile>), InputError> {
         let generated = p.count.is_some()
             || p.distribution.is_some()
             || p.insertion.is_some()
             || p.seed.is_some();
         let spheres = match (&p.file, generated) {
             (Some(_), true) => return Err(self.err(
-                "particles",
+                key,
                 "both `file` and generation keys (count, seed, distribution, insertion) are given",
                 "either read spheres from `file` or generate them, not both",
             )),
             (None, false) => {
                 return Err(self.err(
-                    "particles",
+                    key,
                     "neither `file` nor `count` + `seed` + `distribution` + `insertion` is given",
                     "name a sphere CSV in `file`, or describe how to generate spheres",
                 ))
             }
             (Some(file), false) => {
                 let base = self.file.parent().unwrap_or(Path::new("."));
-                let (mut spheres, lines) = self.checked_sphere_file(&base.join(file), p, domain)?;
+                let path = base.join(file);
+                let (mut spheres, rows) = self.checked_sphere_file(&path, p, key, domain)?;
                 realization::perturb_velocities(&mut spheres, self.realization);
-                return Ok((spheres, lines));
+                let file = GroupFile {
+                    path,
+                    lines: rows.iter().map(|r| r.line).collect(),
+                    materials: rows.into_iter().map(|r| r.material).collect(),
+                };
+                return Ok((spheres, Some(file)));
             }
-            (None, true) => self.generate(p, domain)?,
+            (None, true) => self.generate(p, key, domain, earlier)?,
         };
         if p.max_initial_overlap.is_some() {
             return Err(self.err(
-                "particles.max_initial_overlap",
+                &format!("{key}.max_initial_overlap"),
                 "applies to a sphere `file` only (generated spheres never overlap)",
                 "remove the key, or read the spheres from a file",
             ));
         }
-        for (id, s) in spheres.iter().enumerate() {
+        for (n, s) in spheres.iter().enumerate() {
             if !domain.contains(&s.position_m) {
                 return Err(self.err(
-                    "particles",
+                    key,
                     format!(
-                        "sphere {id} at {:?} m is outside the domain",
+                        "sphere {} at {:?} m is outside the domain",
+                        earlier.len() + n,
                         s.position_m.as_slice()
                     ),
                     "move it inside [domain] or enlarge the domain",
@@ -125,17 +287,16 @@ impl Validator<'_> {
     }
 
     /// Refuses spheres that start inside a wall switched on at t = 0 by
-    /// more than `particles.max_initial_overlap` of their radius (the
+    /// more than their group's `max_initial_overlap` of their radius (the
     /// default for a file; none for generated spheres, whose insertion
     /// region must keep clear of the walls). `run` would stop on them at
     /// t = 0; `check` and `export` must refuse them as well.
     pub(super) fn initial_wall_overlaps(
         &self,
-        p: &ParticlesSpec,
-        spheres: &[Sphere],
-        lines: Option<&[u64]>,
+        particles: &Particles,
         walls: &[Wall],
     ) -> Result<(), InputError> {
+        let spheres = &particles.spheres;
         let enabled: Vec<(usize, WallGeometry)> = walls
             .iter()
             .enumerate()
@@ -143,36 +304,49 @@ impl Validator<'_> {
             .map(|(k, w)| (k, w.geometry))
             .collect();
         let geometries: Vec<WallGeometry> = enabled.iter().map(|(_, g)| *g).collect();
-        let limit = match (lines, p.max_initial_overlap) {
-            (Some(_), Some(v)) => v,
-            (Some(_), None) => DEFAULT_MAX_INITIAL_OVERLAP,
-            (None, _) => 0.0,
+        let group_of = |id: usize| {
+            let k = particles
+                .groups
+                .iter()
+                .rposition(|g| g.first <= id)
+                .unwrap_or(0);
+            &particles.groups[k]
+        };
+        let limit = |id: usize| {
+            let g = group_of(id);
+            if g.file.is_some() {
+                g.overlap_limit
+            } else {
+                0.0
+            }
         };
         let contacts = crate::metrics::contacts::Contacts::find(spheres, &geometries);
         let worst = contacts
             .walls
             .iter()
-            .filter(|c| c.overlap_m > limit * spheres[c.i].radius_m)
+            .filter(|c| c.overlap_m > limit(c.i) * spheres[c.i].radius_m)
             .min_by_key(|c| c.i);
         let Some(c) = worst else { return Ok(()) };
         let wall = &walls[enabled[c.wall].0];
         let ratio = c.overlap_m / spheres[c.i].radius_m;
         let what = format!(
-            "sphere {} at {:?} m starts inside wall {:?} by {:.3e} m, {ratio:.3} of its radius (limit {limit})",
+            "sphere {} at {:?} m starts inside wall {:?} by {:.3e} m, {ratio:.3} of its radius (limit {})",
             c.i,
             spheres[c.i].position_m.as_slice(),
             wall.name,
-            c.overlap_m
+            c.overlap_m,
+            limit(c.i)
         );
-        Err(match (lines, &p.file) {
-            (Some(lines), Some(file)) => InputError::line(
-                &self.file.parent().unwrap_or(Path::new(".")).join(file),
-                lines[c.i],
+        let group = group_of(c.i);
+        Err(match &group.file {
+            Some((path, lines)) => InputError::line(
+                path,
+                lines[c.i - group.first],
                 what,
-                "move the sphere off the wall, move the wall, or raise particles.max_initial_overlap",
+                format!("move the sphere off the wall, move the wall, or raise {}.max_initial_overlap", group.key),
             ),
-            _ => self.err(
-                "particles.insertion",
+            None => self.err(
+                &format!("{}.insertion", group.key),
                 format!("{what}: the insertion region reaches into the wall"),
                 "keep the insertion region at least one largest radius clear of every wall switched on at t = 0",
             ),
@@ -186,14 +360,18 @@ impl Validator<'_> {
         &self,
         path: &Path,
         p: &ParticlesSpec,
+        key: &str,
         domain: &Domain,
-    ) -> Result<(Vec<Sphere>, Option<Vec<u64>>), InputError> {
+    ) -> Result<(Vec<Sphere>, Vec<spheres::SphereRow>), InputError> {
         let rows = spheres::read_csv_with_lines(path)?;
         let limit = match p.max_initial_overlap {
-            Some(v) => self.non_negative("particles.max_initial_overlap", v)?,
+            Some(v) => self.non_negative(&format!("{key}.max_initial_overlap"), v)?,
             None => DEFAULT_MAX_INITIAL_OVERLAP,
         };
-        for (line, s) in &rows {
+        for spheres::SphereRow {
+            line, sphere: s, ..
+        } in &rows
+        {
             if !domain.contains(&s.position_m) {
                 return Err(InputError::line(
                     path,
@@ -208,7 +386,7 @@ impl Validator<'_> {
                 ));
             }
         }
-        let spheres: Vec<Sphere> = rows.iter().map(|(_, s)| *s).collect();
+        let spheres: Vec<Sphere> = rows.iter().map(|r| r.sphere).collect();
         let contacts = crate::metrics::contacts::Contacts::find(&spheres, &[]);
         let worst = contacts
             .pairs
@@ -223,59 +401,59 @@ impl Validator<'_> {
             let (a, b) = (c.i.min(c.j), c.i.max(c.j));
             return Err(InputError::line(
                 path,
-                rows[b].0,
+                rows[b].line,
                 format!(
                     "this sphere overlaps the one on line {} by {:.3e} m, {ratio:.3} of the smaller radius (limit {limit})",
-                    rows[a].0, c.overlap_m
+                    rows[a].line, c.overlap_m
                 ),
-                "separate the spheres, or raise particles.max_initial_overlap",
+                format!("separate the spheres, or raise {key}.max_initial_overlap"),
             ));
         }
-        Ok((spheres, Some(rows.iter().map(|(line, _)| *line).collect())))
+        Ok((spheres, rows))
     }
 
     pub(super) fn generate(
         &self,
         p: &ParticlesSpec,
+        key: &str,
         domain: &Domain,
+        earlier: &[Sphere],
     ) -> Result<Vec<Sphere>, InputError> {
         let missing = |k: &str| {
             self.err(
-                &format!("particles.{k}"),
+                &format!("{key}.{k}"),
                 "is required to generate spheres",
-                format!("add particles.{k}"),
+                format!("add {key}.{k}"),
             )
         };
+        let k = |name: &str| format!("{key}.{name}");
         let count = p.count.ok_or_else(|| missing("count"))?;
         if count == 0 {
-            return Err(self.err("particles.count", "0 spheres", "give at least one sphere"));
+            return Err(self.err(&k("count"), "0 spheres", "give at least one sphere"));
         }
         let seed = p.seed.ok_or_else(|| missing("seed"))?;
         let distribution = self.distribution(
+            &k("distribution"),
             p.distribution
                 .as_ref()
                 .ok_or_else(|| missing("distribution"))?,
         )?;
         let ins = p.insertion.as_ref().ok_or_else(|| missing("insertion"))?;
-        let (lo, hi) =
-            self.ordered_box("particles.insertion", ins.region_min_m, ins.region_max_m)?;
+        let (lo, hi) = self.ordered_box(&k("insertion"), ins.region_min_m, ins.region_max_m)?;
         if !domain.contains(&lo) || !domain.contains(&hi) {
             return Err(self.err(
-                "particles.insertion",
+                &k("insertion"),
                 "the insertion region reaches outside the domain",
                 "keep region_min_m and region_max_m inside [domain]",
             ));
         }
-        let gap = self.non_negative("particles.insertion.min_gap_m", ins.min_gap_m)?;
-        let speed = self.non_negative(
-            "particles.insertion.initial_speed_m_s",
-            ins.initial_speed_m_s,
-        )?;
+        let gap = self.non_negative(&k("insertion.min_gap_m"), ins.min_gap_m)?;
+        let speed = self.non_negative(&k("insertion.initial_speed_m_s"), ins.initial_speed_m_s)?;
         let r_max = distribution.max_radius_m();
         let extent = hi - lo;
         if extent.min() < 2.0 * r_max {
             return Err(self.err(
-                "particles.insertion",
+                &k("insertion"),
                 format!(
                     "the region ({:?} m) is narrower than the largest sphere's diameter ({} m)",
                     extent.as_slice(),
@@ -291,7 +469,7 @@ impl Validator<'_> {
         let most = (0.45 * extent.x * extent.y * extent.z / smallest).floor();
         if count as f64 > most {
             return Err(self.err(
-                "particles.count",
+                &k("count"),
                 format!("{count} spheres cannot fit in the insertion region: even at the smallest radius at most {most:.0} do"),
                 "enlarge particles.insertion's region, or use fewer or smaller spheres",
             ));
@@ -307,10 +485,10 @@ impl Validator<'_> {
             .sum();
         let fraction = solid / (extent.x * extent.y * extent.z);
         if fraction > 0.45 {
-            return Err(self.err("particles.insertion", format!("{count} spheres fill {:.0} % of the region; random sequential addition cannot place more than about 40 %", 100.0 * fraction), "enlarge the region, or use fewer or smaller spheres"));
+            return Err(self.err(&k("insertion"), format!("{count} spheres fill {:.0} % of the region; random sequential addition cannot place more than about 40 %", 100.0 * fraction), "enlarge the region, or use fewer or smaller spheres"));
         }
-        let centres = insertion::random_sequential_addition(&radii, lo, hi, gap, ins.max_attempts, &mut rng)
-            .map_err(|f| self.err("particles.insertion", format!("sphere {} of {count} found no room after {} attempts (the region is {:.0} % full)", f.index, f.attempts, 100.0 * fraction), "enlarge the region, reduce count or min_gap_m, or raise max_attempts"))?;
+        let centres = insertion::random_sequential_addition(&radii, lo, hi, gap, ins.max_attempts, earlier, &mut rng)
+            .map_err(|f| self.err(&k("insertion"), format!("sphere {} of {count} found no room after {} attempts (the region is {:.0} % full)", f.index, f.attempts, 100.0 * fraction), "enlarge the region, reduce count or min_gap_m, or raise max_attempts"))?;
         Ok(radii
             .iter()
             .zip(centres)
@@ -326,9 +504,10 @@ impl Validator<'_> {
 
     pub(super) fn distribution(
         &self,
+        key: &str,
         d: &DistributionSpec,
     ) -> Result<SizeDistribution, InputError> {
-        let k = |name: &str| format!("particles.distribution.{name}");
+        let k = |name: &str| format!("{key}.{name}");
         let range = |min: f64, max: f64| -> Result<(), InputError> {
             self.positive(&k("min_m"), min)?;
             self.positive(&k("max_m"), max)?;
@@ -410,4 +589,45 @@ impl Validator<'_> {
             }
         })
     }
+}
+
+/// The most particle materials a scenario may use (an engine keeps a table
+/// of their pairs).
+pub const MAX_PARTICLE_MATERIALS: usize = 16;
+
+/// Every group's spheres, with their materials.
+pub(super) struct Particles {
+    pub spheres: Vec<Sphere>,
+    /// Index into `materials` of each sphere.
+    pub material_of: Vec<u8>,
+    /// The particle materials, in the order the spheres first use them.
+    pub materials: Vec<Material>,
+    pub groups: Vec<Group>,
+}
+
+/// Where a group's spheres came from, for errors that name them.
+pub(super) struct Group {
+    /// `particles`, or `particles[k]` for the k-th of several.
+    pub key: String,
+    /// The id of its first sphere.
+    pub first: usize,
+    /// Its sphere file and each sphere's line, if read from one.
+    pub file: Option<(std::path::PathBuf, Vec<u64>)>,
+    /// Its `max_initial_overlap` (the default where not given).
+    pub overlap_limit: f64,
+}
+
+/// A group's sphere file: its path, and each row's line and material name.
+struct GroupFile {
+    path: std::path::PathBuf,
+    lines: Vec<u64>,
+    materials: Vec<Option<String>>,
+}
+
+fn material_names(materials: &[Material]) -> String {
+    materials
+        .iter()
+        .map(|m| m.name.as_str())
+        .collect::<Vec<_>>()
+        .join(", ")
 }

@@ -9,7 +9,7 @@ use super::dispatch::groups;
 use super::params::{CellFrame, GpuParams, GpuWall};
 use crate::error::GpuError;
 use crate::physics::Vec3;
-use crate::scenario::{sphere_mass_kg, GridKind, Scenario};
+use crate::scenario::{GridKind, Scenario};
 
 mod texels;
 pub use texels::{StateTexels, Texels, STATE_TEXEL_BYTES_PER_SPHERE, STATE_TEXEL_ROW};
@@ -144,6 +144,8 @@ pub struct GpuNeighbours {
 pub struct GpuData {
     pub params: wgpu::Buffer,
     pub walls: wgpu::Buffer,
+    /// Every kind of contact's effective material (params.rs `pair_table`).
+    pub pairs: wgpu::Buffer,
     /// How many walls, and their kinds as bits (bit k: some wall of kind
     /// k): see `wall_constants`.
     pub n_walls: u32,
@@ -224,7 +226,7 @@ impl GpuData {
     /// Bytes of every buffer and texture the engine holds on the device.
     pub fn device_bytes(&self) -> u64 {
         let (s, l, g, v) = (&self.spheres, &self.loads, &self.grid, &self.neighbours);
-        let mut buffers = vec![&self.params, &self.walls];
+        let mut buffers = vec![&self.params, &self.walls, &self.pairs];
         buffers.extend([&s.pos_r, &s.vel_im, &s.omega_ii, &s.cell_status]);
         buffers.extend([&s.previous, &s.correction, &s.id_of]);
         buffers.extend([&l.force_e, &l.torque_o, &l.counts, &l.overflow]);
@@ -326,7 +328,6 @@ impl GpuData {
         } else {
             per_chunk
         };
-        let density = scenario.particle_material.density_kg_m3;
         let f = |v: f64| v as f32;
         let mut pos_r = Vec::with_capacity(n);
         let mut vel_im = Vec::with_capacity(n);
@@ -337,10 +338,11 @@ impl GpuData {
         let slot_order = cell_order(scenario, &frame, params);
         for &id in &slot_order {
             let s = &scenario.spheres[id as usize];
-            let m = sphere_mass_kg(s.radius_m, density);
+            let m = scenario.mass_kg(id as usize);
             let inertia = crate::physics::integrator::sphere_inertia_kg_m2(m, s.radius_m);
             let (x, v, w) = (s.position_m, s.velocity_m_s, s.angular_velocity_rad_s);
-            let (cell, offset) = frame.split(&x);
+            let (mut cell, offset) = frame.split(&x);
+            cell[3] = super::params::status_word(0, scenario.sphere_materials[id as usize]);
             cell_status.push(cell);
             pos_r.push(Vec4([f(offset.x), f(offset.y), f(offset.z), f(s.radius_m)]));
             vel_im.push(Vec4([f(v.x), f(v.y), f(v.z), f(1.0 / m)]));
@@ -426,6 +428,7 @@ impl GpuData {
             } else {
                 storage(ctx, "walls", walls)
             },
+            pairs: storage(ctx, "pairs", &super::params::pair_table(scenario)),
             spheres: GpuSpheres {
                 pos_r: storage(ctx, "pos_r", &pos_r),
                 vel_im: storage(ctx, "vel_im", &vel_im),
