@@ -42,6 +42,8 @@ fn the_contact_suite_passes_on_the_cpu_engine_and_tells_the_two_laws_apart() {
         "chung-ooi-4-aluminium-oxide",
         "chung-ooi-6-nylon",
         "chung-ooi-7-copper",
+        "chung-ooi-8-aluminium-alloy",
+        "chung-ooi-8-nylon",
     ] {
         assert!(s.results.iter().any(|r| r.case == case), "{case} missing");
     }
@@ -56,6 +58,15 @@ fn the_contact_suite_passes_on_the_cpu_engine_and_tells_the_two_laws_apart() {
         liggghts > 2.0 * coulomb,
         "liggghts {liggghts}, coulomb {coulomb}"
     );
+    // Test 8 (a sphere 5 times as large, 1000 times as dense and stiff) is
+    // test 6 to within the contact's E*, m* (0.1 %): its β meets the same
+    // 5 % against its own digitized curve.
+    let large = value(
+        &s,
+        "chung-ooi-8-aluminium-alloy",
+        "t8_beta summed error [coulomb]",
+    );
+    assert!(large < 0.05, "{large}");
 }
 
 /// The report draws the suite's curves: the paper and talus under both
@@ -63,7 +74,11 @@ fn the_contact_suite_passes_on_the_cpu_engine_and_tells_the_two_laws_apart() {
 #[test]
 fn the_contact_report_draws_the_paper_and_both_laws() {
     let s = run();
-    assert_eq!(s.figures.len(), 7, "3 of test 4, 2 of test 6 per material");
+    assert_eq!(
+        s.figures.len(),
+        11,
+        "3 of test 4, 2 of tests 6 and 8 per material"
+    );
     for f in &s.figures {
         let names: Vec<&str> = f.series.iter().map(|(n, _)| n.as_str()).collect();
         assert_eq!(names.len(), 3, "{}: {names:?}", f.title);
@@ -74,7 +89,7 @@ fn the_contact_report_draws_the_paper_and_both_laws() {
     let dir = tempfile::tempdir().unwrap();
     talus::report::write(dir.path(), &s, &[], None, None).unwrap_or_else(|e| panic!("{e}"));
     let page = std::fs::read_to_string(dir.path().join("index.html")).unwrap();
-    for k in 0..7 {
+    for k in 0..11 {
         let file = format!("contact-{k}.svg");
         assert!(dir.path().join(&file).is_file(), "{file}");
         assert!(page.contains(&file));

@@ -218,13 +218,52 @@ pub(super) fn oblique_test(gate: &mut Gate, engine: &Runner) -> Result<()> {
 /// paper (run at the paper's own x), and the gross-sliding limit
 /// β = x − 1 (x < 1).
 pub(super) fn spin_test(gate: &mut Gate, engine: &Runner) -> Result<()> {
-    let (r, v_n, e, mu) = (0.10, 0.2, 0.5, 0.4);
-    let source = "Chung & Ooi (2011) fig., digitized by Kratos";
-    for (solid, beta_paper, rebound_paper) in [
+    let curves = [
         (ALLOY, paper::T6_ALLOY_BETA, paper::T6_ALLOY_REBOUND_TANGENT),
         (NYLON, paper::T6_NYLON_BETA, paper::T6_NYLON_REBOUND_TANGENT),
-    ] {
-        let case = format!("chung-ooi-6-{}", solid.name);
+    ];
+    spin_impacts(gate, engine, 6, |_| Target::RigidPlane, &curves)
+}
+
+/// Test 8: test 6's impacts on a sphere of 5 times the radius, 1000 times
+/// as dense and as stiff (the paper's case A), at rest: the same curves
+/// within the paper's digitizing, since E*, m* are nearly the small
+/// sphere's and only R* changes, which the dimensionless β(x) does not see.
+pub(super) fn large_sphere_test(gate: &mut Gate, engine: &Runner) -> Result<()> {
+    let curves = [
+        (ALLOY, paper::T8_ALLOY_BETA, paper::T8_ALLOY_REBOUND_TANGENT),
+        (NYLON, paper::T8_NYLON_BETA, paper::T8_NYLON_REBOUND_TANGENT),
+    ];
+    let large = |s: Solid| Target::Sphere {
+        solid: solid(
+            s.name,
+            1000.0 * s.youngs_modulus_pa,
+            s.poisson_ratio,
+            1000.0 * s.density_kg_m3,
+        ),
+        radius_m: 0.5,
+    };
+    spin_impacts(gate, engine, 8, large, &curves)
+}
+
+/// A paper curve: (x, y) points.
+type Curve = &'static [(f64, f64)];
+
+/// Tests 6 and 8: a sphere of radius 0.1 m spinning about y meets `target`
+/// at V_n = 0.2 m/s, e = 0.5, μ = 0.4, at the paper's own x values; the
+/// quantities are named t6_… or t8_….
+fn spin_impacts(
+    gate: &mut Gate,
+    engine: &Runner,
+    test: u8,
+    target: impl Fn(Solid) -> Target,
+    curves: &[(Solid, Curve, Curve)],
+) -> Result<()> {
+    let (r, v_n, e, mu) = (0.10, 0.2, 0.5, 0.4);
+    let source = "Chung & Ooi (2011) fig., digitized by Kratos";
+    let q = |name: &str| format!("t{test}_{name}");
+    for &(solid, beta_paper, rebound_paper) in curves {
+        let case = format!("chung-ooi-{test}-{}", solid.name);
         for law in LAWS {
             // Spin −ω0 about y: the contact point moves along +x at R ω0.
             let run = |contact_speed: f64| -> Result<Outcome> {
@@ -233,7 +272,7 @@ pub(super) fn spin_test(gate: &mut Gate, engine: &Runner) -> Result<()> {
                     radius_m: r,
                     restitution: e,
                     friction: mu,
-                    target: Target::RigidPlane,
+                    target: target(solid),
                     velocity_m_s: Vec3::new(0.0, 0.0, -v_n),
                     spin_rad_s: Vec3::new(0.0, -contact_speed / r, 0.0),
                     tangential: law,
@@ -257,11 +296,17 @@ pub(super) fn spin_test(gate: &mut Gate, engine: &Runner) -> Result<()> {
                     limit.push((beta, x - 1.0));
                 }
             }
-            gate.curve(&case, "t6_beta", law, &sliding, source)?;
-            gate.curve(&case, "t6_beta_to_the_transition", law, &transition, source)?;
-            gate.curve(&case, "t6_beta_whole_curve", law, &whole, source)?;
+            gate.curve(&case, &q("beta"), law, &sliding, source)?;
+            gate.curve(
+                &case,
+                &q("beta_to_the_transition"),
+                law,
+                &transition,
+                source,
+            )?;
+            gate.curve(&case, &q("beta_whole_curve"), law, &whole, source)?;
             let title = format!(
-                "test 6, {}: tangential restitution of the contact point",
+                "test {test}, {}: tangential restitution of the contact point",
                 solid.name
             );
             gate.figure(
@@ -272,7 +317,7 @@ pub(super) fn spin_test(gate: &mut Gate, engine: &Runner) -> Result<()> {
             );
             gate.curve(
                 &case,
-                "t6_beta_sliding_limit",
+                &q("beta_sliding_limit"),
                 law,
                 &limit,
                 "rigid-body gross sliding",
@@ -288,9 +333,15 @@ pub(super) fn spin_test(gate: &mut Gate, engine: &Runner) -> Result<()> {
                     sliding.push((rebound, paper));
                 }
             }
-            gate.curve(&case, "t6_rebound_tangent", law, &sliding, source)?;
-            gate.curve(&case, "t6_rebound_tangent_whole_curve", law, &whole, source)?;
-            let title = format!("test 6, {}: rebound of the contact point", solid.name);
+            gate.curve(&case, &q("rebound_tangent"), law, &sliding, source)?;
+            gate.curve(
+                &case,
+                &q("rebound_tangent_whole_curve"),
+                law,
+                &whole,
+                source,
+            )?;
+            let title = format!("test {test}, {}: rebound of the contact point", solid.name);
             let axes = ("V_st / V_n (1)", "V_st' / V_n' (1)");
             gate.figure((&title, axes.0, axes.1), law, drawn, rebound_paper);
         }

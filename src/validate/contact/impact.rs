@@ -53,6 +53,9 @@ pub enum Target {
     /// A second sphere, mirrored through the origin (velocity and spin
     /// reversed); they start touching.
     MirroredSphere,
+    /// A second sphere of its own material and radius, at rest below the
+    /// origin; they start touching (test 8: one far larger and denser).
+    Sphere { solid: Solid, radius_m: f64 },
 }
 
 #[derive(Debug, Clone)]
@@ -82,15 +85,19 @@ pub struct Outcome {
     pub spin_rad_s: Vec3,
 }
 
+fn mass_kg(solid: &Solid, radius_m: f64) -> f64 {
+    solid.density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * radius_m.powi(3)
+}
+
 impl Impact {
     pub fn mass_kg(&self) -> f64 {
-        self.solid.density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * self.radius_m.powi(3)
+        mass_kg(&self.solid, self.radius_m)
     }
 
     /// E*, R*, m* of the contact.
     pub fn effective(&self) -> (f64, f64, f64) {
-        let (e, nu) = (self.solid.youngs_modulus_pa, self.solid.poisson_ratio);
-        let one = (1.0 - nu * nu) / e;
+        let compliance = |s: &Solid| (1.0 - s.poisson_ratio.powi(2)) / s.youngs_modulus_pa;
+        let one = compliance(&self.solid);
         match self.target {
             Target::RigidPlane => (
                 1.0 / (one + one / RIGID_STIFFNESS_RATIO),
@@ -100,13 +107,21 @@ impl Impact {
             Target::MirroredSphere => {
                 (1.0 / (2.0 * one), self.radius_m / 2.0, self.mass_kg() / 2.0)
             }
+            Target::Sphere { solid, radius_m } => {
+                let (m1, m2) = (self.mass_kg(), mass_kg(&solid, radius_m));
+                (
+                    1.0 / (one + compliance(&solid)),
+                    self.radius_m * radius_m / (self.radius_m + radius_m),
+                    m1 * m2 / (m1 + m2),
+                )
+            }
         }
     }
 
     /// The normal closing speed of the contact.
     pub fn normal_speed_m_s(&self) -> f64 {
         match self.target {
-            Target::RigidPlane => -self.velocity_m_s.z,
+            Target::RigidPlane | Target::Sphere { .. } => -self.velocity_m_s.z,
             Target::MirroredSphere => -2.0 * self.velocity_m_s.z,
         }
     }
@@ -129,11 +144,12 @@ impl Impact {
         let steps = 1500;
         let r = self.radius_m;
         let (v, w) = (self.velocity_m_s, self.spin_rad_s);
-        let mut spheres =
-            String::from("id,x_m,y_m,z_m,r_m,vx_m_s,vy_m_s,vz_m_s,wx_rad_s,wy_rad_s,wz_rad_s\n");
+        let mut spheres = String::from(
+            "id,x_m,y_m,z_m,r_m,vx_m_s,vy_m_s,vz_m_s,wx_rad_s,wy_rad_s,wz_rad_s,material\n",
+        );
         let _ = writeln!(
             spheres,
-            "0,0,0,{r:e},{r:e},{:e},{:e},{:e},{:e},{:e},{:e}",
+            "0,0,0,{r:e},{r:e},{:e},{:e},{:e},{:e},{:e},{:e},sphere",
             v.x, v.y, v.z, w.x, w.y, w.z
         );
         // The domain holds both spheres and whatever they travel in 3 t_c.
@@ -147,25 +163,39 @@ impl Impact {
             Target::MirroredSphere => {
                 let _ = writeln!(
                     spheres,
-                    "1,0,0,{:e},{r:e},{:e},{:e},{:e},{:e},{:e},{:e}",
+                    "1,0,0,{:e},{r:e},{:e},{:e},{:e},{:e},{:e},{:e},sphere",
                     -r, -v.x, -v.y, -v.z, -w.x, -w.y, -w.z
                 );
                 -reach
             }
+            Target::Sphere { radius_m, .. } => {
+                let _ = writeln!(
+                    spheres,
+                    "1,0,0,{:e},{radius_m:e},0,0,0,0,0,0,target",
+                    -radius_m
+                );
+                -2.0 * radius_m - reach
+            }
         };
         let s = &self.solid;
-        let material = |name: &str, e: f64| {
+        let material = |name: &str, s: &Solid, e: f64| {
             format!(
                 "[materials.{name}]\ndensity_kg_m3 = {:e}\nyoungs_modulus_pa = {e:e}\npoisson_ratio = {}\nrestitution = {}\nfriction = {}\n",
                 s.density_kg_m3, s.poisson_ratio, self.restitution, self.friction
             )
         };
+        // The second sphere's material (test 8), with the same restitution
+        // and friction, so their pair needs no entry of its own.
+        let target = match self.target {
+            Target::Sphere { solid, .. } => material("target", &solid, solid.youngs_modulus_pa),
+            _ => String::new(),
+        };
         let text = format!(
-            "name = \"{name}\"\ngravity_m_s2 = [0.0, 0.0, 0.0]\n[domain]\nmin_m = [{lo:e}, {lo:e}, {z_min:e}]\nmax_m = [{reach:e}, {reach:e}, {reach:e}]\n{sphere}{rigid}[particles]\nmaterial = \"sphere\"\nfile = \"spheres.csv\"\n{walls}[run]\ndt_s = {dt:e}\nduration_s = {duration:e}\n[run.model]\nkind = \"hertz-mindlin\"\ntangential = \"{tangential}\"\n[output]\nsample_interval_s = {dt:e}\ntrajectory_ids = [0]\n",
+            "name = \"{name}\"\ngravity_m_s2 = [0.0, 0.0, 0.0]\n[domain]\nmin_m = [{lo:e}, {lo:e}, {z_min:e}]\nmax_m = [{reach:e}, {reach:e}, {reach:e}]\n{sphere}{rigid}{target}[particles]\nmaterial = \"sphere\"\nfile = \"spheres.csv\"\n{walls}[run]\ndt_s = {dt:e}\nduration_s = {duration:e}\n[run.model]\nkind = \"hertz-mindlin\"\ntangential = \"{tangential}\"\n[output]\nsample_interval_s = {dt:e}\ntrajectory_ids = [0]\n",
             name = s.name,
             lo = -reach,
-            sphere = material("sphere", s.youngs_modulus_pa),
-            rigid = material("rigid", s.youngs_modulus_pa * RIGID_STIFFNESS_RATIO),
+            sphere = material("sphere", s, s.youngs_modulus_pa),
+            rigid = material("rigid", s, s.youngs_modulus_pa * RIGID_STIFFNESS_RATIO),
             duration = steps as f64 * dt,
             tangential = self.tangential,
         );

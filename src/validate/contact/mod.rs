@@ -213,12 +213,16 @@ pub fn validate(
         results: Vec::new(),
         figures: Vec::new(),
     };
-    let tests: [(&str, Test); 5] = [
+    let tests: [(&str, Test); 6] = [
         ("tests 1-2 (Hertz)", chung_ooi::hertz_tests),
         ("test 3 (restitution)", chung_ooi::restitution_test),
         ("test 4 (oblique)", chung_ooi::oblique_test),
         ("test 6 (spin)", chung_ooi::spin_test),
         ("test 7 (no slip)", chung_ooi::no_slip_test),
+        (
+            "test 8 (a large, dense sphere)",
+            chung_ooi::large_sphere_test,
+        ),
     ];
     let (runner, engine_name, device) = match engine {
         EngineSetup::Cpu { threads } => {
