@@ -24,13 +24,30 @@ pub const HEADER: [&str; 11] = [
 /// Writes spheres with their ids. Floats are printed in Rust's shortest
 /// round-trip form, so reading the file back gives the same bits.
 pub fn write_csv<W: Write>(out: W, spheres: &[(usize, Sphere)]) -> std::io::Result<()> {
+    write_csv_with_materials(out, spheres, None)
+}
+
+/// As `write_csv`, with a last `material` column of each sphere's
+/// material name when `materials` gives them (by row).
+pub fn write_csv_with_materials<W: Write>(
+    out: W,
+    spheres: &[(usize, Sphere)],
+    materials: Option<&[&str]>,
+) -> std::io::Result<()> {
     let mut w = csv::Writer::from_writer(out);
-    w.write_record(HEADER)?;
-    for (id, s) in spheres {
+    let mut header: Vec<&str> = HEADER.to_vec();
+    if materials.is_some() {
+        header.push(MATERIAL_COLUMN.1);
+    }
+    w.write_record(&header)?;
+    for (k, (id, s)) in spheres.iter().enumerate() {
         let (p, v, w_) = (s.position_m, s.velocity_m_s, s.angular_velocity_rad_s);
         let values = [p.x, p.y, p.z, s.radius_m, v.x, v.y, v.z, w_.x, w_.y, w_.z];
         let mut row = vec![id.to_string()];
         row.extend(values.iter().map(f64::to_string));
+        if let Some(names) = materials {
+            row.push(names[k].to_string());
+        }
         w.write_record(&row)?;
     }
     w.flush()

@@ -263,6 +263,19 @@ fn liggghts_and_yade_are_given_the_pair_table_and_restitute_it() {
             check_pair_contact_time(&s, &r.record, 5e-3, code.name());
         }
     }
+    // A sphere's material is part of the setup: with only the material
+    // column changed (sphere 3 now light), the stored runs are stale.
+    let csv = case.join("spheres.csv");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    std::fs::write(&csv, text.replace("-0.2,heavy", "-0.2,light")).unwrap();
+    let changed = common::load(&case.join("scenario.toml"));
+    assert_eq!(changed.sphere_materials, vec![0, 1, 0, 0]);
+    for code in [Code::Liggghts, Code::Yade] {
+        let Err(e) = reference::load(&changed, code) else {
+            panic!("{}: a stale reference was accepted", code.name());
+        };
+        assert!(e.to_string().contains("stale"), "{}: {e}", code.name());
+    }
 }
 
 /// The free surface (mean top of the 5 % highest spheres) of a final state.

@@ -24,10 +24,19 @@ pub fn initial_spheres(scenario: &Scenario) -> Vec<(usize, Sphere)> {
     scenario.spheres.iter().copied().enumerate().collect()
 }
 
-/// Bytes of `initial.csv` for a scenario (hashed into provenance).
+/// Bytes of `initial.csv` for a scenario (hashed into provenance: the
+/// identity of a run's setup, which references and checkpoints must
+/// match). Spheres of several materials get a `material` column, so a
+/// changed material is a changed setup; one material writes none, as
+/// before materials per sphere (the stored references' hashes hold).
 pub fn initial_csv_bytes(scenario: &Scenario) -> Vec<u8> {
     let mut bytes = Vec::new();
-    spheres::write_csv(&mut bytes, &initial_spheres(scenario)).expect("writing to memory");
+    let names: Vec<&str> = (0..scenario.spheres.len())
+        .map(|id| scenario.material_of(id).name.as_str())
+        .collect();
+    let materials = (scenario.particle_materials.len() > 1).then_some(names.as_slice());
+    spheres::write_csv_with_materials(&mut bytes, &initial_spheres(scenario), materials)
+        .expect("writing to memory");
     bytes
 }
 

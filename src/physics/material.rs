@@ -52,7 +52,9 @@ pub struct PairMaterial {
 
 impl PairMaterial {
     /// Contact of `a` with `b`, with the restitution and friction of
-    /// `rules`; E* and G* combine the two as LIGGGHTS and YADE do.
+    /// `rules`; E* and G* combine the two as LIGGGHTS does (YADE's E* is
+    /// the same; its shear stiffness of two unlike materials is not:
+    /// docs/exports.md).
     pub fn between(a: &Material, b: &Material, rules: PairRules) -> Self {
         let (ea, na) = (a.youngs_modulus_pa, a.poisson_ratio);
         let (eb, nb) = (b.youngs_modulus_pa, b.poisson_ratio);

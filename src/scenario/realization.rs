@@ -32,13 +32,16 @@ pub const FILE_VELOCITY_KICK_M_S: f64 = 1e-3;
 /// The seed of the file-defined cases' directions.
 pub const FILE_PERTURBATION_SEED: u64 = 0x7a1_0005;
 
-/// Adds realization k's velocity perturbation to spheres read from a file
-/// (nothing for k = 0).
-pub fn perturb_velocities(spheres: &mut [Sphere], realization: u32) {
+/// Adds realization k's velocity perturbation to the spheres of a file
+/// group (nothing for k = 0). Group g draws from seed
+/// FILE_PERTURBATION_SEED + g, so two file groups get independent kicks
+/// (group 0's are those of a one-group scenario).
+pub fn perturb_velocities(spheres: &mut [Sphere], realization: u32, group: usize) {
     if realization == 0 {
         return;
     }
-    let mut rng = SeededRng::for_realization(FILE_PERTURBATION_SEED, realization);
+    let seed = FILE_PERTURBATION_SEED + group as u64;
+    let mut rng = SeededRng::for_realization(seed, realization);
     for s in spheres {
         s.velocity_m_s += FILE_VELOCITY_KICK_M_S * insertion::random_direction(&mut rng);
     }
@@ -58,15 +61,19 @@ mod tests {
     fn realization_zero_is_the_file_and_others_differ_by_the_stated_speed() {
         let file = vec![Sphere::at_rest(Vec3::zeros(), 1e-3); 3];
         let mut zero = file.clone();
-        perturb_velocities(&mut zero, 0);
+        perturb_velocities(&mut zero, 0, 0);
         assert_eq!(zero, file);
         let (mut one, mut two) = (file.clone(), file.clone());
-        perturb_velocities(&mut one, 1);
-        perturb_velocities(&mut two, 2);
-        for (a, b) in one.iter().zip(&two) {
+        perturb_velocities(&mut one, 1, 0);
+        perturb_velocities(&mut two, 2, 0);
+        // The same realization of a second file group: its own kicks.
+        let mut other_group = file.clone();
+        perturb_velocities(&mut other_group, 1, 1);
+        for ((a, b), c) in one.iter().zip(&two).zip(&other_group) {
             assert!((a.velocity_m_s.norm() - FILE_VELOCITY_KICK_M_S).abs() < 1e-15);
             assert_eq!(a.position_m, Vec3::zeros());
             assert!((a.velocity_m_s - b.velocity_m_s).norm() > 1e-6);
+            assert!((a.velocity_m_s - c.velocity_m_s).norm() > 1e-6);
         }
     }
 

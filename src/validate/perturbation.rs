@@ -130,18 +130,36 @@ impl Perturbation {
                 Some(toml::Value::Table(run)) => apply(run, "[run]"),
                 _ => Err("the scenario has no [run] table".into()),
             },
-            _ => match table.get_mut("materials") {
-                Some(toml::Value::Table(materials)) => {
-                    for (name, m) in materials.iter_mut() {
-                        match m {
-                            toml::Value::Table(m) => apply(m, &format!("[materials.{name}]"))?,
-                            _ => return Err(format!("materials.{name} is not a table")),
+            _ => {
+                match table.get_mut("materials") {
+                    Some(toml::Value::Table(materials)) => {
+                        for (name, m) in materials.iter_mut() {
+                            match m {
+                                toml::Value::Table(m) => apply(m, &format!("[materials.{name}]"))?,
+                                _ => return Err(format!("materials.{name} is not a table")),
+                            }
                         }
                     }
-                    Ok(())
+                    _ => return Err("the scenario has no [materials] tables".into()),
                 }
-                _ => Err("the scenario has no [materials] tables".into()),
-            },
+                // The pair entries set restitution and friction of the
+                // contacts they name: perturbed alike, or a mixture's
+                // unlike contacts would keep their values. (Young's
+                // modulus lives in the materials only.)
+                if self.property != Property::YoungsModulus {
+                    if let Some(toml::Value::Array(pairs)) = table.get_mut("material_pairs") {
+                        for (k, pair) in pairs.iter_mut().enumerate() {
+                            match pair {
+                                toml::Value::Table(p) => {
+                                    apply(p, &format!("[[material_pairs]] {k}"))?
+                                }
+                                _ => return Err(format!("material_pairs[{k}] is not a table")),
+                            }
+                        }
+                    }
+                }
+                Ok(())
+            }
         }
     }
 }
@@ -172,6 +190,25 @@ mod tests {
             assert!(e.contains("fix:"), "{bad}: {e}");
         }
         assert!("friction=0".parse::<Perturbation>().is_ok());
+    }
+
+    #[test]
+    fn restitution_and_friction_reach_the_pair_entries_too() {
+        let mut t: toml::Table = toml::from_str(
+            "[materials.a]\nrestitution = 0.5\nfriction = 0.5\nyoungs_modulus_pa = 5e6\n[[material_pairs]]\nmaterials = [\"a\", \"b\"]\nrestitution = 0.6\nfriction = 0.25\n",
+        )
+        .unwrap();
+        for p in ["restitution*=0.5", "friction*=2", "youngs_modulus*=2"] {
+            p.parse::<Perturbation>().unwrap().edit(&mut t).unwrap();
+        }
+        let pair = &t["material_pairs"].as_array().unwrap()[0];
+        assert_eq!(pair["restitution"].as_float(), Some(0.3));
+        assert_eq!(pair["friction"].as_float(), Some(0.5));
+        assert_eq!(
+            t["materials"]["a"]["youngs_modulus_pa"].as_float(),
+            Some(1e7)
+        );
+        assert!(pair.get("youngs_modulus_pa").is_none());
     }
 
     #[test]

@@ -94,7 +94,7 @@ shared_with_wgsl! {
         pub update_history: u32,
         pub discharge_on: u32,
         /// Particle materials: `pairs` holds their n × n sphere pairs, then
-        /// each wall's n (buffers.rs `GpuData::pairs`).
+        /// each wall's n (buffers/mod.rs `GpuData::pairs`).
         pub n_materials: u32,
         pub count_below_z_m: f32,
         pub remove_below_z_m: f32,

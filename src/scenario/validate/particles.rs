@@ -81,7 +81,7 @@ impl Validator<'_> {
                 }
                 None => None,
             };
-            let (spheres, file) = self.group_spheres(p, &key, domain, &out.spheres)?;
+            let (spheres, file) = self.group_spheres(p, &key, k, domain, &out.spheres)?;
             for n in 0..spheres.len() {
                 let material = match file.as_ref().and_then(|f| f.materials[n].as_deref()) {
                     Some(name) => {
@@ -120,11 +120,18 @@ impl Validator<'_> {
                     Some(i) => i,
                     None => {
                         if out.materials.len() == MAX_PARTICLE_MATERIALS {
-                            return Err(self.err(
-                                &format!("{key}.material"),
-                                format!("more than {MAX_PARTICLE_MATERIALS} particle materials"),
-                                format!("use at most {MAX_PARTICLE_MATERIALS} materials for the spheres"),
-                            ));
+                            let what = format!(
+                                "{:?} would be particle material {}, more than the {MAX_PARTICLE_MATERIALS} an engine tables",
+                                material.name,
+                                MAX_PARTICLE_MATERIALS + 1
+                            );
+                            let fix = format!(
+                                "use at most {MAX_PARTICLE_MATERIALS} materials for the spheres"
+                            );
+                            return Err(match &file {
+                                Some(f) => InputError::line(&f.path, f.lines[n], what, fix),
+                                None => self.err(&format!("{key}.material"), what, fix),
+                            });
                         }
                         out.materials.push(material.clone());
                         out.materials.len() - 1
@@ -204,6 +211,7 @@ impl Validator<'_> {
         &self,
         p: &ParticlesSpec,
         key: &str,
+        group: usize,
         domain: &Domain,
         earlier: &[Sphere],
     ) -> Result<(Vec<Sphere>, Option<GroupFile>), InputError> {
@@ -228,7 +236,7 @@ impl Validator<'_> {
                 let base = self.file.parent().unwrap_or(Path::new("."));
                 let path = base.join(file);
                 let (mut spheres, rows) = self.checked_sphere_file(&path, p, key, domain)?;
-                realization::perturb_velocities(&mut spheres, self.realization);
+                realization::perturb_velocities(&mut spheres, self.realization, group);
                 let file = GroupFile {
                     path,
                     lines: rows.iter().map(|r| r.line).collect(),
@@ -471,7 +479,7 @@ impl Validator<'_> {
             return Err(self.err(
                 &k("count"),
                 format!("{count} spheres cannot fit in the insertion region: even at the smallest radius at most {most:.0} do"),
-                "enlarge particles.insertion's region, or use fewer or smaller spheres",
+                format!("enlarge {key}.insertion's region, or use fewer or smaller spheres"),
             ));
         }
         let mut rng = SeededRng::for_realization(seed, self.realization);

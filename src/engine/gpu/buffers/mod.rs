@@ -422,8 +422,8 @@ impl GpuData {
                 }),
             walls: if walls.is_empty() {
                 // One wall's worth: the shaders' binding is an array of
-                // GpuWall, whose size a literal here once missed (64 B
-                // against 80: a scene without walls failed validation).
+                // GpuWall, whose size a literal here once missed (a scene
+                // without walls failed validation).
                 zeroed(ctx, "walls", std::mem::size_of::<GpuWall>() as u64)
             } else {
                 storage(ctx, "walls", walls)
