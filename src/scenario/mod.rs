@@ -302,14 +302,6 @@ impl Scenario {
         &self.sphere_pairs[a * self.particle_materials.len() + b]
     }
 
-    /// The one material of the spheres, or `None` if they are of several.
-    pub fn single_material(&self) -> Option<&Material> {
-        match self.particle_materials.as_slice() {
-            [m] => Some(m),
-            _ => None,
-        }
-    }
-
     pub fn duration_s(&self) -> f64 {
         self.run.steps as f64 * self.run.dt_s
     }
