@@ -90,71 +90,39 @@ pub fn run_code(
             (c, format!("yade -n -x {threads} {}", yade::SCRIPT))
         }
     };
-    let stderr_path = dir.join("stderr.txt");
-    let stderr = std::fs::File::create(&stderr_path).map_err(|e| Error::io(&stderr_path, e))?;
+    // Open MPI keeps a session folder under TMPDIR; several LIGGGHTS
+    // started at once on one machine (the tests, `reference --jobs`) race
+    // on the shared one and one may abort before MPI_INIT completes (Open
+    // MPI issue 8510): each run gets its own.
+    if code == Code::Liggghts {
+        let tmp = dir.join("tmp");
+        std::fs::create_dir_all(&tmp).map_err(|e| Error::io(&tmp, e))?;
+        command.env("TMPDIR", &tmp);
+    }
     let started = Instant::now();
-    let mut child = command
-        .current_dir(dir)
-        .stdout(Stdio::piped())
-        .stderr(stderr)
-        .spawn()
-        .map_err(|e| tool_error(code, format!("cannot start {}: {e}", program.display())))?;
-    let mut tail: Vec<String> = Vec::new();
-    let mut version = String::new();
-    // The output is read on a thread of its own, so that a stop asked for
-    // (Ctrl-C, SIGTERM) ends the reference code at once, and this
-    // function's temporary folder goes with it.
-    let stdout = child.stdout.take().expect("piped");
-    let (lines, received) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stdout).lines() {
-            if lines.send(line.unwrap_or_default()).is_err() {
-                break;
-            }
+    let mut attempt = 1;
+    let Followed {
+        tail, mut version, ..
+    } = loop {
+        let run = follow(&mut command, dir, code, &program, progress)?;
+        let (status, tail) = (run.status, &run.tail);
+        let finished = status.success()
+            && (code != Code::Yade || tail.iter().any(|l| l.trim() == "talus-done"));
+        if finished {
+            break run;
         }
-    });
-    let stopped = || Error::Interrupted {
-        what: format!("{} stopped, its temporary folder removed", code.name()),
-        fix: "run `talus reference` again".into(),
-    };
-    loop {
-        if crate::interrupt::requested() {
-            let _ = child.kill();
-            let _ = child.wait();
-            return Err(stopped());
-        }
-        let line = match received.recv_timeout(std::time::Duration::from_millis(100)) {
-            Ok(line) => line,
-            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => continue,
-            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
-        };
-        if let Some(step) = progress_step(code, &line) {
-            progress(step);
-        }
-        if version.is_empty() && line.starts_with("LIGGGHTS (Version") {
-            version = line.trim().to_string();
-        }
-        tail.push(line);
-        if tail.len() > 40 {
-            tail.remove(0);
-        }
-    }
-    let status = child.wait().map_err(|e| tool_error(code, e.to_string()))?;
-    // The same signal may have reached the reference code (a terminal's
-    // Ctrl-C goes to the whole process group) and ended it first.
-    if crate::interrupt::requested() {
-        return Err(stopped());
-    }
-    let wall_time_s = started.elapsed().as_secs_f64();
-    let finished =
-        status.success() && (code != Code::Yade || tail.iter().any(|l| l.trim() == "talus-done"));
-    if !finished {
-        let errors = std::fs::read_to_string(&stderr_path).unwrap_or_default();
+        let errors = std::fs::read_to_string(dir.join(STDERR)).unwrap_or_default();
         let lines: Vec<&str> = tail
             .iter()
             .map(String::as_str)
             .chain(errors.lines())
             .collect();
+        // A start-up failure of MPI itself, before the input is read, says
+        // nothing about the input: tried once more.
+        if attempt == 1 && code == Code::Liggghts && mpi_start_failed(&lines) {
+            attempt += 1;
+            continue;
+        }
         return Err(Error::Tool {
             program: code.binary().to_string(),
             message: format!(
@@ -167,7 +135,8 @@ pub fn run_code(
                 code.name()
             ),
         });
-    }
+    };
+    let wall_time_s = started.elapsed().as_secs_f64();
     let (dump_file, dumps) = match code {
         Code::Liggghts => {
             let file = dir.join(liggghts::DUMP);
@@ -216,6 +185,97 @@ pub fn run_code(
         loop_time_s,
     );
     Ok((record, meta))
+}
+
+/// The file a run's standard error goes to, in its folder.
+const STDERR: &str = "stderr.txt";
+
+/// Runs `command` in `dir` to its end, its output followed (progress, the
+/// last 40 lines kept); a stop asked for ends it at once.
+fn follow(
+    command: &mut Command,
+    dir: &Path,
+    code: Code,
+    program: &Path,
+    progress: &dyn Fn(u64),
+) -> Result<Followed> {
+    let stderr_path = dir.join(STDERR);
+    let stderr = std::fs::File::create(&stderr_path).map_err(|e| Error::io(&stderr_path, e))?;
+    let mut child = command
+        .current_dir(dir)
+        .stdout(Stdio::piped())
+        .stderr(stderr)
+        .spawn()
+        .map_err(|e| tool_error(code, format!("cannot start {}: {e}", program.display())))?;
+    let mut tail: Vec<String> = Vec::new();
+    let mut version = String::new();
+    // The output is read on a thread of its own, so that a stop asked for
+    // (Ctrl-C, SIGTERM) ends the reference code at once, and the caller's
+    // temporary folder goes with it.
+    let stdout = child.stdout.take().expect("piped");
+    let (lines, received) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines() {
+            if lines.send(line.unwrap_or_default()).is_err() {
+                break;
+            }
+        }
+    });
+    let stopped = || Error::Interrupted {
+        what: format!("{} stopped, its temporary folder removed", code.name()),
+        fix: "run `talus reference` again".into(),
+    };
+    loop {
+        if crate::interrupt::requested() {
+            let _ = child.kill();
+            let _ = child.wait();
+            return Err(stopped());
+        }
+        let line = match received.recv_timeout(std::time::Duration::from_millis(100)) {
+            Ok(line) => line,
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => continue,
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
+        };
+        if let Some(step) = progress_step(code, &line) {
+            progress(step);
+        }
+        if version.is_empty() && line.starts_with("LIGGGHTS (Version") {
+            version = line.trim().to_string();
+        }
+        tail.push(line);
+        if tail.len() > 40 {
+            tail.remove(0);
+        }
+    }
+    let status = child.wait().map_err(|e| tool_error(code, e.to_string()))?;
+    // The same signal may have reached the reference code (a terminal's
+    // Ctrl-C goes to the whole process group) and ended it first.
+    if crate::interrupt::requested() {
+        return Err(stopped());
+    }
+    Ok(Followed {
+        status,
+        tail,
+        version,
+    })
+}
+
+/// How a run ended: its status, its last 40 lines of output, and
+/// LIGGGHTS' version line.
+struct Followed {
+    status: std::process::ExitStatus,
+    tail: Vec<String>,
+    version: String,
+}
+
+/// Open MPI's own start-up failed (its session folder, its runtime), as
+/// its messages say, before LIGGGHTS read any input.
+fn mpi_start_failed(lines: &[&str]) -> bool {
+    lines.iter().any(|l| {
+        l.contains("before MPI_INIT completed")
+            || l.contains("orte_init failed")
+            || l.contains("ompi_rte_init failed")
+    }) && !lines.iter().any(|l| l.trim_start().starts_with("ERROR"))
 }
 
 /// The reference code's own message from its output: LIGGGHTS' `ERROR`
@@ -320,5 +380,20 @@ mod tests {
             "last words?[0m"
         );
         assert_eq!(refusal_line(Code::Liggghts, &[]), "(it printed nothing)");
+    }
+
+    #[test]
+    fn only_mpis_own_start_up_failure_is_tried_again() {
+        let start_up = [
+            "*** An error occurred in MPI_Init",
+            "[vm:18846] Local abort before MPI_INIT completed completed successfully, but am not able to aggregate error messages, and not able to guarantee that all other processes were killed!",
+        ];
+        assert!(mpi_start_failed(&start_up));
+        // LIGGGHTS refusing the input aborts through MPI too, after it.
+        let refused = [
+            "ERROR: Illegal fix wall/gran command (../fix_wall_gran.cpp:200)",
+            "MPI_ABORT was invoked on rank 0",
+        ];
+        assert!(!mpi_start_failed(&refused));
     }
 }
