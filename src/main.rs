@@ -80,11 +80,17 @@ enum Command {
         realization: u32,
     },
     /// Run the reference codes on a case and store their results in
-    /// reference/<case>/<code>/.
+    /// reference/<case>/<code>/ (or, with --suite, on every case of a
+    /// suite; the contact suite's impacts go to reference/contact/).
     Reference {
         /// A case name under reference/ (e.g. collision-pair), a case folder,
         /// or a scenario file.
-        case: PathBuf,
+        #[arg(required_unless_present = "suite", conflicts_with = "suite")]
+        case: Option<PathBuf>,
+        /// Every case of a suite instead of one (contact: each impact of
+        /// the contact suite, exported and run in the codes).
+        #[arg(long, value_enum, conflicts_with_all = ["import", "realization", "realizations"])]
+        suite: Option<talus::validate::Suite>,
         #[arg(long, value_enum, default_value_t = CodeChoice::All)]
         code: CodeChoice,
         /// MPI ranks for LIGGGHTS (runs it under mpirun when above 1),
@@ -338,6 +344,7 @@ impl Command {
             } => export(&scenario, to, &out, np as usize, realization),
             Command::Reference {
                 case,
+                suite,
                 code,
                 np,
                 realization,
@@ -347,7 +354,8 @@ impl Command {
                 import,
             } => reference(commands::ReferenceRun {
                 import: import.as_deref(),
-                case: &case,
+                case: case.as_deref(),
+                suite,
                 references: references.as_deref(),
                 choice: code,
                 np,

@@ -99,7 +99,9 @@ fn declared_realizations(scenario_path: &Path) -> Result<(u32, u32, u32)> {
 
 /// What `talus reference` runs: which codes, realizations and how.
 pub(crate) struct ReferenceRun<'a> {
-    pub(crate) case: &'a Path,
+    /// One case, or (None) every case of `suite`.
+    pub(crate) case: Option<&'a Path>,
+    pub(crate) suite: Option<validation::Suite>,
     pub(crate) references: Option<&'a Path>,
     pub(crate) choice: CodeChoice,
     pub(crate) np: usize,
@@ -112,8 +114,26 @@ pub(crate) struct ReferenceRun<'a> {
 }
 
 pub(crate) fn reference(run: ReferenceRun) -> Result<()> {
+    let case = match (run.case, run.suite) {
+        (Some(case), _) => case,
+        (None, Some(validation::Suite::Contact)) => {
+            return contact_suite(run.references, run.choice, run.jobs)
+        }
+        (None, Some(suite)) => {
+            for case in suite.cases() {
+                reference(ReferenceRun {
+                    case: Some(Path::new(case)),
+                    suite: None,
+                    ..run
+                })?;
+            }
+            return Ok(());
+        }
+        (None, None) => {
+            anyhow::bail!("give a case or --suite (fix: e.g. `talus reference collision-pair`)")
+        }
+    };
     let ReferenceRun {
-        case,
         references,
         choice,
         np,
@@ -121,6 +141,7 @@ pub(crate) fn reference(run: ReferenceRun) -> Result<()> {
         realizations: asked,
         jobs,
         import,
+        ..
     } = run;
     let path = case_scenario(case, references)?;
     if let Some(dir) = import {
@@ -278,6 +299,48 @@ pub(crate) fn reference(run: ReferenceRun) -> Result<()> {
                 );
             }
         }
+    }
+    Ok(())
+}
+
+/// `talus reference --suite contact`: every impact of the contact suite
+/// run in the chosen codes (one process per core at a time) and stored in
+/// reference/contact/.
+fn contact_suite(references: Option<&Path>, choice: CodeChoice, jobs: Option<usize>) -> Result<()> {
+    let dir = super::case::references_dir(references);
+    let impacts = validation::contact::impacts(&dir.join("contact.toml"))?;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let codes = match choice {
+        CodeChoice::Liggghts => vec![Code::Liggghts],
+        CodeChoice::Yade => vec![Code::Yade],
+        CodeChoice::All => Code::ALL.to_vec(),
+    };
+    for code in codes {
+        let bar = ProgressBar::new(impacts.len() as u64).with_style(
+            ProgressStyle::with_template(&format!(
+                "{} {{elapsed_precise}} [{{bar:40}}] {{pos}}/{{len}} impacts",
+                code.name()
+            ))
+            .expect("valid template")
+            .progress_chars("=> "),
+        );
+        let provenance = validation::contact::references::run_and_store(
+            &dir,
+            code,
+            &impacts,
+            jobs.unwrap_or(cores),
+            &|done, _| bar.set_position(done as u64),
+        )?;
+        bar.finish_and_clear();
+        println!(
+            "talus reference: the contact suite's {} impacts with {} ({}) in {:.0} s, {} not expressed; stored in {}",
+            provenance.impacts,
+            code.name(),
+            provenance.version,
+            provenance.wall_time_s,
+            provenance.not_expressed,
+            dir.join(validation::contact::references::FOLDER).display()
+        );
     }
     Ok(())
 }

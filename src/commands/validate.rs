@@ -93,14 +93,14 @@ fn validate_locked(a: ValidateArgs) -> Result<ExitCode> {
             .expect("valid template")
             .progress_chars("=> "),
     );
-    let (summary, runs) = if a.suite == validation::Suite::Contact && a.cases.is_none() {
+    let (summary, runs) = if a.suite == validation::Suite::Contact {
         if a.perturb.is_some() {
             anyhow::bail!(
                 "--perturb with --suite contact: the contact suite has no stored references to compare a perturbed talus with (fix: leave --perturb out, or validate another suite)"
             );
         }
         let file = reference_dir.join("contact.toml");
-        let summary = validation::contact::validate(&engine, &file, &|test| {
+        let summary = validation::contact::validate(&engine, &file, a.cases.as_deref(), &|test| {
             bar.set_message(test.to_string());
         })?;
         (summary, Vec::new())

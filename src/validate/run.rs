@@ -202,7 +202,7 @@ pub(super) fn worker_pool(threads: usize) -> Result<rayon::ThreadPool> {
 
 /// The commit of the checkout `dir` is in, else of the current folder's,
 /// else the one talus was built from (marked so), else "unknown".
-pub(super) fn git_commit(dir: &Path) -> String {
+pub(crate) fn git_commit(dir: &Path) -> String {
     let of = |dir: &Path| {
         std::process::Command::new("git")
             .args(["rev-parse", "--short=12", "HEAD"])

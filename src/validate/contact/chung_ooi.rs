@@ -126,7 +126,7 @@ pub(super) fn oblique_test(gate: &mut Gate, engine: &Runner) -> Result<()> {
     let (r, speed, e, mu) = (0.0025, 3.9, 0.98, 0.092);
     let case = "chung-ooi-4-aluminium-oxide";
     let source = "Chung & Ooi (2011) fig., digitized by Kratos";
-    for law in LAWS {
+    for &law in engine.laws() {
         let run = |angle_deg: f64| -> Result<(f64, Outcome)> {
             let theta = angle_deg.to_radians();
             let impact = Impact {
@@ -264,7 +264,7 @@ fn spin_impacts(
     let q = |name: &str| format!("t{test}_{name}");
     for &(solid, beta_paper, rebound_paper) in curves {
         let case = format!("chung-ooi-{test}-{}", solid.name);
-        for law in LAWS {
+        for &law in engine.laws() {
             // Spin −ω0 about y: the contact point moves along +x at R ω0.
             let run = |contact_speed: f64| -> Result<Outcome> {
                 Impact {
@@ -355,7 +355,7 @@ fn spin_impacts(
 pub(super) fn no_slip_test(gate: &mut Gate, engine: &Runner) -> Result<()> {
     for solid in [ALLOY, COPPER] {
         let case = format!("chung-ooi-7-{}", solid.name);
-        for law in LAWS {
+        for &law in engine.laws() {
             for omega in [0.175, 2.0, 22.9] {
                 let out = Impact {
                     solid,

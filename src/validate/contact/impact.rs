@@ -2,20 +2,43 @@
 //! spheres head-on, written as a scenario (so it is validated and run as
 //! any other), run on a talus engine, and measured.
 
+use std::cell::RefCell;
 use std::fmt::Write as _;
+use std::path::Path;
 
 use crate::engine::choice::{self, Chosen};
 use crate::engine::driver;
 use crate::engine::gpu::context::GpuContext;
 use crate::error::{Error, Result};
 use crate::physics::Vec3;
+use crate::record::RunRecord;
+use crate::refcodes::Code;
 use crate::scenario::{LoadOptions, Scenario};
 
+use super::references::Outcomes;
+
 /// Where the impacts run: the CPU engine on a worker pool, or GPU engines
-/// on one device (a context per impact would cost more than the impact).
+/// on one device (a context per impact would cost more than the impact);
+/// or, for the reference codes, their stored outcomes (`references`), or
+/// nowhere: `Collect` lists the impacts a suite run needs, each answered
+/// with a NaN outcome, so that `talus reference --suite contact` can run
+/// them in LIGGGHTS and YADE.
 pub enum Runner {
     Cpu(rayon::ThreadPool),
     Gpu(Box<GpuContext>),
+    Stored(Code, Outcomes),
+    Collect(RefCell<Vec<Impact>>),
+}
+
+impl Runner {
+    /// The tangential laws a test runs its impacts under: both of talus's;
+    /// a reference code has its own, so one pass.
+    pub fn laws(&self) -> &'static [&'static str] {
+        match self {
+            Runner::Cpu(_) | Runner::Gpu(_) => &super::chung_ooi::LAWS,
+            Runner::Stored(..) | Runner::Collect(_) => &["liggghts"],
+        }
+    }
 }
 
 /// A sphere material of the benchmark (E, ν, ρ).
@@ -40,6 +63,10 @@ pub const fn solid(
         density_kg_m3,
     }
 }
+
+/// The step is a 500th of Hertz's contact time; the run lasts 1500 steps.
+const STEPS_PER_CONTACT_TIME: u64 = 500;
+const STEPS: u64 = 1500;
 
 /// The rigid plane's Young's modulus over the sphere's: E* and G* are the
 /// rigid plane's to 1e-6 (the error this brings to every quantity is below
@@ -83,6 +110,21 @@ pub struct Outcome {
     pub max_force_n: f64,
     pub velocity_m_s: Vec3,
     pub spin_rad_s: Vec3,
+}
+
+impl Outcome {
+    /// What a reference code that cannot express an impact "measured":
+    /// NaN, which every quantity derived from it carries to the gate.
+    pub fn not_run() -> Outcome {
+        let nan = Vec3::repeat(f64::NAN);
+        Outcome {
+            contact_time_s: f64::NAN,
+            max_overlap_m: f64::NAN,
+            max_force_n: f64::NAN,
+            velocity_m_s: nan,
+            spin_rad_s: nan,
+        }
+    }
 }
 
 fn mass_kg(solid: &Solid, radius_m: f64) -> f64 {
@@ -140,8 +182,8 @@ impl Impact {
     /// is sampled every step so the contact time is resolved to one step.
     fn files(&self) -> (String, String) {
         let t_c = self.hertz_contact_time_s();
-        let dt = t_c / 500.0;
-        let steps = 1500;
+        let dt = t_c / STEPS_PER_CONTACT_TIME as f64;
+        let steps = STEPS;
         let r = self.radius_m;
         let (v, w) = (self.velocity_m_s, self.spin_rad_s);
         let mut spheres = String::from(
@@ -202,26 +244,70 @@ impl Impact {
         (text, spheres)
     }
 
-    /// Writes the scenario into a temporary folder, loads it (validated as
-    /// any scenario) and runs it.
-    pub fn run(&self, runner: &Runner) -> Result<Outcome> {
-        let dir = tempfile::tempdir().map_err(|e| Error::io(std::env::temp_dir().as_path(), e))?;
-        let (text, spheres) = self.files();
-        let path = dir.path().join("scenario.toml");
-        std::fs::write(&path, text).map_err(|e| Error::io(&path, e))?;
-        let csv = dir.path().join("spheres.csv");
-        std::fs::write(&csv, spheres).map_err(|e| Error::io(&csv, e))?;
-        let scenario = Scenario::load(&path, LoadOptions::default())?;
-        let record = match runner {
-            Runner::Cpu(pool) => pool.install(|| {
-                let mut e = choice::open(Chosen::Cpu, &scenario)?;
-                driver::run(&scenario, e.as_mut(), &|_| {})
-            })?,
-            Runner::Gpu(ctx) => {
-                let mut e = choice::open(Chosen::Gpu((**ctx).clone()), &scenario)?;
-                driver::run(&scenario, e.as_mut(), &|_| {})?
-            }
+    /// The impact's identity in a reference code's stored outcomes: every
+    /// parameter of its scenario but the tangential law (a reference code
+    /// has its own), floats written exactly.
+    pub fn key(&self) -> String {
+        let target = match self.target {
+            Target::RigidPlane => "rigid-plane".to_string(),
+            Target::MirroredSphere => "mirrored-sphere".to_string(),
+            Target::Sphere { solid, radius_m } => format!(
+                "sphere:{}:{:e}:{:e}:{:e}:{radius_m:e}",
+                solid.name, solid.youngs_modulus_pa, solid.poisson_ratio, solid.density_kg_m3
+            ),
         };
+        let (s, v, w) = (&self.solid, self.velocity_m_s, self.spin_rad_s);
+        format!(
+            "{}:{:e}:{:e}:{:e} r={:e} e={:e} mu={:e} on={target} v=({:e},{:e},{:e}) w=({:e},{:e},{:e}) steps={STEPS}/{STEPS_PER_CONTACT_TIME}",
+            s.name, s.youngs_modulus_pa, s.poisson_ratio, s.density_kg_m3,
+            self.radius_m, self.restitution, self.friction, v.x, v.y, v.z, w.x, w.y, w.z
+        )
+    }
+
+    /// Writes the scenario into `dir` and loads it (validated as any
+    /// scenario).
+    pub fn scenario_in(&self, dir: &Path) -> Result<Scenario> {
+        let (text, spheres) = self.files();
+        let path = dir.join("scenario.toml");
+        std::fs::write(&path, text).map_err(|e| Error::io(&path, e))?;
+        let csv = dir.join("spheres.csv");
+        std::fs::write(&csv, spheres).map_err(|e| Error::io(&csv, e))?;
+        Ok(Scenario::load(&path, LoadOptions::default())?)
+    }
+
+    /// Runs the impact where `runner` says (a reference code: its stored
+    /// outcome, NaN where the code cannot express it).
+    pub fn run(&self, runner: &Runner) -> Result<Outcome> {
+        match runner {
+            Runner::Cpu(pool) => self.run_talus(|scenario| {
+                pool.install(|| {
+                    let mut e = choice::open(Chosen::Cpu, scenario)?;
+                    driver::run(scenario, e.as_mut(), &|_| {})
+                })
+            }),
+            Runner::Gpu(ctx) => self.run_talus(|scenario| {
+                let mut e = choice::open(Chosen::Gpu((**ctx).clone()), scenario)?;
+                driver::run(scenario, e.as_mut(), &|_| {})
+            }),
+            Runner::Stored(code, outcomes) => outcomes.get(*code, self),
+            Runner::Collect(impacts) => {
+                impacts.borrow_mut().push(self.clone());
+                Ok(Outcome::not_run())
+            }
+        }
+    }
+
+    /// The scenario in a temporary folder, run by `run`, measured.
+    fn run_talus(&self, run: impl FnOnce(&Scenario) -> Result<RunRecord>) -> Result<Outcome> {
+        let dir = tempfile::tempdir().map_err(|e| Error::io(std::env::temp_dir().as_path(), e))?;
+        let scenario = self.scenario_in(dir.path())?;
+        let record = run(&scenario)?;
+        self.outcome(&scenario, &record)
+    }
+
+    /// What the run of this impact's scenario (by any engine or code) did
+    /// to the upper sphere.
+    pub fn outcome(&self, scenario: &Scenario, record: &RunRecord) -> Result<Outcome> {
         let (_, r_star, _) = self.effective();
         let in_contact = record
             .samples
