@@ -1,12 +1,16 @@
-//! The packing pour end to end through the command line, on every engine:
-//! the bed settles, the outputs are complete and readable, and the GPU
-//! engine's bed has the CPU engine's packing fraction.
+//! The packing pour end to end through the command line on the CPU engine:
+//! the bed settles at LIGGGHTS' packing fraction, the outputs are complete
+//! and readable. The GPU engine's pours are judged by scripts/test's last
+//! step instead (`validate --suite ci --engine gpu`: two realizations of
+//! packing-small against the 16 stored ones of each code, a stronger test
+//! than one pour against one CPU pour; on lavapipe a packing-poly pour took
+//! 113 s with the linked lists and 339 s with the sorted grid, whose slot
+//! moves tests/gpu.rs checks step by step on a forming bed).
 
 mod common;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::OnceLock;
 
 use talus::metrics::packing::packing_fraction;
 use talus::physics::Vec3;
@@ -44,14 +48,14 @@ impl Run {
     }
 }
 
-fn run(engine: &str, grid: &str, out: &Path) -> Run {
+fn run_cpu(out: &Path) -> Run {
     let status = Command::new(env!("CARGO_BIN_EXE_talus"))
-        .args(["run", "--engine", engine, "--grid", grid, "--out"])
+        .args(["run", "--engine", "cpu", "--out"])
         .arg(out)
         .arg(common::reference_scenario("packing-poly"))
         .status()
         .unwrap();
-    assert!(status.success(), "{engine} run failed");
+    assert!(status.success(), "the run failed");
     let mut series = csv::Reader::from_path(out.join("series.csv")).unwrap();
     let header = series.headers().unwrap().clone();
     let rows: Vec<csv::StringRecord> = series.records().map(Result::unwrap).collect();
@@ -63,20 +67,10 @@ fn run(engine: &str, grid: &str, out: &Path) -> Run {
     }
 }
 
-/// The CPU run, shared by the tests of this file (it takes about a minute).
-fn cpu_run() -> &'static Run {
-    static RUN: OnceLock<(tempfile::TempDir, Run)> = OnceLock::new();
-    &RUN.get_or_init(|| {
-        let dir = tempfile::tempdir().unwrap();
-        let run = run("cpu", "linked-list", &dir.path().join("cpu"));
-        (dir, run)
-    })
-    .1
-}
-
 #[test]
 fn packing_poly_settles_and_writes_every_output() {
-    let run = cpu_run();
+    let dir = tempfile::tempdir().unwrap();
+    let run = &run_cpu(&dir.path().join("cpu"));
     let out = &run.dir;
     assert_eq!(run.value("t_s"), 1.0);
     let kinetic = run.value("ke_trans_J") + run.value("ke_rot_J");
@@ -131,43 +125,6 @@ fn packing_poly_settles_and_writes_every_output() {
     assert!(
         (phi - 0.5956).abs() <= 4.0 * 0.0037,
         "a poured polydisperse bed: φ = {phi}, LIGGGHTS 0.5956 ± 0.0037"
-    );
-}
-
-/// How far φ of two realizations of the pour may be apart: 3σ of their
-/// difference. A pour is chaotic and the GPU's atomics make every run a new
-/// realization; over ten runs of this box (CPU; GPU with either grid, with
-/// and without the Verlet list) φ spread with σ = 0.0031 (0.5919 … 0.6016).
-/// The 0.005 of issue #3 is 1.1σ of a difference: it failed a run at 0.5946
-/// against the CPU's 0.6003.
-const REALIZATIONS_APART: f64 = 3.0 * 0.0031 * std::f64::consts::SQRT_2;
-
-#[test]
-fn gpu_engine_settles_to_the_cpu_packing_fraction_with_either_grid() {
-    if common::gpu().is_none() {
-        return;
-    }
-    let cpu = cpu_run();
-    let cpu_phi = cpu.packing_fraction();
-    let dir = tempfile::tempdir().unwrap();
-    let mut fractions = Vec::new();
-    for grid in ["linked-list", "sorted"] {
-        let gpu = run("gpu", grid, &dir.path().join(grid));
-        let meta = std::fs::read_to_string(gpu.dir.join("run.toml")).unwrap();
-        assert!(meta.contains("engine = \"gpu\""), "{meta}");
-        let kinetic = gpu.value("ke_trans_J") + gpu.value("ke_rot_J");
-        let phi = gpu.packing_fraction();
-        eprintln!("GPU engine, {grid} grid: packing fraction {phi:.4}, {} contacts, kinetic energy {kinetic:e} J", gpu.value("n_contacts"));
-        assert!(kinetic < 1e-6, "{grid}: final kinetic energy {kinetic} J");
-        assert!(
-            (phi - cpu_phi).abs() <= REALIZATIONS_APART,
-            "{grid}: φ = {phi}, CPU φ = {cpu_phi}"
-        );
-        fractions.push(phi);
-    }
-    assert!(
-        (fractions[0] - fractions[1]).abs() <= REALIZATIONS_APART,
-        "the two grids: {fractions:?}"
     );
 }
 

@@ -4,6 +4,8 @@
 # history CSV is carried from run to run in the Actions cache (a new one
 # starts when reference/thresholds.toml changes, as its metrics may have);
 # the report, JUnit file and history are uploaded whatever the outcome.
+# A second step runs the whole contact suite on the GPU engine (lavapipe
+# on the runner), too long for scripts/test, which runs its normal impacts.
 name: nightly
 
 on:
@@ -52,6 +54,10 @@ jobs:
       - name: scripts/nightly nightly-out
         run: scripts/nightly nightly-out
 
+      - name: scripts/nightly nightly-contact --suite contact --engine gpu
+        if: always()
+        run: scripts/nightly nightly-contact --suite contact --engine gpu
+
       # Saved when the validation failed too: a regression's row is history.
       - name: Save the validation history
         if: always() && hashFiles('nightly-out/history.csv') != ''
@@ -69,5 +75,7 @@ jobs:
           path: |
             nightly-out/
             !nightly-out/latest
+            nightly-contact/
+            !nightly-contact/latest
           if-no-files-found: warn
           retention-days: 30
