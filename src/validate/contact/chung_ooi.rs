@@ -1,7 +1,8 @@
 //! The tests of Chung & Ooi (2011) the suite runs: their materials,
 //! impacts and the rows each adds to the gate.
 
-use super::impact::{solid, Impact, Outcome, Runner, Solid, Target};
+use super::impact::{solid, Impact, Outcome, Solid, Target};
+use super::runner::Runner;
 use super::{paper, Gate};
 use crate::error::Result;
 use crate::physics::Vec3;
@@ -17,8 +18,6 @@ const CAST_IRON: Solid = solid("cast-iron", 1.0e11, 0.25, 7000.0);
 const ALLOY: Solid = solid("aluminium-alloy", 7.0e10, 0.33, 2700.0);
 const NYLON: Solid = solid("nylon", 2.5e9, 0.40, 1000.0);
 const COPPER: Solid = solid("copper", 1.2e11, 0.35, 8900.0);
-
-pub const LAWS: [&str; 2] = ["liggghts", "coulomb"];
 
 /// A sphere falling on the plane (or its mirror image) along −z.
 fn normal_impact(
@@ -62,7 +61,7 @@ pub(super) fn hertz_tests(gate: &mut Gate, engine: &Runner) -> Result<()> {
         ),
     ];
     for (case, impact) in cases {
-        let out = impact.run(engine)?;
+        let out = engine.run(&impact)?;
         let (e_star, r_star, m_star) = impact.effective();
         let v = impact.normal_speed_m_s();
         let delta = (15.0 * m_star * v * v / (16.0 * e_star * r_star.sqrt())).powf(0.4);
@@ -104,7 +103,7 @@ pub(super) fn restitution_test(gate: &mut Gate, engine: &Runner) -> Result<()> {
         // times), so no finite run measures 0.
         for e in [0.05, 0.2, 0.4, 0.6, 0.8, 1.0] {
             let impact = normal_impact(solid, 0.0025, 3.9, e, Target::RigidPlane);
-            let out = impact.run(engine)?;
+            let out = engine.run(&impact)?;
             let restitution = out.velocity_m_s.z / 3.9;
             let case = format!("chung-ooi-3-{}", solid.name);
             gate.value(
@@ -139,7 +138,7 @@ pub(super) fn oblique_test(gate: &mut Gate, engine: &Runner) -> Result<()> {
                 spin_rad_s: Vec3::zeros(),
                 tangential: law,
             };
-            Ok((theta, impact.run(engine)?))
+            Ok((theta, engine.run(&impact)?))
         };
         let degrees = "incident angle from the normal (deg)";
         let (mut pairs, mut limit, mut drawn) = (Vec::new(), Vec::new(), Vec::new());
@@ -267,7 +266,7 @@ fn spin_impacts(
         for &law in engine.laws() {
             // Spin −ω0 about y: the contact point moves along +x at R ω0.
             let run = |contact_speed: f64| -> Result<Outcome> {
-                Impact {
+                engine.run(&Impact {
                     solid,
                     radius_m: r,
                     restitution: e,
@@ -276,8 +275,7 @@ fn spin_impacts(
                     velocity_m_s: Vec3::new(0.0, 0.0, -v_n),
                     spin_rad_s: Vec3::new(0.0, -contact_speed / r, 0.0),
                     tangential: law,
-                }
-                .run(engine)
+                })
             };
             let contact_point = |o: &Outcome| o.velocity_m_s.x - r * o.spin_rad_s.y;
             let (mut whole, mut sliding) = (Vec::new(), Vec::new());
@@ -357,7 +355,7 @@ pub(super) fn no_slip_test(gate: &mut Gate, engine: &Runner) -> Result<()> {
         let case = format!("chung-ooi-7-{}", solid.name);
         for &law in engine.laws() {
             for omega in [0.175, 2.0, 22.9] {
-                let out = Impact {
+                let out = engine.run(&Impact {
                     solid,
                     radius_m: 0.10,
                     restitution: 0.5,
@@ -366,8 +364,7 @@ pub(super) fn no_slip_test(gate: &mut Gate, engine: &Runner) -> Result<()> {
                     velocity_m_s: Vec3::new(0.0, 0.0, -0.2),
                     spin_rad_s: Vec3::new(0.0, omega, 0.0),
                     tangential: law,
-                }
-                .run(engine)?;
+                })?;
                 let no_slip = "no relative slip: the spin is kept";
                 gate.value(
                     &case,

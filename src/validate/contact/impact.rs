@@ -2,44 +2,17 @@
 //! spheres head-on, written as a scenario (so it is validated and run as
 //! any other), run on a talus engine, and measured.
 
-use std::cell::RefCell;
 use std::fmt::Write as _;
 use std::path::Path;
 
-use crate::engine::choice::{self, Chosen};
-use crate::engine::driver;
-use crate::engine::gpu::context::GpuContext;
 use crate::error::{Error, Result};
 use crate::physics::Vec3;
 use crate::record::RunRecord;
-use crate::refcodes::Code;
 use crate::scenario::{LoadOptions, Scenario};
 
-use super::references::Outcomes;
-
-/// Where the impacts run: the CPU engine on a worker pool, or GPU engines
-/// on one device (a context per impact would cost more than the impact);
-/// or, for the reference codes, their stored outcomes (`references`), or
-/// nowhere: `Collect` lists the impacts a suite run needs, each answered
-/// with a NaN outcome, so that `talus reference --suite contact` can run
-/// them in LIGGGHTS and YADE.
-pub enum Runner {
-    Cpu(rayon::ThreadPool),
-    Gpu(Box<GpuContext>),
-    Stored(Code, Outcomes),
-    Collect(RefCell<Vec<Impact>>),
-}
-
-impl Runner {
-    /// The tangential laws a test runs its impacts under: both of talus's;
-    /// a reference code has its own, so one pass.
-    pub fn laws(&self) -> &'static [&'static str] {
-        match self {
-            Runner::Cpu(_) | Runner::Gpu(_) => &super::chung_ooi::LAWS,
-            Runner::Stored(..) | Runner::Collect(_) => &["liggghts"],
-        }
-    }
-}
+/// talus's tangential laws (`run.model.tangential`), in the order the
+/// tests run them.
+pub const LAWS: [&str; 2] = ["liggghts", "coulomb"];
 
 /// A sphere material of the benchmark (E, ν, ρ).
 #[derive(Debug, Clone, Copy)]
@@ -273,36 +246,6 @@ impl Impact {
         let csv = dir.join("spheres.csv");
         std::fs::write(&csv, spheres).map_err(|e| Error::io(&csv, e))?;
         Ok(Scenario::load(&path, LoadOptions::default())?)
-    }
-
-    /// Runs the impact where `runner` says (a reference code: its stored
-    /// outcome, NaN where the code cannot express it).
-    pub fn run(&self, runner: &Runner) -> Result<Outcome> {
-        match runner {
-            Runner::Cpu(pool) => self.run_talus(|scenario| {
-                pool.install(|| {
-                    let mut e = choice::open(Chosen::Cpu, scenario)?;
-                    driver::run(scenario, e.as_mut(), &|_| {})
-                })
-            }),
-            Runner::Gpu(ctx) => self.run_talus(|scenario| {
-                let mut e = choice::open(Chosen::Gpu((**ctx).clone()), scenario)?;
-                driver::run(scenario, e.as_mut(), &|_| {})
-            }),
-            Runner::Stored(code, outcomes) => outcomes.get(*code, self),
-            Runner::Collect(impacts) => {
-                impacts.borrow_mut().push(self.clone());
-                Ok(Outcome::not_run())
-            }
-        }
-    }
-
-    /// The scenario in a temporary folder, run by `run`, measured.
-    fn run_talus(&self, run: impl FnOnce(&Scenario) -> Result<RunRecord>) -> Result<Outcome> {
-        let dir = tempfile::tempdir().map_err(|e| Error::io(std::env::temp_dir().as_path(), e))?;
-        let scenario = self.scenario_in(dir.path())?;
-        let record = run(&scenario)?;
-        self.outcome(&scenario, &record)
     }
 
     /// What the run of this impact's scenario (by any engine or code) did

@@ -9,21 +9,23 @@
 //! tests with tangential motion run under both tangential laws.
 //!
 //! This file holds the gate (tolerances, rows, figures) and the run;
-//! `chung_ooi` the tests, `impact` one impact, `paper` the curves,
-//! `references` the reference codes' stored runs.
+//! `chung_ooi` the tests, `impact` one impact, `runner` where impacts
+//! run, `paper` the curves, `references` the reference codes' stored runs.
 
 mod chung_ooi;
 pub mod impact;
 pub mod paper;
 pub mod references;
+pub mod runner;
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use self::impact::{Impact, Runner};
+use self::impact::Impact;
 use self::references::Outcomes;
+use self::runner::Runner;
 use super::{CaseSummary, EngineSetup, MetricResult, Summary, Verdict};
 use crate::engine::gpu::context::GpuContext;
 use crate::error::{Error, InputError, Result};
