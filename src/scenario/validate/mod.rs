@@ -129,7 +129,17 @@ impl Validator<'_> {
             materials.push(self.material(name, m)?);
         }
         let particles = self.particles(&spec.particles.0, &materials, &domain)?;
-        let pair_rules = self.material_pairs(&spec.material_pairs, &materials, &particles)?;
+        let wall_materials: Vec<&str> = spec
+            .walls
+            .iter()
+            .filter_map(|w| w.material.as_deref())
+            .collect();
+        let pair_rules = self.material_pairs(
+            &spec.material_pairs,
+            &materials,
+            &particles,
+            &wall_materials,
+        )?;
         let n_materials = particles.materials.len();
         let mut sphere_pairs = Vec::with_capacity(n_materials * n_materials);
         for a in &particles.materials {
@@ -388,13 +398,16 @@ fn names_pair(names: &[String; 2], a: &str, b: &str) -> bool {
 
 impl Validator<'_> {
     /// The `[[material_pairs]]` entries, checked: two different defined
-    /// materials, at least one of them a particle material, each pair once,
-    /// restitution in [0, 1] and friction >= 0.
+    /// materials, at least one of them a particle material and each of a
+    /// sphere or a wall (`wall_materials`: those the walls name), each pair
+    /// once, restitution in [0, 1] and friction >= 0. An entry no contact
+    /// uses is refused: it is most likely a misspelt or forgotten one.
     fn material_pairs(
         &self,
         specs: &[MaterialPairSpec],
         materials: &[Material],
         particles: &particles::Particles,
+        wall_materials: &[&str],
     ) -> Result<Vec<([String; 2], PairRules)>, InputError> {
         let mut out: Vec<([String; 2], PairRules)> = Vec::new();
         for (k, p) in specs.iter().enumerate() {
@@ -419,6 +432,16 @@ impl Validator<'_> {
                     &key("materials"),
                     format!("no sphere is of {a:?} or {b:?}, so no contact uses this pair"),
                     "name a material of the spheres, or remove the entry",
+                ));
+            }
+            let used = |name: &str| {
+                particles.materials.iter().any(|m| m.name == name) || wall_materials.contains(&name)
+            };
+            if let Some(unused) = [a, b].into_iter().find(|n| !used(n)) {
+                return Err(self.err(
+                    &key("materials"),
+                    format!("no sphere or wall is of {unused:?}, so no contact uses this pair"),
+                    "name the material of a sphere group or a wall, or remove the entry",
                 ));
             }
             if let Some(other) = out.iter().position(|(names, _)| names_pair(names, a, b)) {
