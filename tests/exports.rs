@@ -154,3 +154,69 @@ fn hostile_text_in_a_folder_name_and_a_description_stays_a_comment_in_both_codes
         .collect();
     assert!(ran.is_empty(), "a hostile string ran: {ran:?}");
 }
+
+/// A wall material whose every contact a `[[material_pairs]]` entry sets
+/// may have a restitution LIGGGHTS would refuse: its own value reaches no
+/// contact, so the export takes the pair's (and e = 1 for the never-used
+/// entry between the wall's type and itself); a contact that does use a
+/// refused value is still refused, naming both materials.
+#[test]
+fn a_wall_materials_own_restitution_is_exported_only_where_a_contact_uses_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let floor = "[materials.floor]\ndensity_kg_m3 = 2500.0\nyoungs_modulus_pa = 5.0e6\npoisson_ratio = 0.3\nrestitution = 0.01\nfriction = 0.5\n\n";
+    let pair = "[[material_pairs]]\nmaterials = [\"standard\", \"floor\"]\nrestitution = 0.7\nfriction = 0.4\n\n";
+    for sub in ["overridden", "plain"] {
+        std::fs::create_dir(dir.path().join(sub)).unwrap();
+    }
+    let overridden = common::variant(
+        "collision-pair",
+        &dir.path().join("overridden"),
+        &[
+            ("[particles]", &format!("{floor}{pair}[particles]")),
+            (
+                "name = \"floor\"\n",
+                "name = \"floor\"\nmaterial = \"floor\"\n",
+            ),
+        ],
+    );
+    let out = dir.path().join("out");
+    let o = talus()
+        .arg("export")
+        .arg(&overridden)
+        .args(["--to", "liggghts", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let script = std::fs::read_to_string(out.join("in.talus")).unwrap();
+    assert!(
+        script.contains("coefficientRestitution peratomtypepair 2 5e-1 7e-1 7e-1 1e0"),
+        "{script}"
+    );
+    // Without the entry the floor's own 0.01 governs its contacts: refused.
+    let plain = common::variant(
+        "collision-pair",
+        &dir.path().join("plain"),
+        &[
+            ("[particles]", &format!("{floor}[particles]")),
+            (
+                "name = \"floor\"\n",
+                "name = \"floor\"\nmaterial = \"floor\"\n",
+            ),
+        ],
+    );
+    let o = talus()
+        .arg("export")
+        .arg(&plain)
+        .args(["--to", "liggghts", "--out"])
+        .arg(dir.path().join("refused"))
+        .output()
+        .unwrap();
+    let message = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{message}");
+    assert!(
+        message.contains("the contact of standard and floor has restitution 0.01"),
+        "{message}"
+    );
+    assert!(!dir.path().join("refused").exists());
+}

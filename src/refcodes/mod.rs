@@ -210,27 +210,23 @@ impl Plan {
                 "(0, 1]",
             ),
         };
-        if let Some(m) = materials.iter().find(|m| m.restitution <= lowest.0) {
-            return Err(refuse(
-                &format!("materials.{}.restitution", script_text::comment(&m.name)),
-                format!("{}: {} cannot be exported", lowest.1, m.restitution),
-                &format!(
-                    "give a restitution in {} to compare with {}",
-                    lowest.2,
-                    code.name()
-                ),
-            ));
-        }
         // The rules of every pair of types, as talus: two particle materials
         // by the scenario's sphere pairs, a particle material and a wall's
         // by that wall's pairs. Two wall types never touch; they get the
-        // later type's own rules (LIGGGHTS wants the whole table).
+        // later type's own rules (LIGGGHTS wants the whole table), or e = 1
+        // where the code would refuse its own restitution: a wall material
+        // whose every contact a [[material_pairs]] entry sets may have any.
         let n_types = materials.len();
         let mut pair_rules = vec![(0.0, 0.0); n_types * n_types];
         for a in 0..n_types {
             for b in 0..n_types {
                 let m = &materials[a.max(b)];
-                pair_rules[a * n_types + b] = (m.restitution, m.friction);
+                let e = if m.restitution > lowest.0 {
+                    m.restitution
+                } else {
+                    1.0
+                };
+                pair_rules[a * n_types + b] = (e, m.friction);
             }
         }
         for (planned, wall) in walls.iter().zip(&scenario.walls) {
@@ -246,23 +242,37 @@ impl Plan {
                 pair_rules[a * n_types + b] = (pair.restitution, pair.friction);
             }
         }
-        let lowest_rule = pair_rules
-            .iter()
-            .map(|&(e, _)| e)
-            .fold(f64::INFINITY, f64::min);
-        if lowest_rule <= lowest.0 {
-            return Err(refuse(
-                "material_pairs",
-                format!(
-                    "{}: a pair's restitution {lowest_rule} cannot be exported",
-                    lowest.1
-                ),
-                &format!(
-                    "give every [[material_pairs]] restitution in {} to compare with {}",
-                    lowest.2,
-                    code.name()
-                ),
-            ));
+        // Every contact's restitution must be one the code takes.
+        let refused = (0..n_types * n_types).find(|&k| pair_rules[k].0 <= lowest.0);
+        if let Some(k) = refused {
+            let (a, b) = (k / n_types, k % n_types);
+            let e = pair_rules[k].0;
+            let fix = format!(
+                "give a restitution in {} to compare with {}",
+                lowest.2,
+                code.name()
+            );
+            let name = |t: usize| script_text::comment(&materials[t].name);
+            return Err(if a == b {
+                refuse(
+                    &format!("materials.{}.restitution", name(a)),
+                    format!("{}: {e} cannot be exported", lowest.1),
+                    &fix,
+                )
+            } else {
+                refuse(
+                    "material_pairs",
+                    format!(
+                        "{}: the contact of {} and {} has restitution {e}, which cannot be exported",
+                        lowest.1,
+                        name(a.min(b)),
+                        name(a.max(b))
+                    ),
+                    &format!(
+                        "{fix} (their [[material_pairs]] entry, or the wall material's own)"
+                    ),
+                )
+            });
         }
         Ok(Plan {
             materials,
