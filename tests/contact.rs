@@ -136,6 +136,9 @@ fn every_row_carries_the_reference_codes_and_the_liggghts_law_is_liggghts() {
 /// and YADE match them.
 #[test]
 fn stored_reference_runs_of_the_contact_suite_are_current() {
+    if !common::reference_codes_present() {
+        return;
+    }
     let dir = common::repo().join("reference");
     let impacts = contact::impacts(&dir.join("contact.toml")).unwrap();
     assert_eq!(impacts.len(), 193, "distinct impacts of the suite");
