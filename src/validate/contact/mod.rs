@@ -288,7 +288,10 @@ impl Gate<'_> {
             .map(|(k, r)| ((r.case.as_str(), split_law(&r.metric).0), k))
             .collect();
         let mut added = Vec::new();
-        for (k, row) in self.results.iter_mut().enumerate() {
+        // The rows the tests made (`points` is beside each), not the
+        // agreement rows an earlier code's comparison added.
+        let measured = self.points.len();
+        for (k, row) in self.results.iter_mut().enumerate().take(measured) {
             let (base, law) = split_law(&row.metric);
             let Some(&j) = theirs_by_row.get(&(row.case.as_str(), base)) else {
                 continue;
