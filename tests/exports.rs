@@ -165,20 +165,23 @@ fn a_wall_materials_own_restitution_is_exported_only_where_a_contact_uses_it() {
     let dir = tempfile::tempdir().unwrap();
     let floor = "[materials.floor]\ndensity_kg_m3 = 2500.0\nyoungs_modulus_pa = 5.0e6\npoisson_ratio = 0.3\nrestitution = 0.01\nfriction = 0.5\n\n";
     let pair = "[[material_pairs]]\nmaterials = [\"standard\", \"floor\"]\nrestitution = 0.7\nfriction = 0.4\n\n";
-    for sub in ["overridden", "plain"] {
+    // The floor wall of collision-pair made of `floor`, with `extra`
+    // (the pair entry, or nothing) before the particles.
+    let with_floor = |sub: &str, extra: &str| {
         std::fs::create_dir(dir.path().join(sub)).unwrap();
-    }
-    let overridden = common::variant(
-        "collision-pair",
-        &dir.path().join("overridden"),
-        &[
-            ("[particles]", &format!("{floor}{pair}[particles]")),
-            (
-                "name = \"floor\"\n",
-                "name = \"floor\"\nmaterial = \"floor\"\n",
-            ),
-        ],
-    );
+        common::variant(
+            "collision-pair",
+            &dir.path().join(sub),
+            &[
+                ("[particles]", &format!("{floor}{extra}[particles]")),
+                (
+                    "name = \"floor\"\n",
+                    "name = \"floor\"\nmaterial = \"floor\"\n",
+                ),
+            ],
+        )
+    };
+    let overridden = with_floor("overridden", pair);
     let out = dir.path().join("out");
     let o = talus()
         .arg("export")
@@ -194,17 +197,7 @@ fn a_wall_materials_own_restitution_is_exported_only_where_a_contact_uses_it() {
         "{script}"
     );
     // Without the entry the floor's own 0.01 governs its contacts: refused.
-    let plain = common::variant(
-        "collision-pair",
-        &dir.path().join("plain"),
-        &[
-            ("[particles]", &format!("{floor}[particles]")),
-            (
-                "name = \"floor\"\n",
-                "name = \"floor\"\nmaterial = \"floor\"\n",
-            ),
-        ],
-    );
+    let plain = with_floor("plain", "");
     let o = talus()
         .arg("export")
         .arg(&plain)
