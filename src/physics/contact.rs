@@ -114,3 +114,94 @@ pub struct Coefficients {
     /// Elastic energy stored by the normal spring, J.
     pub normal_energy_j: f64,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn assert_close(a: Vec3, b: Vec3) {
+        assert!((a - b).norm() < 1e-12, "{a:?} vs {b:?}");
+    }
+
+    fn body(position_m: Vec3, velocity_m_s: Vec3, spin: Vec3, radius_m: f64, mass_kg: f64) -> Body {
+        Body {
+            position_m,
+            velocity_m_s,
+            angular_velocity_rad_s: spin,
+            radius_m,
+            mass_kg,
+        }
+    }
+
+    #[test]
+    fn spheres_apart_or_just_touching_have_no_contact() {
+        let j = body(Vec3::zeros(), Vec3::zeros(), Vec3::zeros(), 2e-3, 3.0);
+        for gap in [3e-3, 3.001e-3, 1.0] {
+            let i = body(
+                Vec3::new(0.0, 0.0, gap),
+                Vec3::zeros(),
+                Vec3::zeros(),
+                1e-3,
+                1.0,
+            );
+            assert!(sphere_sphere(&i, &j).is_none(), "centres {gap} m apart");
+        }
+    }
+
+    /// Sphere i (r = 1 mm, 1 kg) 2.9 mm above sphere j (r = 2 mm, 3 kg):
+    /// overlap 0.1 mm. The contact points' velocities, worked out from
+    /// each body's motion: i's lowest point moves at v_i + ω_i × (−ℓ_i n),
+    /// j's highest at v_j + ω_j × (ℓ_j n), with ℓ = r − δ/2.
+    #[test]
+    fn two_sphere_kinematics_by_hand() {
+        let i = body(
+            Vec3::new(0.0, 0.0, 2.9e-3),
+            Vec3::new(1.0, 0.0, -2.0),
+            Vec3::new(0.0, 10.0, 0.0),
+            1e-3,
+            1.0,
+        );
+        let j = body(
+            Vec3::zeros(),
+            Vec3::new(0.5, 0.0, 1.0),
+            Vec3::new(0.0, 20.0, 0.0),
+            2e-3,
+            3.0,
+        );
+        let c = sphere_sphere(&i, &j).expect("overlapping");
+        assert_relative_eq!(c.overlap_m, 1e-4, max_relative = 1e-9);
+        assert_close(c.normal, Vec3::z());
+        assert_relative_eq!(c.normal_speed_m_s, -3.0, epsilon = 1e-12);
+        assert_relative_eq!(c.lever_arm_m, 0.95e-3, max_relative = 1e-9);
+        assert_relative_eq!(c.effective_radius_m, 2e-3 / 3.0, max_relative = 1e-12);
+        assert_relative_eq!(c.effective_mass_kg, 0.75, max_relative = 1e-12);
+        assert_relative_eq!(c.overlap_ratio(), 1e-4 / (2e-3 / 3.0), max_relative = 1e-9);
+        // i's point: 1 − 10 · 0.95e-3 along x; j's: 0.5 + 20 · 1.95e-3.
+        let slip = (1.0 - 10.0 * 0.95e-3) - (0.5 + 20.0 * 1.95e-3);
+        assert_close(c.tangential_velocity_m_s, Vec3::new(slip, 0.0, 0.0));
+    }
+
+    /// A wall is a body of infinite radius and mass at rest: R* = r,
+    /// m* = m, and only the sphere's motion slips at the contact.
+    #[test]
+    fn wall_kinematics_by_hand() {
+        let i = body(
+            Vec3::new(0.0, 0.0, 0.9e-3),
+            Vec3::new(1.0, 0.5, -2.0),
+            Vec3::new(0.0, 10.0, 0.0),
+            1e-3,
+            2.0,
+        );
+        let c = sphere_wall(&i, Vec3::z(), 0.9e-3);
+        assert_relative_eq!(c.overlap_m, 1e-4, max_relative = 1e-9);
+        assert_relative_eq!(c.normal_speed_m_s, -2.0, epsilon = 1e-12);
+        assert_relative_eq!(c.lever_arm_m, 0.95e-3, max_relative = 1e-9);
+        assert_eq!(c.effective_radius_m, 1e-3);
+        assert_eq!(c.effective_mass_kg, 2.0);
+        assert_close(
+            c.tangential_velocity_m_s,
+            Vec3::new(1.0 - 10.0 * 0.95e-3, 0.5, 0.0),
+        );
+    }
+}
