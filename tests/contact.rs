@@ -41,16 +41,22 @@ fn the_contact_suite_passes_on_the_cpu_engine_and_tells_the_two_laws_apart() {
         .collect();
     assert!(failed.is_empty(), "failed:\n{}", failed.join("\n"));
     // Every gated test ran: Hertz (1, 2), restitution (3), oblique (4),
-    // spin (6) and no slip (7), the last three under both laws.
+    // tangential velocity (5), spin (6), no slip (7), a large sphere (8),
+    // and the MFiX-DEM cases.
     for case in [
         "chung-ooi-1-glass",
         "chung-ooi-2-magnesium-alloy",
         "chung-ooi-3-cast-iron",
         "chung-ooi-4-aluminium-oxide",
+        "chung-ooi-5-steel",
+        "chung-ooi-5-polyethylene",
         "chung-ooi-6-nylon",
         "chung-ooi-7-copper",
         "chung-ooi-8-aluminium-alloy",
         "chung-ooi-8-nylon",
+        "mfix-bounce",
+        "mfix-stack",
+        "mfix-slide-to-roll",
     ] {
         assert!(s.results.iter().any(|r| r.case == case), "{case} missing");
     }
@@ -83,6 +89,20 @@ fn the_contact_suite_passes_on_the_cpu_engine_and_tells_the_two_laws_apart() {
         "t8_beta summed error [coulomb]",
     );
     assert!(large < 0.05, "{large}");
+    // Sliding then rolling: the coulomb law ends the slip at t* within
+    // 1 %; LIGGGHTS' law, its dashpot beyond the cap at first touch, 4 %
+    // early (reported, not gated).
+    let t_star = 2.0 * 0.1 / (7.0 * 0.5 * 9.81);
+    let slip_end = |law: &str| {
+        value(
+            s,
+            "mfix-slide-to-roll",
+            &format!("time the slip ends, t* (s) [{law}]"),
+        ) / t_star
+            - 1.0
+    };
+    assert!(slip_end("coulomb").abs() < 0.01, "{}", slip_end("coulomb"));
+    assert!(slip_end("liggghts") < -0.02, "{}", slip_end("liggghts"));
 }
 
 /// Every row carries the stored LIGGGHTS and YADE runs of its impacts,
@@ -113,9 +133,11 @@ fn every_row_carries_the_reference_codes_and_the_liggghts_law_is_liggghts() {
     // One agreement row per gated liggghts-law row, except test 7's
     // tangential speed (zero to round-off in both) and restitution 0.05,
     // which LIGGGHTS' export refuses.
+    // (The MFiX cases are not impacts: theory only.)
     let gated = s
         .results
         .iter()
+        .filter(|r| r.case.starts_with("chung-ooi-"))
         .filter(|r| r.metric.ends_with(" [liggghts]") && !r.metric.contains(" against "))
         .count();
     let agreements = s
@@ -141,7 +163,7 @@ fn stored_reference_runs_of_the_contact_suite_are_current() {
     }
     let dir = common::repo().join("reference");
     let impacts = contact::impacts(&dir.join("contact.toml")).unwrap();
-    assert_eq!(impacts.len(), 193, "distinct impacts of the suite");
+    assert_eq!(impacts.len(), 253, "distinct impacts of the suite");
     let spinning = impacts
         .iter()
         .find(|i| i.friction > 0.0 && i.spin_rad_s.y != 0.0)
@@ -218,8 +240,8 @@ fn the_contact_report_draws_the_paper_and_both_laws() {
     let s = run();
     assert_eq!(
         s.figures.len(),
-        11,
-        "3 of test 4, 2 of tests 6 and 8 per material"
+        15,
+        "3 of test 4, 2 of tests 5, 6 and 8 per material"
     );
     for f in &s.figures {
         let names: Vec<&str> = f.series.iter().map(|(n, _)| n.as_str()).collect();
@@ -235,7 +257,7 @@ fn the_contact_report_draws_the_paper_and_both_laws() {
     let dir = tempfile::tempdir().unwrap();
     talus::report::write(dir.path(), s, &[], None, None).unwrap_or_else(|e| panic!("{e}"));
     let page = std::fs::read_to_string(dir.path().join("index.html")).unwrap();
-    for k in 0..11 {
+    for k in 0..15 {
         let file = format!("contact-{k}.svg");
         assert!(dir.path().join(&file).is_file(), "{file}");
         assert!(page.contains(&file));

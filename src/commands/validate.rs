@@ -96,7 +96,7 @@ fn validate_locked(a: ValidateArgs) -> Result<ExitCode> {
     let (summary, runs) = if a.suite == validation::Suite::Contact {
         if a.perturb.is_some() {
             anyhow::bail!(
-                "--perturb with --suite contact: the contact suite has no stored references to compare a perturbed talus with (fix: leave --perturb out, or validate another suite)"
+                "--perturb with --suite contact: the contact suite builds its own impacts, each gated against theory, and takes no perturbation (fix: leave --perturb out, or validate another suite)"
             );
         }
         let file = reference_dir.join("contact.toml");

@@ -40,8 +40,9 @@ pub enum Suite {
     Ci,
     /// Every stored case, packing-poly and hopper-poly included.
     Full,
-    /// The contact-level benchmarks of Chung & Ooi (2011) against theory
-    /// and the paper's curves (validate::contact; no stored references).
+    /// The contact-level benchmarks of Chung & Ooi (2011) and MFiX-DEM's
+    /// verification cases, against theory, the paper's curves and stored
+    /// LIGGGHTS and YADE runs of the same impacts (validate::contact).
     Contact,
 }
 

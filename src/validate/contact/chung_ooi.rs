@@ -18,6 +18,8 @@ const CAST_IRON: Solid = solid("cast-iron", 1.0e11, 0.25, 7000.0);
 const ALLOY: Solid = solid("aluminium-alloy", 7.0e10, 0.33, 2700.0);
 const NYLON: Solid = solid("nylon", 2.5e9, 0.40, 1000.0);
 const COPPER: Solid = solid("copper", 1.2e11, 0.35, 8900.0);
+const STEEL: Solid = solid("steel", 2.08e11, 0.30, 7850.0);
+const POLYETHYLENE: Solid = solid("polyethylene", 1.0e9, 0.40, 1400.0);
 
 /// A sphere falling on the plane (or its mirror image) along −z.
 fn normal_impact(
@@ -208,6 +210,103 @@ pub(super) fn oblique_test(gate: &mut Gate, engine: &Runner) -> Result<()> {
             drawn,
             paper::T4_ALUMINA_REBOUND_ANGLE,
         );
+    }
+    Ok(())
+}
+
+/// Test 5: a 10 µm sphere hits the plane at V_n = 5 m/s with a tangential
+/// velocity V_st and no spin (e = 1, μ = 0.3), at the paper's own
+/// Ψ1 = V_st / (μ V_n): the contact point's Ψ2 = V_st' / (μ V_n') and the
+/// spin R ω' / (μ V_n) against the paper, and where the contact slides
+/// throughout (Ψ1 > 7) against the rigid-body limits Ψ2 = Ψ1 − 7 and
+/// R ω' / (μ V_n) = −5 (friction's impulse μ (1 + e) m V_n).
+pub(super) fn tangential_velocity_test(gate: &mut Gate, engine: &Runner) -> Result<()> {
+    let (r, v_n, e, mu) = (1.0e-5, 5.0, 1.0, 0.3);
+    let source = "Chung & Ooi (2011) fig., digitized by Kratos";
+    let curves = [
+        (STEEL, paper::T5_STEEL_RECOIL, paper::T5_STEEL_SPIN),
+        (
+            POLYETHYLENE,
+            paper::T5_POLYETHYLENE_RECOIL,
+            paper::T5_POLYETHYLENE_SPIN,
+        ),
+    ];
+    let incident = "Ψ1 = V_st / (μ V_n) (1)";
+    const SLIDING_FROM: f64 = 5.5;
+    for (solid, recoil_paper, spin_paper) in curves {
+        let case = format!("chung-ooi-5-{}", solid.name);
+        for &law in engine.laws() {
+            let run = |psi1: f64| -> Result<Outcome> {
+                engine.run(&Impact {
+                    solid,
+                    radius_m: r,
+                    restitution: e,
+                    friction: mu,
+                    target: Target::RigidPlane,
+                    velocity_m_s: Vec3::new(psi1 * mu * v_n, 0.0, -v_n),
+                    spin_rad_s: Vec3::zeros(),
+                    tangential: law,
+                })
+            };
+            // Rigid-body sliding needs V_st >= 7/2 μ (1 + e) V_n: Ψ1 >= 7.
+            let sliding_throughout = |psi1: f64| psi1 > 7.0;
+            let (mut sliding, mut whole, mut limit, mut drawn) =
+                (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+            for &(psi1, paper) in recoil_paper {
+                let out = run(psi1)?;
+                let contact_point = out.velocity_m_s.x - r * out.spin_rad_s.y;
+                let psi2 = contact_point / (mu * out.velocity_m_s.z);
+                whole.push((psi2, paper));
+                drawn.push((psi1, psi2));
+                // Sliding throughout from Ψ1 = 6 in every code (see
+                // reference/contact.toml).
+                if psi1 > SLIDING_FROM {
+                    sliding.push((psi2, paper));
+                }
+                if sliding_throughout(psi1) {
+                    limit.push((psi2, psi1 - 7.0));
+                }
+            }
+            gate.curve(&case, "t5_recoil", law, &sliding, source)?;
+            gate.curve(&case, "t5_recoil_whole_curve", law, &whole, source)?;
+            gate.curve(
+                &case,
+                "t5_recoil_sliding_limit",
+                law,
+                &limit,
+                "rigid-body gross sliding",
+            )?;
+            let title = format!("test 5, {}: recoil of the contact point", solid.name);
+            let axes = (incident, "Ψ2 = V_st' / (μ V_n') (1)");
+            gate.figure((&title, axes.0, axes.1), law, drawn, recoil_paper);
+            let (mut sliding, mut whole, mut limit, mut drawn) =
+                (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+            for &(psi1, paper) in spin_paper {
+                let out = run(psi1)?;
+                // The paper's sign: negative for the spin friction gives.
+                let spin = -r * out.spin_rad_s.y / (mu * v_n);
+                whole.push((spin, paper));
+                drawn.push((psi1, spin));
+                if psi1 > SLIDING_FROM {
+                    sliding.push((spin, paper));
+                }
+                if sliding_throughout(psi1) {
+                    limit.push((spin, -2.5 * (1.0 + e)));
+                }
+            }
+            gate.curve(&case, "t5_rebound_spin", law, &sliding, source)?;
+            gate.curve(&case, "t5_rebound_spin_whole_curve", law, &whole, source)?;
+            gate.curve(
+                &case,
+                "t5_rebound_spin_sliding_limit",
+                law,
+                &limit,
+                "rigid-body gross sliding",
+            )?;
+            let title = format!("test 5, {}: spin after the impact", solid.name);
+            let axes = (incident, "R ω' / (μ V_n) (1)");
+            gate.figure((&title, axes.0, axes.1), law, drawn, spin_paper);
+        }
     }
     Ok(())
 }

@@ -1,19 +1,21 @@
 //! The contact-level benchmark suite, `talus validate --suite contact`:
-//! the particle-impact tests of Chung & Ooi (2011) (1, 2, 3, 4, 6, 7 and
-//! 8; test 5's 10 µm spheres are not run yet), each impact a scenario run
-//! on the chosen engine, its quantities gated against Hertz theory, the
-//! rigid-body limits and the paper's digitized curves (`paper`) with the
-//! tolerances of reference/contact.toml, which says how each was derived,
-//! and beside LIGGGHTS' and YADE's runs of the same impacts
-//! (`references`), against which the `liggghts` law is gated too. The
-//! tests with tangential motion run under both tangential laws.
+//! the particle-impact tests of Chung & Ooi (2011), all eight, each impact
+//! a scenario run on the chosen engine, its quantities gated against Hertz
+//! theory, the rigid-body limits and the paper's digitized curves
+//! (`paper`) with the tolerances of reference/contact.toml, which says how
+//! each was derived, and beside LIGGGHTS' and YADE's runs of the same
+//! impacts (`references`), against which the `liggghts` law is gated too.
+//! The tests with tangential motion run under both tangential laws. And
+//! the MFiX-DEM verification cases talus expresses (`mfix`), against
+//! theory.
 //!
 //! This file holds the gate (tolerances, rows, figures) and the run;
-//! `chung_ooi` the tests, `impact` one impact, `runner` where impacts
+//! `chung_ooi` and `mfix` the tests, `impact` one impact, `runner` where impacts
 //! run, `paper` the curves, `references` the reference codes' stored runs.
 
 mod chung_ooi;
 pub mod impact;
+mod mfix;
 pub mod paper;
 pub mod references;
 pub mod runner;
@@ -185,17 +187,29 @@ impl<'a> Gate<'a> {
             (true, _) => (Verdict::Pass, source.to_string()),
             (false, true) => (
                 Verdict::Fail,
-                format!("{source}: {value:.6e} outside [{:.6e}, {:.6e}]", band.0, band.1),
-            ),
-            (false, false) => (
-                Verdict::Pass,
                 format!(
-                    "{source}: {value:.6e} outside [{:.6e}, {:.6e}]; not gated for the {law} law (reference/contact.toml: only {} meets it)",
-                    band.0,
-                    band.1,
-                    tol.laws.as_deref().unwrap_or_default().join(", ")
+                    "{source}: {value:.6e} outside [{:.6e}, {:.6e}]",
+                    band.0, band.1
                 ),
             ),
+            (false, false) => {
+                let gated_laws = tol.laws.as_deref().unwrap_or_default();
+                let why = if gated_laws.is_empty() {
+                    "reported, not gated (reference/contact.toml)".to_string()
+                } else {
+                    format!(
+                        "not gated for the {law} law (reference/contact.toml: only {} meets it)",
+                        gated_laws.join(", ")
+                    )
+                };
+                (
+                    Verdict::Pass,
+                    format!(
+                        "{source}: {value:.6e} outside [{:.6e}, {:.6e}]; {why}",
+                        band.0, band.1
+                    ),
+                )
+            }
         };
         self.results.push(MetricResult {
             case: case.to_string(),
@@ -378,7 +392,7 @@ impl Gate<'_> {
 type Test = fn(&mut Gate, &Runner) -> Result<()>;
 
 /// The tests: a name, the cases its rows belong to, the test.
-const TESTS: [(&str, &[&str], Test); 6] = [
+const TESTS: [(&str, &[&str], Test); 10] = [
     (
         "tests 1-2 (Hertz)",
         &[
@@ -400,6 +414,11 @@ const TESTS: [(&str, &[&str], Test); 6] = [
         chung_ooi::oblique_test,
     ),
     (
+        "test 5 (tangential velocity)",
+        &["chung-ooi-5-steel", "chung-ooi-5-polyethylene"],
+        chung_ooi::tangential_velocity_test,
+    ),
+    (
         "test 6 (spin)",
         &["chung-ooi-6-aluminium-alloy", "chung-ooi-6-nylon"],
         chung_ooi::spin_test,
@@ -413,6 +432,21 @@ const TESTS: [(&str, &[&str], Test); 6] = [
         "test 8 (a large, dense sphere)",
         &["chung-ooi-8-aluminium-alloy", "chung-ooi-8-nylon"],
         chung_ooi::large_sphere_test,
+    ),
+    (
+        "MFiX-DEM bouncing particle",
+        &["mfix-bounce"],
+        mfix::bounce_test,
+    ),
+    (
+        "MFiX-DEM stacked particles",
+        &["mfix-stack"],
+        mfix::stack_test,
+    ),
+    (
+        "MFiX-DEM slide to roll",
+        &["mfix-slide-to-roll"],
+        mfix::slide_to_roll_test,
     ),
 ];
 

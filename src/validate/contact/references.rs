@@ -268,6 +268,10 @@ fn run_one(code: Code, impact: &Impact) -> Result<Ran> {
         Code::Yade => refcodes::yade::files(&scenario).map(|_| ()),
     };
     if let Err(refused) = exported {
+        // Without the temporary folder, so the stored note is the same
+        // in every run: "scenario.toml: key ...".
+        let folder = format!("{}{}", dir.path().display(), std::path::MAIN_SEPARATOR);
+        let refused = refused.to_string().replace(&folder, "");
         let note = format!("the {} export refuses it: {refused}", code.name());
         return Ok((Row::new(impact.key(), &Outcome::not_run(), note), None));
     }

@@ -2,6 +2,7 @@
 //! stored runs, or nowhere (collecting the impacts a run needs).
 
 use std::cell::RefCell;
+use std::path::Path;
 
 use super::impact::{Impact, Outcome, LAWS};
 use super::references::Outcomes;
@@ -11,7 +12,7 @@ use crate::engine::gpu::context::GpuContext;
 use crate::error::{Error, Result};
 use crate::record::RunRecord;
 use crate::refcodes::Code;
-use crate::scenario::Scenario;
+use crate::scenario::{LoadOptions, Scenario};
 
 /// The CPU engine on a worker pool, or GPU engines on one device (a
 /// context per impact would cost more than the impact); or, for the
@@ -59,10 +60,53 @@ impl Runner {
     }
 }
 
+impl Runner {
+    /// Runs a scenario that is not an impact (the MFiX cases), given as its
+    /// text and its spheres file, on a talus engine: the scenario as loaded
+    /// and its record. None where no engine runs: a reference code's stored
+    /// runs and the collecting runner hold impacts only.
+    pub fn run_scenario(
+        &self,
+        text: &str,
+        spheres_csv: &str,
+    ) -> Result<Option<(Scenario, RunRecord)>> {
+        let load = |dir: &Path| -> Result<Scenario> {
+            let csv = dir.join("spheres.csv");
+            std::fs::write(&csv, spheres_csv).map_err(|e| Error::io(&csv, e))?;
+            let path = dir.join("scenario.toml");
+            std::fs::write(&path, text).map_err(|e| Error::io(&path, e))?;
+            Ok(Scenario::load(&path, LoadOptions::default())?)
+        };
+        let ran = match self {
+            Runner::Cpu(pool) => in_temp_dir(load, |scenario| {
+                pool.install(|| {
+                    let mut e = choice::open(Chosen::Cpu, scenario)?;
+                    driver::run(scenario, e.as_mut(), &|_| {})
+                })
+            })?,
+            Runner::Gpu(ctx) => in_temp_dir(load, |scenario| {
+                let mut e = choice::open(Chosen::Gpu((**ctx).clone()), scenario)?;
+                driver::run(scenario, e.as_mut(), &|_| {})
+            })?,
+            Runner::Stored(..) | Runner::Collect(_) => return Ok(None),
+        };
+        Ok(Some(ran))
+    }
+}
+
+/// A scenario written into a temporary folder by `load`, run by `run`.
+fn in_temp_dir(
+    load: impl FnOnce(&Path) -> Result<Scenario>,
+    run: impl FnOnce(&Scenario) -> Result<RunRecord>,
+) -> Result<(Scenario, RunRecord)> {
+    let dir = tempfile::tempdir().map_err(|e| Error::io(std::env::temp_dir().as_path(), e))?;
+    let scenario = load(dir.path())?;
+    let record = run(&scenario)?;
+    Ok((scenario, record))
+}
+
 /// The impact's scenario in a temporary folder, run by `run`, measured.
 fn run_talus(impact: &Impact, run: impl FnOnce(&Scenario) -> Result<RunRecord>) -> Result<Outcome> {
-    let dir = tempfile::tempdir().map_err(|e| Error::io(std::env::temp_dir().as_path(), e))?;
-    let scenario = impact.scenario_in(dir.path())?;
-    let record = run(&scenario)?;
+    let (scenario, record) = in_temp_dir(|dir| impact.scenario_in(dir), run)?;
     impact.outcome(&scenario, &record)
 }
