@@ -27,3 +27,48 @@ pub fn coefficients(
         normal_energy_j: 0.5 * kn * c.overlap_m * c.overlap_m,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::physics::material::damping_beta;
+    use crate::physics::Vec3;
+
+    /// LIGGGHTS' Hooke stiffness is the one whose elastic impact at the
+    /// characteristic velocity v_c stores Hertz's peak energy: ½ kn δ_H² =
+    /// ½ m* v_c², δ_H Hertz's peak overlap at v_c. Its damping restitutes e:
+    /// a linear oscillator with ζ = γ / (2 √(m k)) rebounds at
+    /// exp(−π ζ / √(1 − ζ²)).
+    #[test]
+    fn hooke_stores_hertz_energy_at_v_c_and_restitutes_e() {
+        let (m_star, r_star, e_star, v_c, e) = (1e-4, 1e-3, 1e7, 2.5, 0.5);
+        let pair = PairMaterial {
+            effective_youngs_pa: e_star,
+            effective_shear_pa: 0.4 * e_star,
+            friction: 0.5,
+            restitution: e,
+            damping_beta: damping_beta(e),
+        };
+        let contact = ContactKinematics {
+            normal: Vec3::z(),
+            overlap_m: 2e-5,
+            normal_speed_m_s: -1.0,
+            tangential_velocity_m_s: Vec3::zeros(),
+            lever_arm_m: r_star,
+            effective_radius_m: r_star,
+            effective_mass_kg: m_star,
+        };
+        let c = coefficients(&pair, &contact, v_c);
+        let hertz = crate::metrics::impact::hertz_impact(m_star, r_star, e_star, v_c);
+        let stored = 0.5 * c.kn * hertz.peak_overlap_m.powi(2);
+        assert!(
+            (stored / (0.5 * m_star * v_c * v_c) - 1.0).abs() < 1e-12,
+            "{c:?}"
+        );
+        let zeta = c.gamma_n / (2.0 * (m_star * c.kn).sqrt());
+        let rebound = (-std::f64::consts::PI * zeta / (1.0 - zeta * zeta).sqrt()).exp();
+        assert!((rebound - e).abs() < 1e-12, "e = {rebound}");
+        assert_eq!((c.kt, c.gamma_t), (c.kn, c.gamma_n));
+        assert!((c.normal_energy_j - 0.5 * c.kn * 4e-10).abs() < 1e-12 * c.normal_energy_j);
+    }
+}
