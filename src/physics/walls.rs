@@ -174,6 +174,65 @@ mod tests {
         assert_close(p.normal, Vec3::new(0.0, -0.6, 0.8));
     }
 
+    /// The GPU engine encodes a revolution wall by its bottom and its
+    /// height (tests/gpu.rs compares its contacts with the CPU's).
+    #[test]
+    fn a_frustum_has_the_height_between_its_ends_and_is_no_cylinder() {
+        let frustum = Revolution {
+            center_xy_m: [0.0, 0.0],
+            z_bottom_m: 0.02,
+            radius_bottom_m: 0.01,
+            z_top_m: 0.09,
+            radius_top_m: 0.03,
+        };
+        assert_relative_eq!(frustum.height_m(), 0.07, epsilon = 1e-15);
+        assert!(!frustum.is_cylinder());
+        let cylinder = Revolution {
+            radius_top_m: 0.01,
+            ..frustum
+        };
+        assert!(cylinder.is_cylinder());
+    }
+
+    /// A frustum off the origin, a point off its axis in x and y: the
+    /// distance is the perpendicular one to the generating line in the
+    /// (ρ, z) half-plane, |(p − a) × d| / |d|, and the normal that line's
+    /// normal turned around the axis to the point's azimuth.
+    #[test]
+    fn an_off_centre_frustum_seen_from_an_off_axis_point() {
+        let frustum = WallGeometry::Revolution(Revolution {
+            center_xy_m: [0.1, -0.2],
+            z_bottom_m: 0.02,
+            radius_bottom_m: 0.01,
+            z_top_m: 0.12,
+            radius_top_m: 0.03,
+        });
+        // ρ = 0.01 at azimuth (0.6, 0.8), 0.05 above the bottom.
+        let x = Vec3::new(0.1 + 0.006, -0.2 + 0.008, 0.07);
+        let p = frustum.proximity(&x, 1.0).unwrap();
+        let (dr, dz) = (0.02_f64, 0.1_f64);
+        let length = dr.hypot(dz);
+        let expected = (0.0 * dz - 0.05 * dr).abs() / length;
+        assert_relative_eq!(p.distance_m, expected, max_relative = 1e-12);
+        let (n_rho, n_z) = (-dz / length, dr / length);
+        assert_close(p.normal, Vec3::new(0.6 * n_rho, 0.8 * n_rho, n_z));
+        // On the axis of an off-centre cylinder: the radius away, along a
+        // unit normal (any azimuth).
+        let cylinder = WallGeometry::Revolution(Revolution {
+            center_xy_m: [0.1, -0.2],
+            z_bottom_m: 0.0,
+            radius_bottom_m: 0.01,
+            z_top_m: 0.1,
+            radius_top_m: 0.01,
+        });
+        let p = cylinder
+            .proximity(&Vec3::new(0.1, -0.2, 0.05), 1.0)
+            .unwrap();
+        assert_relative_eq!(p.distance_m, 0.01, max_relative = 1e-12);
+        assert_relative_eq!(p.normal.norm(), 1.0, epsilon = 1e-12);
+        assert_relative_eq!(p.normal.z, 0.0, epsilon = 1e-12);
+    }
+
     #[test]
     fn cylinder_and_cone_distances() {
         let cylinder = WallGeometry::Revolution(Revolution {
