@@ -172,6 +172,12 @@ mod tests {
         let p = plate.proximity(&Vec3::new(0.0, 0.002, 0.104), 1.0).unwrap();
         assert_relative_eq!(p.distance_m, 0.005, epsilon = 1e-15);
         assert_close(p.normal, Vec3::new(0.0, -0.6, 0.8));
+        // On the hole's axis every rim point is as near: one of them, along
+        // a unit normal (not NaN).
+        let p = plate.proximity(&Vec3::new(0.0, 0.0, 0.104), 1.0).unwrap();
+        assert_relative_eq!(p.distance_m, 0.005f64.hypot(0.004), epsilon = 1e-15);
+        assert_relative_eq!(p.normal.norm(), 1.0, epsilon = 1e-12);
+        assert_relative_eq!(p.normal.z, 0.004 / 0.005f64.hypot(0.004), epsilon = 1e-12);
     }
 
     /// The GPU engine encodes a revolution wall by its bottom and its
