@@ -161,6 +161,8 @@ mod tests {
         let rim = plate.proximity(&Vec3::new(0.009, 0.0, 0.0), 1.0).unwrap();
         assert_relative_eq!(rim.distance_m, 0.001, epsilon = 1e-15);
         assert_close(rim.normal, -Vec3::x());
+        // On the rim itself: no direction to push along, no contact.
+        assert!(plate.proximity(&Vec3::new(0.01, 0.0, 0.0), 1.0).is_none());
         // Nearer the +y edge (3 mm) than the +x one (6 mm): pushed along −y.
         let rim = plate.proximity(&Vec3::new(0.004, 0.007, 0.0), 1.0).unwrap();
         assert_relative_eq!(rim.distance_m, 0.003, epsilon = 1e-15);
