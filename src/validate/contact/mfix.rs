@@ -15,6 +15,7 @@ use std::fmt::Write as _;
 use super::runner::Runner;
 use super::Gate;
 use crate::error::{Error, Result};
+use crate::metrics::impact::hertz_impact;
 use crate::record::RunRecord;
 use crate::scenario::Scenario;
 
@@ -35,11 +36,6 @@ fn effective_modulus(youngs_modulus_pa: f64) -> f64 {
 /// Hertz's overlap under a static load: F = 4/3 E* √R* δ^(3/2).
 fn hertz_overlap_m(load_n: f64, e_star: f64, r_star: f64) -> f64 {
     (3.0 * load_n / (4.0 * e_star * r_star.sqrt())).powf(2.0 / 3.0)
-}
-
-/// Hertz's contact time of an elastic impact at `speed`.
-fn hertz_contact_time_s(m_star: f64, r_star: f64, e_star: f64, speed_m_s: f64) -> f64 {
-    2.868 * (m_star * m_star / (r_star * e_star * e_star * speed_m_s)).powf(0.2)
 }
 
 /// A scenario of spheres (rows of `id,x_m,y_m,z_m,r_m,vx_m_s`) on the
@@ -137,7 +133,7 @@ pub(super) fn bounce_test(gate: &mut Gate, engine: &Runner) -> Result<()> {
     const SAMPLE_S: f64 = 1e-4;
     for youngs in BOUNCE_MODULI_PA {
         let e_star = effective_modulus(youngs);
-        let t_c = |v: f64| hertz_contact_time_s(m, r, e_star, v);
+        let t_c = |v: f64| hertz_impact(m, r, e_star, v).contact_time_s;
         // Up to just past the last apex: the fall, then a flight of
         // 2 e^j v0 / g after each bounce but the last, half of it after.
         let flights: f64 = (1..BOUNCES).map(|j| 2.0 * e.powi(j as i32) * v0 / G).sum();
