@@ -41,16 +41,11 @@ impl Runner {
     /// code cannot express it).
     pub fn run(&self, impact: &Impact) -> Result<Outcome> {
         match self {
-            Runner::Cpu(pool) => run_talus(impact, |scenario| {
-                pool.install(|| {
-                    let mut e = choice::open(Chosen::Cpu, scenario)?;
-                    driver::run(scenario, e.as_mut(), &|_| {})
-                })
-            }),
-            Runner::Gpu(ctx) => run_talus(impact, |scenario| {
-                let mut e = choice::open(Chosen::Gpu((**ctx).clone()), scenario)?;
-                driver::run(scenario, e.as_mut(), &|_| {})
-            }),
+            Runner::Cpu(_) | Runner::Gpu(_) => {
+                let (scenario, record) =
+                    in_temp_dir(|dir| impact.scenario_in(dir), |s| self.run_engine(s))?;
+                impact.outcome(&scenario, &record)
+            }
             Runner::Stored(code, outcomes) => outcomes.get(*code, impact),
             Runner::Collect(impacts) => {
                 impacts.borrow_mut().push(impact.clone());
@@ -58,9 +53,7 @@ impl Runner {
             }
         }
     }
-}
 
-impl Runner {
     /// Runs a scenario that is not an impact (the MFiX cases), given as its
     /// text and its spheres file, on a talus engine: the scenario as loaded
     /// and its record. None where no engine runs: a reference code's stored
@@ -70,6 +63,9 @@ impl Runner {
         text: &str,
         spheres_csv: &str,
     ) -> Result<Option<(Scenario, RunRecord)>> {
+        if matches!(self, Runner::Stored(..) | Runner::Collect(_)) {
+            return Ok(None);
+        }
         let load = |dir: &Path| -> Result<Scenario> {
             let csv = dir.join("spheres.csv");
             std::fs::write(&csv, spheres_csv).map_err(|e| Error::io(&csv, e))?;
@@ -77,20 +73,25 @@ impl Runner {
             std::fs::write(&path, text).map_err(|e| Error::io(&path, e))?;
             Ok(Scenario::load(&path, LoadOptions::default())?)
         };
-        let ran = match self {
-            Runner::Cpu(pool) => in_temp_dir(load, |scenario| {
-                pool.install(|| {
-                    let mut e = choice::open(Chosen::Cpu, scenario)?;
-                    driver::run(scenario, e.as_mut(), &|_| {})
-                })
-            })?,
-            Runner::Gpu(ctx) => in_temp_dir(load, |scenario| {
+        Ok(Some(in_temp_dir(load, |s| self.run_engine(s))?))
+    }
+
+    /// `scenario` on this runner's talus engine: the CPU engine on its
+    /// pool, or a GPU engine on the shared device.
+    fn run_engine(&self, scenario: &Scenario) -> Result<RunRecord> {
+        match self {
+            Runner::Cpu(pool) => pool.install(|| {
+                let mut e = choice::open(Chosen::Cpu, scenario)?;
+                driver::run(scenario, e.as_mut(), &|_| {})
+            }),
+            Runner::Gpu(ctx) => {
                 let mut e = choice::open(Chosen::Gpu((**ctx).clone()), scenario)?;
                 driver::run(scenario, e.as_mut(), &|_| {})
-            })?,
-            Runner::Stored(..) | Runner::Collect(_) => return Ok(None),
-        };
-        Ok(Some(ran))
+            }
+            Runner::Stored(..) | Runner::Collect(_) => {
+                unreachable!("run_engine is called for talus engines only")
+            }
+        }
     }
 }
 
@@ -103,10 +104,4 @@ fn in_temp_dir(
     let scenario = load(dir.path())?;
     let record = run(&scenario)?;
     Ok((scenario, record))
-}
-
-/// The impact's scenario in a temporary folder, run by `run`, measured.
-fn run_talus(impact: &Impact, run: impl FnOnce(&Scenario) -> Result<RunRecord>) -> Result<Outcome> {
-    let (scenario, record) = in_temp_dir(|dir| impact.scenario_in(dir), run)?;
-    impact.outcome(&scenario, &record)
 }
