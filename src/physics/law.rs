@@ -21,6 +21,9 @@ pub enum ContactLaw {
 pub struct ContactResponse {
     pub force_n: Vec3,
     pub torque_n_m: Vec3,
+    /// The tangential part of `force_n` (the other body's torque is its
+    /// lever arm times −n × this).
+    pub tangential_force_n: Vec3,
     /// Tangential spring displacement to keep for the next step.
     pub shear_m: Vec3,
     /// Normal plus tangential spring energy of this contact, J.
@@ -67,6 +70,7 @@ impl ContactLaw {
         ContactResponse {
             force_n: normal_force * c.normal + tangential.force_n,
             torque_n_m: -c.lever_arm_m * c.normal.cross(&tangential.force_n),
+            tangential_force_n: tangential.force_n,
             shear_m: tangential.shear_m,
             elastic_energy_j: k.normal_energy_j + tangential.elastic_energy_j,
         }

@@ -1,10 +1,21 @@
-//! The force pass: every sphere's force, torque and contact tally from its
-//! Verlet-list partners and near walls, the contact history advanced in place.
+//! The force pass, in two passes over blocks of spheres. The first gives
+//! each sphere its weight, the pairs in which it is the first sphere (its
+//! partners in later slots), each evaluated once, and its walls; it keeps
+//! what each pair gives its second sphere (a `PairLoad`) and the pair's
+//! advanced spring in the pair's place, and marks the second sphere. The
+//! second pass adds, for the marked spheres only, those loads, in row
+//! order. Each pass writes only its own spheres' and pairs' memory (the
+//! marks are atomic, and only ever set), so the result does not depend on
+//! the thread count. Evaluating each pair from both spheres, as the GPU
+//! does, cost a dense bed twice the contact law; a separate pass over the
+//! pairs, then one over every sphere, cost a pour a quarter more
+//! instructions than one pass (docs/cost-model.md).
+
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use rayon::prelude::*;
 
-use super::history::{self, ContactHistory};
-use super::neighbours::NeighbourList;
+use super::neighbours::{entry_pair, split_rows, NeighbourList};
 use super::{CpuEngine, Load, Spheres, Tally, BLOCK};
 use crate::error::{Error, Result};
 use crate::physics::contact;
@@ -13,6 +24,44 @@ use crate::physics::material::PairMaterial;
 use crate::physics::tangential_history::TangentialLaw;
 use crate::physics::walls::WallGeometry;
 use crate::physics::Vec3;
+
+/// What a pair's contact gives its second sphere: the opposite of the force
+/// on the first, its own torque, and its half of the contact's tally. Only
+/// touching pairs (`PairLoads::touching`) have one written; the others'
+/// are stale.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct PairLoad {
+    pub force_on_first_n: Vec3,
+    pub torque_on_second_n_m: Vec3,
+    pub elastic_energy_j: f64,
+    pub overlap_ratio: f64,
+}
+
+/// The first pass's results: per listed pair whether it touches (kept
+/// apart from its load: most pairs of a pour do not, and writing a whole
+/// load for each was an eighth of the pour's step, perf at N = 8000) and
+/// its load; per sphere whether some pair in which it is second touches.
+#[derive(Debug, Default)]
+pub(super) struct PairLoads {
+    pub touching: Vec<bool>,
+    pub loads: Vec<PairLoad>,
+    second_touched: Vec<AtomicBool>,
+}
+
+impl PairLoads {
+    /// The loads of a new list's pairs, whose springs are `springs` (those
+    /// carried over from the last list), among `n_spheres`: a pair with a
+    /// spring touched at the last pass; the loads are the next pass's.
+    /// (The first pass resets the spring of a pair that stopped touching,
+    /// so a pair that does not touch holds a zero spring.)
+    pub fn of_new_list(springs: &[Vec3], n_spheres: usize) -> Self {
+        PairLoads {
+            touching: springs.iter().map(|s| *s != Vec3::zeros()).collect(),
+            loads: vec![PairLoad::default(); springs.len()],
+            second_touched: (0..n_spheres).map(|_| AtomicBool::new(false)).collect(),
+        }
+    }
+}
 
 /// Everything a force evaluation reads.
 struct ForceContext<'a> {
@@ -50,52 +99,27 @@ impl CpuEngine {
         }
     }
 
-    /// Forces on every sphere; advances the contact history in place.
+    /// Forces on every sphere; advances the springs in place.
     pub(super) fn compute_loads(&mut self, law: ContactLaw, update_history: bool) -> Result<()> {
-        let capacity = self.history.capacity;
-        let wall_slots = self.walls.len().max(1);
+        let capacity = self.max_contacts;
+        let mut pair_loads = std::mem::take(&mut self.pair_loads);
+        let mut springs = std::mem::take(&mut self.pair_shear_m);
         let mut loads = std::mem::take(&mut self.loads);
-        let mut history = std::mem::replace(&mut self.history, ContactHistory::new(0, 0));
         let mut wall_shear = std::mem::take(&mut self.wall_shear_m);
         let mut wall_touching = std::mem::take(&mut self.wall_touching);
         let overflow = {
             let ctx = self.context(law, update_history);
-            // Blocks of spheres per rayon item: with one sphere per item the
-            // per-item costs of the zipped producers weigh on the pass.
-            let b = BLOCK;
-            let rows = (
-                history.count.par_chunks_mut(b),
-                history.partners.par_chunks_mut(b * capacity),
-                history.shear_m.par_chunks_mut(b * capacity),
-                wall_shear.par_chunks_mut(b * wall_slots),
-                wall_touching.par_chunks_mut(b),
-            );
-            (loads.par_chunks_mut(b), rows.into_par_iter())
-                .into_par_iter()
-                .enumerate()
-                .map(|(block, (loads, history))| {
-                    let (counts, partners, shear, wall_shear, touching) = history;
-                    let mut worst = None;
-                    let (mut next, mut busy) = (Vec::new(), Vec::new());
-                    free_loads(&ctx, block * b, loads, counts, touching, &mut busy);
-                    for &k in &busy {
-                        let (i, load) = (block * b + k, &mut loads[k]);
-                        let rows = HistoryRows {
-                            count: &mut counts[k],
-                            partners: &mut partners[k * capacity..(k + 1) * capacity],
-                            shear_m: &mut shear[k * capacity..(k + 1) * capacity],
-                            wall_shear_m: &mut wall_shear[k * wall_slots..(k + 1) * wall_slots],
-                            wall_touching: &mut touching[k],
-                        };
-                        let needed = sphere_load(&ctx, i, load, rows, &mut next);
-                        worst = most_contacts(worst, (needed > capacity).then_some((i, needed)));
-                    }
-                    worst
-                })
-                .reduce(|| None, most_contacts)
+            let walls = (&mut wall_shear[..], &mut wall_touching[..]);
+            let firsts = first_pass(&ctx, &mut pair_loads, &mut springs, &mut loads, walls);
+            let seconds = second_pass(&pair_loads, ctx.neighbours, &mut loads);
+            // A sphere's count at the first pass is at most its final one,
+            // and every sphere's final count is seen once: the largest of
+            // both is the largest final count.
+            most_contacts(firsts, seconds).filter(|&(_, needed)| needed > capacity)
         };
+        self.pair_loads = pair_loads;
+        self.pair_shear_m = springs;
         self.loads = loads;
-        self.history = history;
         self.wall_shear_m = wall_shear;
         self.wall_touching = wall_touching;
         if let Some((i, needed)) = overflow {
@@ -112,54 +136,132 @@ impl CpuEngine {
     }
 }
 
-/// Of two (slot, contacts needed) overflows, the one with the most contacts
-/// (the earlier of a tie, with `a` before `b`): the same whatever the thread
-/// count.
-fn most_contacts(a: Option<(usize, usize)>, b: Option<(usize, usize)>) -> Option<(usize, usize)> {
-    match (a, b) {
-        (Some(x), Some(y)) => Some(if y.1 > x.1 { y } else { x }),
-        (x, y) => x.or(y),
+/// The first pass over blocks of spheres (a block's first-sphere pairs are
+/// consecutive). Returns the sphere with the most contacts so far (the
+/// earliest of a tie) and their number.
+fn first_pass(
+    ctx: &ForceContext,
+    pair_loads: &mut PairLoads,
+    springs: &mut [Vec3],
+    loads: &mut [Load],
+    (wall_shear, wall_touching): (&mut [Vec3], &mut [u64]),
+) -> Option<(usize, usize)> {
+    let list = ctx.neighbours;
+    let n = list.n_spheres();
+    let first = list.first_starts();
+    let block_starts: Vec<u32> = (0..=n.div_ceil(BLOCK))
+        .map(|b| first[(b * BLOCK).min(n)])
+        .collect();
+    let marks = &pair_loads.second_touched;
+    let pairs = (
+        split_rows(&mut pair_loads.touching, &block_starts),
+        split_rows(&mut pair_loads.loads, &block_starts),
+        split_rows(springs, &block_starts),
+    );
+    let wall_slots = ctx.walls.len().max(1);
+    let spheres = (
+        loads.par_chunks_mut(BLOCK),
+        wall_shear.par_chunks_mut(BLOCK * wall_slots),
+        wall_touching.par_chunks_mut(BLOCK),
+    );
+    (pairs.into_par_iter(), spheres.into_par_iter())
+        .into_par_iter()
+        .enumerate()
+        .map(|(block, (pairs, spheres))| {
+            Some(first_pass_block(ctx, block * BLOCK, pairs, spheres, marks))
+        })
+        .reduce(|| None, most_contacts)
+}
+
+/// The first pass over the block of spheres from slot `first`: their
+/// loads so far, their first-sphere pairs' loads and springs, and the
+/// marks of those pairs' second spheres. Returns the sphere with the most
+/// contacts so far (the earliest of a tie) and their number.
+fn first_pass_block(
+    ctx: &ForceContext,
+    first: usize,
+    pairs: (&mut [bool], &mut [PairLoad], &mut [Vec3]),
+    (loads, wall_shear, wall_touching): (&mut [Load], &mut [Vec3], &mut [u64]),
+    marks: &[AtomicBool],
+) -> (usize, usize) {
+    let (touching, pair_loads, springs) = pairs;
+    let mut busy = Vec::new();
+    free_loads(
+        ctx,
+        first,
+        loads,
+        wall_touching,
+        touching,
+        springs,
+        &mut busy,
+    );
+    let wall_slots = ctx.walls.len().max(1);
+    let block_pairs = ctx.neighbours.first_starts()[first] as usize;
+    let mut most = (first, 0);
+    for &k in &busy {
+        let i = first + k;
+        let pairs = ctx.neighbours.first_starts()[i] as usize - block_pairs;
+        let walls = WallRows {
+            shear_m: &mut wall_shear[k * wall_slots..(k + 1) * wall_slots],
+            touching: &mut wall_touching[k],
+            previously_touching: 0,
+        };
+        let pairs = (
+            &mut touching[pairs..],
+            &mut pair_loads[pairs..],
+            &mut springs[pairs..],
+        );
+        let contacts = busy_load(ctx, i, &mut loads[k], pairs, walls, marks);
+        if contacts > most.1 {
+            most = (i, contacts);
+        }
     }
+    most
 }
 
-/// Sphere i's rows of the contact history (its row of the sphere table and
-/// its wall springs), updated in place.
-struct HistoryRows<'a> {
-    count: &'a mut u32,
-    partners: &'a mut [u32],
-    shear_m: &'a mut [Vec3],
-    wall_shear_m: &'a mut [Vec3],
-    wall_touching: &'a mut u64,
-}
-
-/// Gives each sphere of the block of slots from `first` that touches
-/// nothing (no listed partner within reach, no enabled near wall) its load,
-/// its weight (nothing if inactive), and what `sphere_load` would find: no
-/// contact, so an empty history row and no wall spring. The others go to
-/// `busy` (their places in the block), for `sphere_load`. Most spheres of a
-/// pour touch nothing; finding that out in `sphere_load`, in the setup of
-/// its contact loop, cost a sphere three times the instructions this does
+/// Gives each sphere of the block from slot `first` that touches nothing
+/// (no first-sphere pair within reach, no enabled near wall) its weight
+/// (nothing if inactive) and what `busy_load` would find for it: its pairs
+/// not touching, no wall spring. The others go to `busy` (their places in
+/// the block). Most spheres of a pour touch nothing; in the loop that
+/// evaluates contacts a sphere's setup cost three times what this does
 /// (callgrind, the pour at 8000), and a loop over the block's zipped rows
 /// needs no bounds checks.
+///
+/// A pair that does not touch keeps a zero spring, so only a pair that
+/// touched at the last pass has its spring reset, and only a sphere that
+/// had contacts then (or was removed since) has such pairs.
 fn free_loads(
     ctx: &ForceContext,
     first: usize,
     loads: &mut [Load],
-    counts: &mut [u32],
     wall_touching: &mut [u64],
+    touching: &mut [bool],
+    springs: &mut [Vec3],
     busy: &mut Vec<usize>,
 ) {
     let s = ctx.spheres;
+    let list = ctx.neighbours;
     let slots = first..first + loads.len();
+    let block_pairs = list.first_starts()[first] as usize;
+    let rows = list.row_starts()[slots.start..=slots.end].windows(2);
+    let first_pairs = list.first_starts()[slots.start..=slots.end].windows(2);
     let own = (s.active[slots.clone()].iter())
         .zip(&s.position_m[slots.clone()])
         .zip(&s.radius_m[slots.clone()])
         .zip(&s.mass_kg[slots.clone()])
-        .zip(ctx.neighbours.rows(slots));
-    let rows = loads.iter_mut().zip(counts).zip(wall_touching);
-    for (k, (((load, count), touching), ((((&active, x), &r), &m), (near, partners)))) in
-        rows.zip(own).enumerate()
+        .zip(list.near_walls_of(slots.clone()))
+        .zip(rows.zip(first_pairs));
+    let partners = list.all_partners();
+    for (k, ((load, wall_touching), (((((&active, x), &r), &m), &near), (row, pairs)))) in loads
+        .iter_mut()
+        .zip(wall_touching.iter_mut())
+        .zip(own)
+        .enumerate()
     {
+        let i = first + k;
+        let row = &partners[row[0] as usize..row[1] as usize];
+        let pairs = pairs[0] as usize - block_pairs..pairs[1] as usize - block_pairs;
         let near_wall = || {
             let mut near = near;
             while near != 0 {
@@ -171,9 +273,20 @@ fn free_loads(
             }
             false
         };
-        if active && (near_wall() || partners.iter().any(|&j| s.touches(x, r, j as usize))) {
+        let seconds = row.iter().map(|&j| j as usize).filter(|&j| j > i);
+        let touches = |j: usize| s.touches(x, r, j);
+        if active && (near_wall() || seconds.clone().any(touches)) {
             busy.push(k);
             continue;
+        }
+        // A sphere that had no contact at the last pass has no touching
+        // pair to reset (an escaped one lost its tally when removed).
+        if !active || load.tally.n_contacts != 0 {
+            for q in pairs {
+                if touching[q] {
+                    (touching[q], springs[q]) = (false, Vec3::zeros());
+                }
+            }
         }
         load.force_n = if active {
             m * ctx.gravity_m_s2
@@ -182,76 +295,154 @@ fn free_loads(
         };
         load.torque_n_m = Vec3::zeros();
         load.tally = Tally::default();
-        (*count, *touching) = (0, 0);
+        *wall_touching = 0;
     }
 }
 
-/// Force, torque and contact history of sphere `i`. Returns the number of
-/// sphere–sphere contacts it has (which may exceed the slots it could fill).
-///
-/// The new row goes to `next` (scratch, one per block of spheres) while the
-/// old one is read, and is copied back at the end: the arithmetic of two
-/// tables swapped every step, in one. (Compacting the row in place, as the
-/// GPU must, sums in another order and was slower in a dense bed:
-/// docs/cost-model.md, "Measurements behind code choices".)
-fn sphere_load(
+/// Force, torque and tally so far of busy sphere `i`: its weight, its
+/// first-sphere pairs (`pairs`, from its first) in row order, then its
+/// near walls in wall order; its pairs' loads and springs written, their
+/// second spheres marked. Returns its number of contacts so far.
+fn busy_load(
     ctx: &ForceContext,
     i: usize,
     load: &mut Load,
-    rows: HistoryRows,
-    next: &mut Vec<(u32, Vec3)>,
+    (touching, pair_loads, springs): (&mut [bool], &mut [PairLoad], &mut [Vec3]),
+    mut walls: WallRows,
+    marks: &[AtomicBool],
 ) -> usize {
     let s = ctx.spheres;
-    // Inactive spheres never get here: `free_loads` gives them no load.
-    debug_assert!(s.active[i], "sphere_load of inactive slot {i}");
-    let previously_touching = std::mem::take(rows.wall_touching);
+    walls.previously_touching = std::mem::take(walls.touching);
     let (x, r) = (s.position_m[i], s.radius_m[i]);
-    // The full state of sphere i is gathered at its first contact: most
-    // spheres of a pour touch nothing, and their velocities need not be read.
-    let mut me = None;
+    let me = s.body(i);
     let mut force = s.mass_kg[i] * ctx.gravity_m_s2;
     let mut torque = Vec3::zeros();
     let mut tally = Tally::default();
-    // Each contact's spring advanced from the one the old row kept for
-    // that partner (zero for a new contact).
-    next.clear();
-    let old = *rows.count as usize;
-    let mut n_contacts = 0;
-    for j in s.touching(i, ctx.neighbours) {
-        let me = me.get_or_insert_with(|| s.body(i));
-        let Some(c) = contact::sphere_sphere(me, &s.body(j)) else {
+    let seconds = ctx.neighbours.partners_of(i).iter().map(|&j| j as usize);
+    for (q, j) in seconds.filter(|&j| j > i).enumerate() {
+        let c = s
+            .touches(&x, r, j)
+            .then(|| contact::sphere_sphere(&me, &s.body(j)))
+            .flatten();
+        let Some(c) = c else {
+            if touching[q] {
+                (touching[q], springs[q]) = (false, Vec3::zeros());
+            }
             continue;
         };
-        let j = j as u32;
-        let (partners, shear) = (&rows.partners[..old], &rows.shear_m[..old]);
-        let spring = history::kept_spring(partners, shear, j, n_contacts);
         let pair = &ctx.sphere_pairs
-            [ctx.n_materials * usize::from(s.material[i]) + usize::from(s.material[j as usize])];
-        let r = ctx.law.respond(
+            [ctx.n_materials * usize::from(s.material[i]) + usize::from(s.material[j])];
+        let response = ctx.law.respond(
             pair,
             &c,
-            spring,
+            springs[q],
             ctx.dt_s,
             ctx.update_history,
             ctx.tangential,
         );
-        force += r.force_n;
-        torque += r.torque_n_m;
-        tally.elastic_energy_j += 0.5 * r.elastic_energy_j;
+        force += response.force_n;
+        torque += response.torque_n_m;
+        tally.elastic_energy_j += 0.5 * response.elastic_energy_j;
         tally.overlap_max_rel = tally.overlap_max_rel.max(c.overlap_ratio());
-        if n_contacts < rows.partners.len() {
-            next.push((j, r.shear_m));
-        }
-        n_contacts += 1;
+        tally.n_contacts += 1;
+        // Sphere j's lever arm, r_j − δ/2; the tangential force on it is
+        // the opposite of i's, at the same contact point.
+        let lever_second_m = s.radius_m[j] - 0.5 * c.overlap_m;
+        pair_loads[q] = PairLoad {
+            force_on_first_n: response.force_n,
+            torque_on_second_n_m: -lever_second_m * c.normal.cross(&response.tangential_force_n),
+            elastic_energy_j: response.elastic_energy_j,
+            overlap_ratio: c.overlap_ratio(),
+        };
+        (touching[q], springs[q]) = (true, response.shear_m);
+        marks[j].store(true, Ordering::Relaxed);
     }
-    for (k, &(j, spring)) in next.iter().enumerate() {
-        rows.partners[k] = j;
-        rows.shear_m[k] = spring;
+    let near = ctx.neighbours.near_walls(i);
+    if near != 0 {
+        wall_loads(ctx, i, near, walls, (&mut force, &mut torque, &mut tally));
     }
-    *rows.count = n_contacts.min(rows.partners.len()) as u32;
-    tally.n_contacts = n_contacts as u32;
-    // Only the walls noted near i at the list build, in wall order.
-    let mut near = ctx.neighbours.near_walls(i);
+    *load = Load {
+        force_n: force,
+        torque_n_m: torque,
+        tally,
+    };
+    tally.n_contacts as usize
+}
+
+/// The second pass: each marked sphere's loads from the pairs in which it
+/// is second, in row order (the marks cleared for the next step). Returns
+/// the marked sphere with the most contacts (the earliest of a tie) and
+/// their number.
+fn second_pass(
+    pair_loads: &PairLoads,
+    list: &NeighbourList,
+    loads: &mut [Load],
+) -> Option<(usize, usize)> {
+    let marks = &pair_loads.second_touched;
+    loads
+        .par_chunks_mut(BLOCK)
+        .zip(marks.par_chunks(BLOCK))
+        .enumerate()
+        .map(|(block, (loads, marks))| {
+            let mut most = None;
+            for (k, (load, mark)) in loads.iter_mut().zip(marks).enumerate() {
+                // A plain load first: an atomic swap on every sphere would
+                // cost a locked instruction each.
+                if !mark.load(Ordering::Relaxed) {
+                    continue;
+                }
+                mark.store(false, Ordering::Relaxed);
+                let i = block * BLOCK + k;
+                for &entry in list.pairs_of(i) {
+                    let (p, second) = entry_pair(entry);
+                    if !second || !pair_loads.touching[p] {
+                        continue;
+                    }
+                    let pair = &pair_loads.loads[p];
+                    load.force_n -= pair.force_on_first_n;
+                    load.torque_n_m += pair.torque_on_second_n_m;
+                    let tally = &mut load.tally;
+                    tally.elastic_energy_j += 0.5 * pair.elastic_energy_j;
+                    tally.overlap_max_rel = tally.overlap_max_rel.max(pair.overlap_ratio);
+                    tally.n_contacts += 1;
+                }
+                most = most_contacts(most, Some((i, load.tally.n_contacts as usize)));
+            }
+            most
+        })
+        .reduce(|| None, most_contacts)
+}
+
+/// Of two (slot, contacts) pairs, the one with the most contacts (the
+/// lower slot of a tie): the same whatever the thread count.
+fn most_contacts(a: Option<(usize, usize)>, b: Option<(usize, usize)>) -> Option<(usize, usize)> {
+    match (a, b) {
+        (Some(x), Some(y)) => Some(if (y.1, x.0) > (x.1, y.0) { y } else { x }),
+        (x, y) => x.or(y),
+    }
+}
+
+/// Sphere i's wall springs, updated in place: slot w holds a spring only
+/// while bit w of `touching` is set (`previously_touching`: at the last
+/// pass).
+struct WallRows<'a> {
+    shear_m: &'a mut [Vec3],
+    touching: &'a mut u64,
+    previously_touching: u64,
+}
+
+/// Adds sphere i's contacts with the walls noted near it (bits of `near`)
+/// to its force, torque and tally, in wall order.
+fn wall_loads(
+    ctx: &ForceContext,
+    i: usize,
+    mut near: u64,
+    walls: WallRows,
+    (force, torque, tally): (&mut Vec3, &mut Vec3, &mut Tally),
+) {
+    let s = ctx.spheres;
+    let (x, r) = (s.position_m[i], s.radius_m[i]);
+    let mut me = None;
     while near != 0 {
         let w = near.trailing_zeros() as usize;
         near &= near - 1;
@@ -264,8 +455,8 @@ fn sphere_load(
         };
         let me = me.get_or_insert_with(|| s.body(i));
         let c = contact::sphere_wall(me, p.normal, p.distance_m);
-        let old = if previously_touching & (1 << w) != 0 {
-            rows.wall_shear_m[w]
+        let old = if walls.previously_touching & (1 << w) != 0 {
+            walls.shear_m[w]
         } else {
             Vec3::zeros()
         };
@@ -277,18 +468,87 @@ fn sphere_load(
             ctx.update_history,
             ctx.tangential,
         );
-        force += r.force_n;
-        torque += r.torque_n_m;
-        rows.wall_shear_m[w] = r.shear_m;
-        *rows.wall_touching |= 1 << w;
+        *force += r.force_n;
+        *torque += r.torque_n_m;
+        walls.shear_m[w] = r.shear_m;
+        *walls.touching |= 1 << w;
         tally.elastic_energy_j += r.elastic_energy_j;
         tally.n_wall_contacts += 1;
         tally.overlap_max_rel = tally.overlap_max_rel.max(c.overlap_ratio());
     }
-    *load = Load {
-        force_n: force,
-        torque_n_m: torque,
-        tally,
-    };
-    n_contacts
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::Engine;
+    use crate::scenario::distribution::SeededRng;
+    use crate::scenario::Model;
+
+    /// Each pair is evaluated once, from its first sphere; its second sphere
+    /// gets the opposite force, a torque from its own lever arm and half the
+    /// energy. Checked against the contact law evaluated from each sphere's
+    /// own side, with its own view of the spring (the opposite of its
+    /// partner's), summed over its contacts: a wrong sign, lever arm or
+    /// share, or a contact given to the wrong sphere, shows.
+    #[test]
+    fn each_sphere_gets_what_the_law_gives_it_from_its_own_side() {
+        let ids: Vec<u32> =
+            (0..super::super::tests::packing_small().spheres.len() as u32).collect();
+        let scenario = super::super::tests::jittered_lattice(&ids, &mut SeededRng::new(5));
+        let mut engine = CpuEngine::new(&scenario).unwrap();
+        for _ in 0..5 {
+            engine.step().unwrap();
+        }
+        // The loads of this state, springs as they are (not advanced).
+        engine.setup_loads().unwrap();
+        let Model::Dem(law) = engine.model else {
+            panic!("packing-small is a DEM scenario");
+        };
+        let springs = engine.history_by_id();
+        let s = &engine.spheres;
+        let (mut checked, mut with_spring) = (0, 0);
+        let largest = engine
+            .loads
+            .iter()
+            .map(|l| l.force_n.norm())
+            .fold(0.0, f64::max);
+        for i in (0..s.active.len()).filter(|&i| s.active[i]) {
+            let load = &engine.loads[i];
+            if load.tally.n_wall_contacts != 0 {
+                continue;
+            }
+            let (mut force, mut torque) = (s.mass_kg[i] * engine.gravity_m_s2, Vec3::zeros());
+            let (mut energy, mut contacts) = (0.0, 0);
+            for &(partner, spring) in &springs[s.id[i] as usize] {
+                let j = engine.slot_of_id[partner as usize] as usize;
+                let c = contact::sphere_sphere(&s.body(i), &s.body(j)).unwrap();
+                let pair = &engine.sphere_pairs
+                    [engine.n_materials * usize::from(s.material[i]) + usize::from(s.material[j])];
+                let r = law.respond(pair, &c, spring, engine.dt_s, false, engine.tangential);
+                (force, torque) = (force + r.force_n, torque + r.torque_n_m);
+                energy += 0.5 * r.elastic_energy_j;
+                contacts += 1;
+                with_spring += usize::from(spring != Vec3::zeros());
+            }
+            assert_eq!(load.tally.n_contacts, contacts, "slot {i}");
+            assert!(
+                (load.force_n - force).norm() <= 1e-12 * largest,
+                "slot {i}: force {} against {force}",
+                load.force_n
+            );
+            let torque_scale = largest * s.radius_m[i];
+            assert!(
+                (load.torque_n_m - torque).norm() <= 1e-12 * torque_scale,
+                "slot {i}: torque {} against {torque}",
+                load.torque_n_m
+            );
+            assert!((load.tally.elastic_energy_j - energy).abs() <= 1e-12 * energy.max(1e-30));
+            checked += 1;
+        }
+        assert!(
+            checked > 500 && with_spring > 1000,
+            "{checked} spheres, {with_spring} springs"
+        );
+    }
 }

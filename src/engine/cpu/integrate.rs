@@ -152,8 +152,7 @@ impl CpuEngine {
             if self.neighbours.builds().is_multiple_of(SORT_EVERY_BUILDS) {
                 self.sort_by_cell();
             }
-            let s = &self.spheres;
-            self.neighbours.build(&s.position_m, &s.radius_m, &s.active);
+            self.rebuild_neighbours();
         }
         self.compute_loads(law, true)?;
         self.half_kick_pending = true;

@@ -1,8 +1,9 @@
 //! The engine's memory: bytes per sphere and per scenario, and the refusal
 //! of a scenario that would not fit in the memory available.
 
+use super::forces::PairLoad;
 use super::grid::NeighbourGrid;
-use super::history::ContactHistory;
+use super::history::KeptContacts;
 use super::neighbours::NeighbourList;
 use super::{CpuEngine, Load};
 use crate::error::{Error, Result};
@@ -16,22 +17,24 @@ impl CpuEngine {
         // table at a time re-sorted.
         let state = std::mem::size_of::<Vec3>() * 4 + std::mem::size_of::<f64>() * 4 + 1 + 1 + 8;
         let load = std::mem::size_of::<Load>();
-        let history = ContactHistory::bytes_per_sphere(scenario.run.max_contacts_per_particle);
         let walls = scenario.walls.len().max(1) * std::mem::size_of::<Vec3>() + 8;
         let grid = NeighbourGrid::bytes(scenario.run.grid, 1, 0);
-        // The Verlet list's length depends on the state: 16 partners is a
-        // dense bed with the default skin (a pour in free fall lists ~2).
-        let list = NeighbourList::bytes_per_sphere(16);
-        // A re-sort by cell (order.rs) copies one table at a time besides
-        // its keys, order and inverse: at most the wall springs' rows or
-        // the history's used slots, all of them in the worst case. (Left
+        // The Verlet list's length depends on the state: 12 partners, 6
+        // pairs each with its load and spring, is a dense bed with the
+        // default skin and a wide size range (the monodisperse settled bed
+        // of tests/memory.rs lists 7.1; a pour in free fall about 2).
+        let (partners, pairs) = (12, 6);
+        let list = NeighbourList::bytes_per_sphere(partners);
+        let pair_tables =
+            pairs * (std::mem::size_of::<PairLoad>() + 1 + std::mem::size_of::<Vec3>());
+        // A list build carries the springs over as kept contacts, one per
+        // contact (a dense bed's 6, under the cap), twice while a re-sort
+        // (order.rs) moves them, with its keys, order and inverse. (Left
         // out, the estimate fell 14 % below the peak allocated by building
         // the engine on a settled bed: tests/memory.rs.)
-        let wall_rows = scenario.walls.len().max(1) * std::mem::size_of::<Vec3>();
-        let history_rows = scenario.run.max_contacts_per_particle
-            * (std::mem::size_of::<u32>() + std::mem::size_of::<Vec3>());
-        let reorder = wall_rows.max(history_rows) + 3 * 4;
-        state + load + history + walls + grid + list + reorder
+        let contacts = scenario.run.max_contacts_per_particle.min(6);
+        let rebuild = 2 * KeptContacts::bytes_per_sphere(contacts) + 3 * 4;
+        state + load + walls + grid + list + pair_tables + rebuild
     }
 
     /// Bytes the engine's tables take for the scenario: every sphere's rows

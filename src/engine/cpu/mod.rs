@@ -1,8 +1,11 @@
 //! The reference engine: f64, written for clarity, parallel over spheres with
-//! rayon. Every sphere computes its own force from its neighbours (each pair
-//! is evaluated twice, once from each side) so no two threads write the same
-//! memory and the result does not depend on the thread count. The GPU engine
-//! mirrors this structure kernel by kernel.
+//! rayon. Each listed pair is evaluated once, into a load kept with the pair,
+//! and every sphere then sums its pairs' loads (`forces`), so no two threads
+//! write the same memory and the result does not depend on the thread
+//! count. The GPU engine mirrors the other passes kernel by kernel; its
+//! force kernel evaluates each pair from both spheres (a GPU thread per
+//! sphere, no second pass), which the CPU did too until a dense bed's
+//! profile showed the contact law twice was half its time.
 //!
 //! A DEM step is two passes over the spheres: `kick_and_drift` (the last
 //! step's second half kick, this step's first, drift, escape and skin
@@ -29,7 +32,8 @@ mod readback;
 mod relaxation;
 mod state;
 
-use self::history::ContactHistory;
+use self::forces::PairLoads;
+use self::history::KeptContacts;
 use self::memory::check_memory;
 use self::neighbours::NeighbourList;
 use super::Engine;
@@ -137,8 +141,18 @@ pub struct CpuEngine {
     slot_of_id: Vec<u32>,
     loads: Vec<Load>,
     neighbours: NeighbourList,
-    /// Updated in place by the force pass (see `history`).
-    history: ContactHistory,
+    /// The tangential spring of each listed pair, seen from its first
+    /// sphere, advanced in place by the force pass (see `history`).
+    pair_shear_m: Vec<Vec3>,
+    /// What each listed pair's contact gave its spheres at the last force
+    /// pass.
+    pair_loads: PairLoads,
+    /// The springs per sphere while the list is out of date (after a
+    /// re-sort, before the next build): what the next build starts from.
+    kept: Option<KeptContacts>,
+    /// `run.max_contacts_per_particle`: more contacts on one sphere stop
+    /// the run, as they do on the GPU (whose history has that many slots).
+    max_contacts: usize,
     /// `walls.len()` slots per sphere (at least one, to keep chunking
     /// simple), each read and written only by its sphere, so kept in place;
     /// slot w holds a spring only while bit w of `wall_touching` is set.
@@ -189,7 +203,6 @@ impl CpuEngine {
                 .collect(),
             id: (0..n as u32).collect(),
         };
-        let capacity = scenario.run.max_contacts_per_particle;
         let wall_slots = scenario.walls.len().max(1);
         let mut engine = CpuEngine {
             dt_s: scenario.run.dt_s,
@@ -222,7 +235,10 @@ impl CpuEngine {
                     .map(|w| w.geometry)
                     .collect::<Vec<_>>(),
             ),
-            history: ContactHistory::new(n, capacity),
+            pair_shear_m: Vec::new(),
+            pair_loads: PairLoads::default(),
+            kept: None,
+            max_contacts: scenario.run.max_contacts_per_particle,
             wall_shear_m: vec![Vec3::zeros(); n * wall_slots],
             wall_touching: vec![0; n],
             step_index: 0,
@@ -252,10 +268,30 @@ impl CpuEngine {
         }
     }
 
+    /// Rebuilds the neighbour list if it is not valid for the present
+    /// positions any more.
     fn update_neighbours(&mut self) {
         let s = &self.spheres;
-        self.neighbours
-            .update(&s.position_m, &s.radius_m, &s.active);
+        if self.neighbours.needs_build(&s.position_m, &s.active) {
+            self.rebuild_neighbours();
+        }
+    }
+
+    /// Builds the neighbour list anew and carries each contact's spring
+    /// over to the new list's pairs.
+    fn rebuild_neighbours(&mut self) {
+        let kept = self.take_kept_contacts();
+        let s = &self.spheres;
+        self.neighbours.build(&s.position_m, &s.radius_m, &s.active);
+        self.pair_shear_m = kept.pair_springs(&self.neighbours);
+        self.pair_loads = PairLoads::of_new_list(&self.pair_shear_m, s.active.len());
+    }
+
+    /// The springs per sphere (see `history`), taken from the engine.
+    fn take_kept_contacts(&mut self) -> KeptContacts {
+        self.kept
+            .take()
+            .unwrap_or_else(|| KeptContacts::of_pairs(&self.neighbours, &self.pair_shear_m))
     }
 
     pub fn time_s(&self) -> f64 {
@@ -364,5 +400,39 @@ impl Engine for CpuEngine {
                 )
             })
             .collect())
+    }
+}
+
+#[cfg(test)]
+pub(super) mod tests {
+    use std::path::Path;
+
+    use crate::physics::Vec3;
+    use crate::scenario::distribution::SeededRng;
+    use crate::scenario::{LoadOptions, Scenario};
+
+    /// The stored packing-small scenario.
+    pub fn packing_small() -> Scenario {
+        let path =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("reference/packing-small/scenario.toml");
+        Scenario::load(&path, LoadOptions::default()).unwrap()
+    }
+
+    /// packing-small with its spheres on a jittered lattice of touching
+    /// spheres (sphere `ids[k]` at site k), moving and spinning: thousands
+    /// of contacts at once, for tests of the passes.
+    pub fn jittered_lattice(ids: &[u32], rng: &mut SeededRng) -> Scenario {
+        let mut scenario = packing_small();
+        for (k, &id) in ids.iter().enumerate() {
+            let cell = Vec3::new((k % 10) as f64, (k / 10 % 10) as f64, (k / 100) as f64);
+            let mut jitter = || 2e-4 * (rng.uniform() - 0.5);
+            let sphere = &mut scenario.spheres[id as usize];
+            sphere.position_m = Vec3::new(-0.0175, -0.0175, 0.003)
+                + 3.9e-3 * cell
+                + Vec3::new(jitter(), jitter(), jitter());
+            sphere.velocity_m_s = Vec3::new(jitter(), jitter(), jitter()) * 1e3;
+            sphere.angular_velocity_rad_s = Vec3::new(jitter(), jitter(), jitter()) * 1e5;
+        }
+        scenario
     }
 }

@@ -16,6 +16,13 @@
 //! A skin of 0 rebuilds whenever anything moved: every step, like the grid
 //! alone. Lists are built in the grid's fixed visiting order, so sums over a
 //! sphere's contacts do not depend on the thread count.
+//!
+//! Each sphere lists all its partners (both sides of a pair), and the list
+//! numbers its pairs: pair p is an entry (i, j) with i < j in i's row, the
+//! pairs of row i consecutive (`first_pairs`), and both entries of a pair
+//! carry its number (`pairs_of`). The force pass evaluates each pair once,
+//! from its first sphere, and each sphere then sums its pairs' results in
+//! its row's order.
 
 use rayon::prelude::*;
 
@@ -33,6 +40,11 @@ pub struct NeighbourList {
     /// Sphere i's candidates are `partners[start[i]..start[i + 1]]`.
     start: Vec<u32>,
     partners: Vec<u32>,
+    /// The pair of each entry of `partners` and the entry's side of it
+    /// (`entry_pair`).
+    pair_of: Vec<u32>,
+    /// Sphere i is the first sphere of pairs `first_start[i]..first_start[i + 1]`.
+    first_start: Vec<u32>,
     /// Positions at the last build, for the displacement test.
     built_at_m: Vec<Vec3>,
     walls: Vec<WallGeometry>,
@@ -63,6 +75,8 @@ impl NeighbourList {
             grid: NeighbourGrid::new(kind, cells, n_spheres),
             start: vec![0; n_spheres + 1],
             partners: Vec::new(),
+            pair_of: Vec::new(),
+            first_start: vec![0; n_spheres + 1],
             built_at_m: vec![Vec3::zeros(); n_spheres],
             walls: walls.to_vec(),
             near_walls: vec![0; n_spheres],
@@ -72,9 +86,18 @@ impl NeighbourList {
     }
 
     /// Bytes per sphere beyond the grid: offsets, build positions, and
-    /// `partners_per_sphere` listed partners.
+    /// `partners_per_sphere` listed partners with their pair numbers.
     pub fn bytes_per_sphere(partners_per_sphere: usize) -> usize {
-        4 + std::mem::size_of::<Vec3>() + 8 + 4 * partners_per_sphere
+        2 * 4 + std::mem::size_of::<Vec3>() + 8 + 2 * 4 * partners_per_sphere
+    }
+
+    pub fn n_spheres(&self) -> usize {
+        self.built_at_m.len()
+    }
+
+    /// Listed pairs (each once).
+    pub fn n_pairs(&self) -> usize {
+        self.first_start[self.n_spheres()] as usize
     }
 
     /// How many times the list was built (for benchmarks and tests).
@@ -89,9 +112,15 @@ impl NeighbourList {
 
     /// Rebuilds the list if it is not valid for these positions any more.
     pub fn update(&mut self, positions: &[Vec3], radii: &[f64], active: &[bool]) {
-        if !self.built || self.moved_past_half_skin(positions, active) {
+        if self.needs_build(positions, active) {
             self.build(positions, radii, active);
         }
+    }
+
+    /// Whether the list is not valid for these positions any more (never
+    /// built, invalidated, or some active sphere moved past half the skin).
+    pub fn needs_build(&self, positions: &[Vec3], active: &[bool]) -> bool {
+        !self.built || self.moved_past_half_skin(positions, active)
     }
 
     /// Forgets the list, so the next `update` rebuilds it (after spheres
@@ -164,9 +193,56 @@ impl NeighbourList {
             }
         }
         self.built_at_m.copy_from_slice(positions);
+        let symmetric = self.number_pairs();
+        debug_assert!(symmetric, "a built list lists both sides of each pair");
         self.note_near_walls(radii);
         self.built = true;
         self.builds += 1;
+    }
+
+    /// Numbers the pairs (`first_start`, `pair_of`). False if some entry
+    /// (i, j) has no entry (j, i): not a list this type builds.
+    fn number_pairs(&mut self) -> bool {
+        let n = self.n_spheres();
+        let firsts: Vec<u32> = (0..n)
+            .into_par_iter()
+            .map(|i| self.second_partners(i).count() as u32)
+            .collect();
+        for (i, count) in firsts.iter().enumerate() {
+            self.first_start[i + 1] = self.first_start[i] + count;
+        }
+        let mut pair_of = std::mem::take(&mut self.pair_of);
+        pair_of.resize(self.partners.len(), 0);
+        let list = &*self;
+        let rows = split_rows(&mut pair_of, &self.start);
+        let symmetric = rows.into_par_iter().enumerate().all(|(i, row)| {
+            let mut next_first = list.first_start[i];
+            for (pair, &j) in row.iter_mut().zip(list.partners_of(i)) {
+                let j = j as usize;
+                if j > i {
+                    *pair = next_first << 1;
+                    next_first += 1;
+                    continue;
+                }
+                // Entry (j, i) is a first entry of row j: its place among them.
+                let Some(k) = list.second_partners(j).position(|p| p == i) else {
+                    return false;
+                };
+                *pair = (list.first_start[j] + k as u32) << 1 | 1;
+            }
+            true
+        });
+        self.pair_of = pair_of;
+        symmetric
+    }
+
+    /// The partners of sphere i that come after it (the second spheres of
+    /// its pairs, `first_starts()[i]..` in order), in row order.
+    pub fn second_partners(&self, i: usize) -> impl Iterator<Item = usize> + '_ {
+        self.partners_of(i)
+            .iter()
+            .map(|&j| j as usize)
+            .filter(move |&j| j > i)
     }
 
     /// Walls within a sphere's radius plus the skin of where it was at the
@@ -190,17 +266,36 @@ impl NeighbourList {
         self.near_walls[i]
     }
 
-    /// `near_walls` and `partners_of` of each slot in `slots`, in order.
-    pub fn rows(&self, slots: std::ops::Range<usize>) -> impl Iterator<Item = (u64, &[u32])> {
-        let starts = self.start[slots.start..=slots.end].windows(2);
-        let partners = starts.map(|w| &self.partners[w[0] as usize..w[1] as usize]);
-        self.near_walls[slots].iter().copied().zip(partners)
+    /// `near_walls` of each slot in `slots`.
+    pub fn near_walls_of(&self, slots: std::ops::Range<usize>) -> &[u64] {
+        &self.near_walls[slots]
     }
 
     /// Sphere i's listed partners in build order (some may have been removed
     /// since: callers check `active`).
     pub fn partners_of(&self, i: usize) -> &[u32] {
         &self.partners[self.start[i] as usize..self.start[i + 1] as usize]
+    }
+
+    /// The pair of each of `partners_of(i)` and i's side of it, coded (see
+    /// `entry_pair`).
+    pub fn pairs_of(&self, i: usize) -> &[u32] {
+        &self.pair_of[self.start[i] as usize..self.start[i + 1] as usize]
+    }
+
+    /// Sphere i is the first sphere of pairs `first_starts()[i]..first_starts()[i + 1]`.
+    pub fn first_starts(&self) -> &[u32] {
+        &self.first_start
+    }
+
+    /// Every row's `partners_of`, row after row (see `row_starts`).
+    pub fn all_partners(&self) -> &[u32] {
+        &self.partners
+    }
+
+    /// Where each sphere's row starts in `all_partners`.
+    pub fn row_starts(&self) -> &[u32] {
+        &self.start
     }
 
     /// Adds the list (not the grid, rebuilt with the next list) to a
@@ -231,6 +326,13 @@ impl NeighbourList {
         }
         self.start = start;
         self.partners = partners;
+        if !self.number_pairs() {
+            return Err(Error::Simulation {
+                time_s: 0.0,
+                message: "the checkpoint's neighbour list lists a pair from one side only".into(),
+                fix: "start the run again".into(),
+            });
+        }
         self.built_at_m = state.vec3s("neighbour_built_at_m", n_spheres)?;
         self.built = state.u32s("neighbour_built", Some(1))?[0] != 0;
         let builds = state.u32s("neighbour_builds", Some(2))?;
@@ -248,6 +350,28 @@ impl NeighbourList {
     pub fn cell_contents(&self) -> Vec<Vec<u32>> {
         self.grid.cell_contents()
     }
+}
+
+/// The pair an entry of `pairs_of` names, and whether the entry's sphere
+/// is the pair's second (the later slot): pair p as 2p, or 2p + 1 from the
+/// second sphere, so that a pass summing a sphere's pairs need not read its
+/// partners. (Fewer than 2^31 pairs: 200 GB of pair tables.)
+#[inline]
+pub fn entry_pair(entry: u32) -> (usize, bool) {
+    ((entry >> 1) as usize, entry & 1 == 1)
+}
+
+/// `values` cut into rows: row i is `values[start[i]..start[i + 1]]`
+/// (`start` as in a compressed row table).
+pub fn split_rows<'a, T>(values: &'a mut [T], start: &[u32]) -> Vec<&'a mut [T]> {
+    let mut rows = Vec::with_capacity(start.len().saturating_sub(1));
+    let mut rest = values;
+    for w in start.windows(2) {
+        let (row, tail) = std::mem::take(&mut rest).split_at_mut((w[1] - w[0]) as usize);
+        rows.push(row);
+        rest = tail;
+    }
+    rows
 }
 
 #[cfg(test)]

@@ -75,44 +75,10 @@ impl CpuEngine {
         gather(&mut self.loads, order);
         gather(&mut self.wall_touching, order);
         gather_rows(&mut self.wall_shear_m, self.walls.len().max(1), order);
-        // History partners are slots too: renamed to their new slots. The
-        // used slots (a few per sphere) are copied out, then each row is
-        // written back at its sphere's new slot; the slots past a row's
-        // count are never read, so they are left as they are.
-        let new_slot = inverse(order);
-        let h = &mut self.history;
-        let cap = h.capacity;
-        let mut total = 0;
-        let start: Vec<usize> = std::iter::once(0)
-            .chain(h.count.iter().map(|&count| {
-                total += count as usize;
-                total
-            }))
-            .collect();
-        let rows = 0..h.count.len();
-        let used = |row: usize| row * cap..row * cap + h.count[row] as usize;
-        let partners: Vec<u32> = rows
-            .clone()
-            .into_par_iter()
-            .flat_map_iter(|row| h.partners[used(row)].iter().map(|&p| new_slot[p as usize]))
-            .collect();
-        let shear: Vec<_> = rows
-            .into_par_iter()
-            .flat_map_iter(|row| h.shear_m[used(row)].iter().copied())
-            .collect();
-        gather(&mut h.count, order);
-        (
-            h.partners.par_chunks_mut(cap),
-            h.shear_m.par_chunks_mut(cap),
-            order.par_iter(),
-        )
-            .into_par_iter()
-            .for_each(|(row_partners, row_shear, &from)| {
-                let copied = start[from as usize]..start[from as usize + 1];
-                let n = copied.len();
-                row_partners[..n].copy_from_slice(&partners[copied.clone()]);
-                row_shear[..n].copy_from_slice(&shear[copied]);
-            });
+        // The springs name their partners by slot: moved to the new slots
+        // and renamed, per sphere, until the next build finds them.
+        let kept = self.take_kept_contacts();
+        self.kept = Some(kept.reordered(order, &inverse(order)));
         // The list's build positions are per slot: it is rebuilt next.
         self.neighbours.invalidate();
     }
@@ -120,46 +86,30 @@ impl CpuEngine {
 
 #[cfg(test)]
 mod tests {
-    use std::path::Path;
-
     use super::*;
     use crate::engine::Engine;
     use crate::physics::sphere::Sphere;
-    use crate::physics::Vec3;
     use crate::scenario::distribution::SeededRng;
-    use crate::scenario::{LoadOptions, Scenario};
 
     /// Re-sorting moves state between slots and nothing else: every sphere
     /// keeps its state, contacts and springs, and forces recomputed in the
     /// new order agree to round-off (their sums run in another order).
     #[test]
     fn re_sorting_changes_no_sphere_contact_or_spring() {
-        let path =
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("reference/packing-small/scenario.toml");
-        let mut scenario = Scenario::load(&path, LoadOptions::default()).unwrap();
         // A jittered lattice of touching spheres, moving, with ids shuffled
         // so that id order is far from cell order.
         let mut rng = SeededRng::new(11);
-        let mut shuffled = |n: usize| {
+        let shuffled = |n: usize, rng: &mut SeededRng| {
             let mut p: Vec<u32> = (0..n as u32).collect();
             for k in (1..n).rev() {
                 p.swap(k, (rng.uniform() * (k + 1) as f64) as usize % (k + 1));
             }
             p
         };
-        let ids = shuffled(scenario.spheres.len());
-        let scattered = shuffled(ids.len());
-        for (k, &id) in ids.iter().enumerate() {
-            let id = id as usize;
-            let cell = Vec3::new((k % 10) as f64, (k / 10 % 10) as f64, (k / 100) as f64);
-            let mut jitter = || 2e-4 * (rng.uniform() - 0.5);
-            let sphere = &mut scenario.spheres[id];
-            sphere.position_m = Vec3::new(-0.0175, -0.0175, 0.003)
-                + 3.9e-3 * cell
-                + Vec3::new(jitter(), jitter(), jitter());
-            sphere.velocity_m_s = Vec3::new(jitter(), jitter(), jitter()) * 1e3;
-            sphere.angular_velocity_rad_s = Vec3::new(jitter(), jitter(), jitter()) * 1e5;
-        }
+        let n = super::super::tests::packing_small().spheres.len();
+        let ids = shuffled(n, &mut rng);
+        let scattered = shuffled(n, &mut rng);
+        let scenario = super::super::tests::jittered_lattice(&ids, &mut rng);
         let mut engine = CpuEngine::new(&scenario).unwrap();
         engine.step().unwrap();
         // The engine starts in cell order: scatter its slots first.

@@ -2,6 +2,7 @@
 //! series row, and the list counts, pairs, cells, springs and forces that
 //! benchmarks and tests compare.
 
+use super::neighbours::entry_pair;
 use super::CpuEngine;
 use crate::engine::Engine;
 use crate::error::Result;
@@ -61,8 +62,8 @@ impl CpuEngine {
         let id = &self.spheres.id;
         let mut pairs = Vec::new();
         for slot in 0..id.len() {
-            for &partner in self.history.row(slot).0 {
-                let (i, j) = (id[slot] as usize, id[partner as usize] as usize);
+            for (partner, _) in self.contacts_of(slot) {
+                let (i, j) = (id[slot] as usize, id[partner] as usize);
                 if i < j {
                     pairs.push((i, j));
                 }
@@ -70,6 +71,20 @@ impl CpuEngine {
         }
         pairs.sort_unstable();
         pairs
+    }
+
+    /// The partners that slot i touched at the last force pass, with each
+    /// contact's spring seen from i.
+    fn contacts_of(&self, i: usize) -> impl Iterator<Item = (usize, Vec3)> + '_ {
+        let list = &self.neighbours;
+        let pairs = list.partners_of(i).iter().zip(list.pairs_of(i));
+        pairs
+            .map(|(&j, &entry)| (j as usize, entry_pair(entry)))
+            .filter(|&(_, (p, _))| self.pair_loads.touching.get(p) == Some(&true))
+            .map(move |(j, (p, second))| {
+                let spring = self.pair_shear_m[p];
+                (j, if second { -spring } else { spring })
+            })
     }
 
     /// Sphere ids per grid cell of the last build, sorted (for tests).
@@ -90,12 +105,8 @@ impl CpuEngine {
         self.slot_of_id
             .iter()
             .map(|&slot| {
-                let (partners, shear) = self.history.row(slot as usize);
-                let mut row: Vec<(u32, Vec3)> = partners
-                    .iter()
-                    .map(|&p| id[p as usize])
-                    .zip(shear.iter().copied())
-                    .collect();
+                let contacts = self.contacts_of(slot as usize);
+                let mut row: Vec<(u32, Vec3)> = contacts.map(|(j, s)| (id[j], s)).collect();
                 row.sort_unstable_by_key(|(p, _)| *p);
                 row
             })

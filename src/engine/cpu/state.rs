@@ -4,7 +4,8 @@
 
 use serde_json::json;
 
-use super::history::NO_PARTNER;
+use super::forces::PairLoads;
+use super::history::KeptContacts;
 use super::{CpuEngine, Load, Tally};
 use crate::engine::checkpoint::EngineState;
 use crate::error::{Error, Result};
@@ -43,18 +44,15 @@ impl CpuEngine {
         state.put_f64s("tally_overlap_max_rel", &f64s(|l| l.tally.overlap_max_rel));
         state.put_u32s("tally_n_contacts", &u32s(|l| l.tally.n_contacts));
         state.put_u32s("tally_n_wall_contacts", &u32s(|l| l.tally.n_wall_contacts));
-        // Unused slots are saved cleared (NO_PARTNER, zero springs), so the
-        // blobs say what the tables mean, not what stale memory they hold.
-        let h = &self.history;
-        let used = |row: usize, k: usize| k < h.count[row] as usize;
-        state.put_u32s(
-            "history_partners",
-            &live_only(&h.partners, h.capacity, NO_PARTNER, used),
-        );
-        state.put_vec3s(
-            "history_shear_m",
-            &live_only(&h.shear_m, h.capacity, Vec3::zeros(), used),
-        );
+        // The springs per sphere (`history`), whatever slots their
+        // spheres are in.
+        let kept = self
+            .kept
+            .clone()
+            .unwrap_or_else(|| KeptContacts::of_pairs(&self.neighbours, &self.pair_shear_m));
+        state.put_u32s("history_start", &kept.start);
+        state.put_u32s("history_partners", &kept.partners);
+        state.put_vec3s("history_shear_m", &kept.shear_m);
         let touching = |row: usize, w: usize| self.wall_touching[row] & (1 << w) != 0;
         state.put_vec3s(
             "wall_shear_m",
@@ -89,7 +87,6 @@ impl CpuEngine {
         if wall_enabled.len() != self.wall_enabled.len() {
             return Err(bad("wall_enabled"));
         }
-        let cap = self.history.capacity;
         let wall_slots_total = self.wall_shear_m.len();
         let force = state.vec3s("force_n", n)?;
         let torque = state.vec3s("torque_n_m", n)?;
@@ -101,18 +98,21 @@ impl CpuEngine {
         if active.len() != n {
             return Err(bad("active"));
         }
-        let partners = state.u32s("history_partners", Some(n * cap))?;
-        // Each row: used slots (valid ids) first, then only NO_PARTNER.
-        let mut count = Vec::with_capacity(n);
-        for row in partners.chunks(cap.max(1)) {
-            let used = row.iter().take_while(|&&p| p != NO_PARTNER).count();
-            let valid = row[..used].iter().all(|&p| (p as usize) < n)
-                && row[used..].iter().all(|&p| p == NO_PARTNER);
-            if !valid {
-                return Err(bad("history_partners"));
-            }
-            count.push(used as u32);
+        let kept_start = state.u32s("history_start", Some(n + 1))?;
+        let kept_partners = state.u32s("history_partners", None)?;
+        let kept_shear = state.vec3s("history_shear_m", kept_partners.len())?;
+        let rows_consistent = kept_start[0] == 0
+            && kept_start.windows(2).all(|w| w[0] <= w[1])
+            && kept_start[n] as usize == kept_partners.len()
+            && kept_partners.iter().all(|&p| (p as usize) < n);
+        if !rows_consistent {
+            return Err(bad("history_partners"));
         }
+        let kept = KeptContacts {
+            start: kept_start,
+            partners: kept_partners,
+            shear_m: kept_shear,
+        };
         let id = state.u32s("sphere_id_of_slot", Some(n))?;
         let mut slot_of_id = vec![u32::MAX; n];
         for (slot, &i) in id.iter().enumerate() {
@@ -149,9 +149,6 @@ impl CpuEngine {
                 },
             })
             .collect();
-        self.history.partners = partners;
-        self.history.count = count;
-        self.history.shear_m = state.vec3s("history_shear_m", n * cap)?;
         self.wall_shear_m = state.vec3s("wall_shear_m", wall_slots_total)?;
         // A spring of exactly zero and no spring act the same (a new contact
         // starts from zero), so the bits can be read back off the values.
@@ -167,6 +164,11 @@ impl CpuEngine {
             })
             .collect();
         self.neighbours.restore(state, n, &self.spheres.radius_m)?;
+        // Each pair's spring from what its first sphere kept; the pairs'
+        // loads are the next force pass's.
+        self.pair_shear_m = kept.pair_springs(&self.neighbours);
+        self.pair_loads = PairLoads::of_new_list(&self.pair_shear_m, n);
+        self.kept = None;
         self.step_index = step_index;
         self.removed_discharged_kg = removed;
         self.n_lost = n_lost;
