@@ -49,16 +49,20 @@ pub(super) struct PairLoads {
 }
 
 impl PairLoads {
-    /// The loads of a new list's pairs, whose springs are `springs` (those
+    /// Made ready for a new list's pairs, whose springs are `springs` (those
     /// carried over from the last list), among `n_spheres`: a pair with a
     /// spring touched at the last pass; the loads are the next pass's.
     /// (The first pass resets the spring of a pair that stopped touching,
-    /// so a pair that does not touch holds a zero spring.)
-    pub fn of_new_list(springs: &[Vec3], n_spheres: usize) -> Self {
-        PairLoads {
-            touching: springs.iter().map(|s| *s != Vec3::zeros()).collect(),
-            loads: vec![PairLoad::default(); springs.len()],
-            second_touched: (0..n_spheres).map(|_| AtomicBool::new(false)).collect(),
+    /// so a pair that does not touch holds a zero spring.) The tables keep
+    /// their allocations, and the loads their stale values: only a
+    /// touching pair's load is read.
+    pub fn renew(&mut self, springs: &[Vec3], n_spheres: usize) {
+        self.touching.clear();
+        (self.touching).extend(springs.iter().map(|s| *s != Vec3::zeros()));
+        self.loads.truncate(springs.len());
+        self.loads.resize(springs.len(), PairLoad::default());
+        if self.second_touched.len() != n_spheres {
+            self.second_touched = (0..n_spheres).map(|_| AtomicBool::new(false)).collect();
         }
     }
 }

@@ -103,11 +103,14 @@ impl KeptContacts {
         })
     }
 
-    /// The spring of each of a list's pairs: what its first sphere kept for
-    /// its second, zero for a pair without one.
-    pub fn pair_springs(&self, list: &NeighbourList) -> Vec<Vec3> {
-        let mut springs = vec![Vec3::zeros(); list.n_pairs()];
-        let rows = split_rows(&mut springs, list.first_starts());
+    /// The spring of each of a list's pairs, written to `springs`: what its
+    /// first sphere kept for its second, zero for a pair without one.
+    /// `springs` keeps its allocation: a pour rebuilds its list every few
+    /// steps, and fresh tables cost page faults each time.
+    pub fn pair_springs(&self, list: &NeighbourList, springs: &mut Vec<Vec3>) {
+        springs.clear();
+        springs.resize(list.n_pairs(), Vec3::zeros());
+        let rows = split_rows(springs, list.first_starts());
         rows.into_par_iter().enumerate().for_each(|(i, row)| {
             let (kept_partners, kept_shear) = self.row(i);
             for (spring, j) in row.iter_mut().zip(list.second_partners(i)) {
@@ -116,7 +119,6 @@ impl KeptContacts {
                 }
             }
         });
-        springs
     }
 
     /// Bytes per sphere with `contacts` kept springs.

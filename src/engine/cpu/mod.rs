@@ -283,8 +283,8 @@ impl CpuEngine {
         let kept = self.take_kept_contacts();
         let s = &self.spheres;
         self.neighbours.build(&s.position_m, &s.radius_m, &s.active);
-        self.pair_shear_m = kept.pair_springs(&self.neighbours);
-        self.pair_loads = PairLoads::of_new_list(&self.pair_shear_m, s.active.len());
+        kept.pair_springs(&self.neighbours, &mut self.pair_shear_m);
+        (self.pair_loads).renew(&self.pair_shear_m, s.active.len());
     }
 
     /// The springs per sphere (see `history`), taken from the engine.

@@ -4,7 +4,6 @@
 
 use serde_json::json;
 
-use super::forces::PairLoads;
 use super::history::KeptContacts;
 use super::{CpuEngine, Load, Tally};
 use crate::engine::checkpoint::EngineState;
@@ -166,8 +165,8 @@ impl CpuEngine {
         self.neighbours.restore(state, n, &self.spheres.radius_m)?;
         // Each pair's spring from what its first sphere kept; the pairs'
         // loads are the next force pass's.
-        self.pair_shear_m = kept.pair_springs(&self.neighbours);
-        self.pair_loads = PairLoads::of_new_list(&self.pair_shear_m, n);
+        kept.pair_springs(&self.neighbours, &mut self.pair_shear_m);
+        self.pair_loads.renew(&self.pair_shear_m, n);
         self.kept = None;
         self.step_index = step_index;
         self.removed_discharged_kg = removed;
