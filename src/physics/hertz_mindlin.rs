@@ -86,4 +86,38 @@ mod tests {
         approx::assert_relative_eq!(k.kn * c.overlap_m, 4.0e-3, max_relative = 1e-12);
         assert_eq!(k.gamma_n, 0.0);
     }
+
+    /// The tangential dashpot dissipates, with LIGGGHTS' damping ratio:
+    /// γt / (2 √(kt m*)) = √(5/6) |β|, β = ln e / √(ln² e + π²), the
+    /// normal dashpot's relation with St for Sn (`normal_model_hertz.h`).
+    /// (cargo-mutants: a γt of the wrong sign or size passed every test.)
+    #[test]
+    fn the_tangential_dashpot_has_liggghts_damping_ratio() {
+        let m = crate::physics::material::Material {
+            name: "m".into(),
+            density_kg_m3: 2500.0,
+            youngs_modulus_pa: 5e6,
+            poisson_ratio: 0.3,
+            restitution: 0.5,
+            friction: 0.5,
+        };
+        let pair = PairMaterial::between(&m, &m, crate::physics::material::PairRules::of(&m));
+        let c = ContactKinematics {
+            normal: Vec3::z(),
+            overlap_m: 1e-5,
+            normal_speed_m_s: 0.0,
+            tangential_velocity_m_s: Vec3::zeros(),
+            lever_arm_m: 1e-3,
+            effective_radius_m: 1e-3,
+            effective_mass_kg: 1e-5,
+        };
+        let k = coefficients(&pair, &c);
+        let ln_e = 0.5f64.ln();
+        let beta = ln_e.abs() / (ln_e * ln_e + std::f64::consts::PI.powi(2)).sqrt();
+        let ratio = k.gamma_t / (2.0 * (k.kt * c.effective_mass_kg).sqrt());
+        assert!(
+            (ratio - (5.0f64 / 6.0).sqrt() * beta).abs() < 1e-12,
+            "damping ratio {ratio}, β {beta}"
+        );
+    }
 }

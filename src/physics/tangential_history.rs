@@ -220,4 +220,74 @@ mod tests {
         assert!((b.force_n - expected).norm() < 1e-15);
         assert_eq!(a.shear_m, b.shear_m);
     }
+
+    /// The spring stays in the tangent plane: a spring with a component
+    /// along the normal (the normal turned since the last step) loses it at
+    /// the update (cargo-mutants: `-=` into `+=`, doubling it, passed every
+    /// test; the contact tests' normals barely turn).
+    #[test]
+    fn an_updated_spring_lies_in_the_tangent_plane() {
+        let c = kinematics(Vec3::new(0.2, 0.0, 0.0));
+        let spring = Vec3::new(1e-7, 0.0, 3e-7);
+        for law in [TangentialLaw::Liggghts, TangentialLaw::Coulomb] {
+            // kt |ξ| = 2e-3 N, far under μ Fn = 5 N: sticking.
+            let r = law.respond(&K, 0.5, 10.0, &c, spring, (1e-6, true));
+            assert_eq!(r.shear_m.z, 0.0, "{law:?}: {:?}", r.shear_m);
+            assert!(
+                (r.shear_m.x - 3e-7).abs() < 1e-20,
+                "{law:?}: {:?}",
+                r.shear_m
+            );
+        }
+    }
+
+    /// A frictionless contact (μ = 0) with no spring and no tangential
+    /// motion has no tangential force: not sliding, so not the NaN of 0/0
+    /// (cargo-mutants: sliding tested with `>=` instead of `>` passed every
+    /// test, in both laws).
+    #[test]
+    fn a_frictionless_contact_at_rest_has_no_tangential_force() {
+        let c = kinematics(Vec3::zeros());
+        for law in [TangentialLaw::Liggghts, TangentialLaw::Coulomb] {
+            let r = law.respond(&K, 0.0, 1.0, &c, Vec3::zeros(), (1e-6, true));
+            assert_eq!(r.force_n, Vec3::zeros(), "{law:?}");
+            assert_eq!(r.shear_m, Vec3::zeros(), "{law:?}");
+        }
+    }
+
+    /// At sliding, with the history advancing, LIGGGHTS' law keeps the
+    /// spring that gives the cap, kt |ξ| = μ |Fn| (cargo-mutants: ξ =
+    /// −F kt instead of −F / kt passed every test).
+    #[test]
+    fn the_liggghts_law_keeps_its_spring_at_the_cap_when_sliding() {
+        let c = kinematics(Vec3::new(0.5, 0.0, 0.0));
+        // kt |ξ| = 2 N beyond μ Fn = 0.4 N.
+        let spring = Vec3::new(1e-4, 0.0, 0.0);
+        let r = TangentialLaw::Liggghts.respond(&K, 0.4, 1.0, &c, spring, (1e-6, true));
+        assert!((r.force_n.norm() - 0.4).abs() < 1e-12, "{:?}", r.force_n);
+        assert!(
+            (K.kt * r.shear_m.norm() - 0.4).abs() < 1e-12,
+            "{:?}",
+            r.shear_m
+        );
+    }
+
+    /// The Coulomb law rescales its spring at sliding only when the history
+    /// advances (a setup evaluation leaves it as it was), and a contact with
+    /// no tangential stiffness keeps a finite spring (cargo-mutants: `&&`
+    /// into `||` rescaled it at setup; `kt > 0` into `>=` divided by zero).
+    #[test]
+    fn the_coulomb_law_rescales_its_spring_only_when_its_history_advances() {
+        let c = kinematics(Vec3::new(1.0, 0.0, 0.0));
+        // Trial force 2.8 N beyond μ Fn = 0.4 N.
+        let spring = Vec3::new(1e-4, 0.0, 0.0);
+        let setup = TangentialLaw::Coulomb.respond(&K, 0.4, 1.0, &c, spring, (1e-6, false));
+        assert_eq!(setup.shear_m, spring);
+        assert!((setup.force_n.norm() - 0.4).abs() < 1e-12);
+        // The dashpot alone, 0.8 N, slides.
+        let no_spring = Coefficients { kt: 0.0, ..K };
+        let r = TangentialLaw::Coulomb.respond(&no_spring, 0.4, 1.0, &c, spring, (1e-6, true));
+        assert!(r.shear_m.iter().all(|x| x.is_finite()), "{:?}", r.shear_m);
+        assert!((r.force_n.norm() - 0.4).abs() < 1e-12, "{:?}", r.force_n);
+    }
 }

@@ -336,6 +336,15 @@ pub enum TangentialSpec {
     Coulomb,
 }
 
+impl From<TangentialSpec> for crate::physics::tangential_history::TangentialLaw {
+    fn from(spec: TangentialSpec) -> Self {
+        match spec {
+            TangentialSpec::Liggghts => Self::Liggghts,
+            TangentialSpec::Coulomb => Self::Coulomb,
+        }
+    }
+}
+
 fn default_relaxation_iterations() -> u32 {
     8
 }
@@ -378,4 +387,26 @@ pub struct OutputSpec {
     /// Spheres whose state is written at every sample to trajectories.csv.
     #[serde(default)]
     pub trajectory_ids: Vec<usize>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::physics::tangential_history::TangentialLaw;
+
+    /// Each tangential law's name (in messages: an export's refusal names
+    /// the law the scenario asked for) is the spelling a scenario gives it:
+    /// parsed back, it is the same law (cargo-mutants: a name of "" or
+    /// "xyzzy" passed every test).
+    #[test]
+    fn each_tangential_law_is_named_as_a_scenario_spells_it() {
+        #[derive(Deserialize)]
+        struct Key {
+            tangential: TangentialSpec,
+        }
+        for law in [TangentialLaw::Liggghts, TangentialLaw::Coulomb] {
+            let key: Key = toml::from_str(&format!("tangential = \"{}\"", law.name())).unwrap();
+            assert_eq!(TangentialLaw::from(key.tangential), law);
+        }
+    }
 }

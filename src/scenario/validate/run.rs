@@ -103,10 +103,7 @@ impl Validator<'_> {
             model,
             tangential: match r.model {
                 ModelSpec::HertzMindlin { tangential } | ModelSpec::Hooke { tangential, .. } => {
-                    match tangential {
-                        TangentialSpec::Liggghts => TangentialLaw::Liggghts,
-                        TangentialSpec::Coulomb => TangentialLaw::Coulomb,
-                    }
+                    tangential.into()
                 }
                 ModelSpec::Relaxation { .. } => TangentialLaw::Liggghts,
             },
