@@ -34,8 +34,8 @@ mod tests {
     use super::*;
     use crate::physics::Vec3;
 
-    #[test]
-    fn a_contact_that_only_just_touches_has_finite_coefficients() {
+    /// Two spheres of a soft glass-like material (e = 0.5, μ = 0.5).
+    fn soft_glass_pair() -> PairMaterial {
         let m = crate::physics::material::Material {
             name: "m".into(),
             density_kg_m3: 2500.0,
@@ -44,7 +44,12 @@ mod tests {
             restitution: 0.5,
             friction: 0.5,
         };
-        let pair = PairMaterial::between(&m, &m, crate::physics::material::PairRules::of(&m));
+        PairMaterial::between(&m, &m, crate::physics::material::PairRules::of(&m))
+    }
+
+    #[test]
+    fn a_contact_that_only_just_touches_has_finite_coefficients() {
+        let pair = soft_glass_pair();
         for overlap_m in [0.0, -f64::MIN_POSITIVE, -1e-12, -4.0 * f64::EPSILON * 0.004] {
             let c = ContactKinematics {
                 normal: Vec3::x(),
@@ -93,15 +98,7 @@ mod tests {
     /// (cargo-mutants: a γt of the wrong sign or size passed every test.)
     #[test]
     fn the_tangential_dashpot_has_liggghts_damping_ratio() {
-        let m = crate::physics::material::Material {
-            name: "m".into(),
-            density_kg_m3: 2500.0,
-            youngs_modulus_pa: 5e6,
-            poisson_ratio: 0.3,
-            restitution: 0.5,
-            friction: 0.5,
-        };
-        let pair = PairMaterial::between(&m, &m, crate::physics::material::PairRules::of(&m));
+        let pair = soft_glass_pair();
         let c = ContactKinematics {
             normal: Vec3::z(),
             overlap_m: 1e-5,
