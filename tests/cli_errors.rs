@@ -197,42 +197,30 @@ fn force_accepts_a_large_time_step_in_check() {
 /// anything is written, with the number of spheres that would fit.
 #[test]
 fn a_scenario_larger_than_memory_says_how_many_spheres_fit() {
-    let meminfo = std::fs::read_to_string("/proc/meminfo").unwrap_or_default();
-    let Some(available_kib) = meminfo
-        .lines()
-        .find(|l| l.starts_with("MemAvailable:"))
-        .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
-    else {
-        eprintln!("no /proc/meminfo: skipped");
-        return;
-    };
-    // 4096 contact slots per sphere; ask for 1.5× what fits, at the size
-    // per sphere the engine itself counts.
+    // The memory available said to be half what packing-small's 1000
+    // spheres need (a scenario larger than this machine's memory would be
+    // tens of millions of spheres to generate).
     let dir = tempfile::tempdir().unwrap();
-    let case = |count: u64| {
-        common::variant(
-            "packing-small",
-            dir.path(),
-            &[
-                ("count = 1000", &format!("count = {count}")),
-                (
-                    "min_m = 0.0016, max_m = 0.0024",
-                    "min_m = 0.00005, max_m = 0.00005",
-                ),
-                (
-                    "dt_s = 2.0e-5",
-                    "dt_s = 2.0e-7\nmax_contacts_per_particle = 4096",
-                ),
-            ],
-        )
-    };
-    let per_sphere =
-        talus::engine::cpu::CpuEngine::bytes_per_sphere(&common::load(&case(1))) as u64;
-    let scenario = case((available_kib * 1024 / per_sphere) * 3 / 2);
+    let scenario = common::variant("packing-small", dir.path(), &[]);
+    let needed = talus::engine::cpu::CpuEngine::memory_bytes(&common::load(&scenario));
     let out = dir.path().join("out");
-    let o = talus_run(&scenario, &out);
-    assert_eq!(o.status, Some(2), "{}", o.stderr);
-    assert!(o.stderr.contains("spheres fit"), "{}", o.stderr);
-    assert!(o.stderr.contains("fix:"), "{}", o.stderr);
-    assert!(!o.out_dir_exists, "nothing written");
+    let output = Command::new(env!("CARGO_BIN_EXE_talus"))
+        .args(["run", "--engine", "cpu", "--out"])
+        .arg(&out)
+        .arg(&scenario)
+        .env("TALUS_CPU_MEMORY_AVAILABLE_BYTES", (needed / 2).to_string())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("fix:"), "{stderr}");
+    assert!(!out.exists(), "nothing written");
+    // About half of the 1000 fit (the grid's cells take their share first).
+    let fit: u64 = stderr
+        .split("about ")
+        .last()
+        .and_then(|rest| rest.split(" spheres fit").next())
+        .and_then(|n| n.trim().parse().ok())
+        .unwrap_or_else(|| panic!("no count of spheres that fit: {stderr}"));
+    assert!((300..=500).contains(&fit), "{fit} spheres fit: {stderr}");
 }

@@ -52,11 +52,28 @@ impl CpuEngine {
     }
 }
 
+/// `TALUS_CPU_MEMORY_AVAILABLE_BYTES`: the memory the check counts as
+/// available, when less than Linux's MemAvailable, so that the refusal of
+/// a scenario too large is tested with a small one (a scenario larger than
+/// this machine's memory is tens of millions of spheres to generate).
+pub const AVAILABLE_MEMORY_VARIABLE: &str = "TALUS_CPU_MEMORY_AVAILABLE_BYTES";
+
 /// Refuses a scenario whose tables would not fit in the memory available
 /// now (Linux: MemAvailable), saying how many spheres would.
 pub(super) fn check_memory(scenario: &Scenario) -> Result<()> {
-    let Some(available) = available_memory_bytes() else {
-        return Ok(());
+    let limit = match std::env::var(AVAILABLE_MEMORY_VARIABLE) {
+        Err(_) => None,
+        Ok(value) => Some(value.parse::<u64>().map_err(|_| Error::Resources {
+            message: format!("{AVAILABLE_MEMORY_VARIABLE} = {value:?} is not a byte count"),
+            fix: "give a whole number of bytes, or unset it".into(),
+        })?),
+    };
+    let available = match (available_memory_bytes(), limit) {
+        (Some(a), Some(l)) => a.min(l),
+        (a, l) => match a.or(l) {
+            Some(bytes) => bytes,
+            None => return Ok(()),
+        },
     };
     let per_sphere = CpuEngine::bytes_per_sphere(scenario) as u64;
     let needed = CpuEngine::memory_bytes(scenario);
@@ -71,7 +88,7 @@ pub(super) fn check_memory(scenario: &Scenario) -> Result<()> {
                 available as f64 / (1u64 << 30) as f64,
                 available.saturating_sub(needed - spheres_bytes) / per_sphere.max(1)
             ),
-            fix: "use fewer spheres, or fewer contact slots (run.max_contacts_per_particle)".into(),
+            fix: "use fewer spheres, or a machine with more memory".into(),
         });
     }
     Ok(())
