@@ -34,6 +34,19 @@ mod tests {
     use super::*;
     use crate::physics::Vec3;
 
+    /// A contact at rest (no relative motion) of R* = 1 mm.
+    fn at_rest(overlap_m: f64, effective_mass_kg: f64) -> ContactKinematics {
+        ContactKinematics {
+            normal: Vec3::z(),
+            overlap_m,
+            normal_speed_m_s: 0.0,
+            tangential_velocity_m_s: Vec3::zeros(),
+            lever_arm_m: 1e-3,
+            effective_radius_m: 1e-3,
+            effective_mass_kg,
+        }
+    }
+
     /// Two spheres of a soft glass-like material (e = 0.5, μ = 0.5).
     fn soft_glass_pair() -> PairMaterial {
         let m = crate::physics::material::Material {
@@ -77,15 +90,7 @@ mod tests {
             restitution: 1.0,
             damping_beta: 0.0,
         };
-        let c = ContactKinematics {
-            normal: Vec3::z(),
-            overlap_m: 1e-5,
-            normal_speed_m_s: 0.0,
-            tangential_velocity_m_s: Vec3::zeros(),
-            lever_arm_m: 1e-3,
-            effective_radius_m: 1e-3,
-            effective_mass_kg: 1e-4,
-        };
+        let c = at_rest(1e-5, 1e-4);
         let k = coefficients(&pair, &c);
         // F = 4/3 E* √R* δ^1.5 = 4/3 · 3e6 · 10^−1.5 · 10^−7.5 = 4e-3 N.
         approx::assert_relative_eq!(k.kn * c.overlap_m, 4.0e-3, max_relative = 1e-12);
@@ -99,15 +104,7 @@ mod tests {
     #[test]
     fn the_tangential_dashpot_has_liggghts_damping_ratio() {
         let pair = soft_glass_pair();
-        let c = ContactKinematics {
-            normal: Vec3::z(),
-            overlap_m: 1e-5,
-            normal_speed_m_s: 0.0,
-            tangential_velocity_m_s: Vec3::zeros(),
-            lever_arm_m: 1e-3,
-            effective_radius_m: 1e-3,
-            effective_mass_kg: 1e-5,
-        };
+        let c = at_rest(1e-5, 1e-5);
         let k = coefficients(&pair, &c);
         let ln_e = 0.5f64.ln();
         let beta = ln_e.abs() / (ln_e * ln_e + std::f64::consts::PI.powi(2)).sqrt();
