@@ -19,10 +19,10 @@
 //!
 //! Each sphere lists all its partners (both sides of a pair), and the list
 //! numbers its pairs: pair p is an entry (i, j) with i < j in i's row, the
-//! pairs of row i consecutive (`first_pairs`), and both entries of a pair
+//! pairs of row i consecutive (`first_starts`), and both entries of a pair
 //! carry its number (`pairs_of`). The force pass evaluates each pair once,
-//! from its first sphere, and each sphere then sums its pairs' results in
-//! its row's order.
+//! from its first sphere, and its second sphere adds the pair's share in
+//! its row's order (cpu/forces.rs).
 
 use rayon::prelude::*;
 
