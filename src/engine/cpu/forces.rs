@@ -8,8 +8,8 @@
 //! marks are atomic, and only ever set), so the result does not depend on
 //! the thread count. Evaluating each pair from both spheres, as the GPU
 //! does, cost a dense bed twice the contact law; a separate pass over the
-//! pairs, then one over every sphere, cost a pour a quarter more
-//! instructions than one pass (docs/cost-model.md).
+//! pairs, then one over every sphere, cost a pour 1.5 to 1.8 times the
+//! instructions of one pass (docs/cost-model.md, "Each contact once").
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
