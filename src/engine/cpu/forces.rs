@@ -207,8 +207,8 @@ fn first_pass_block(
         let pairs = ctx.neighbours.first_starts()[i] as usize - block_pairs;
         let walls = WallRows {
             shear_m: &mut wall_shear[k * wall_slots..(k + 1) * wall_slots],
+            previously_touching: std::mem::take(&mut wall_touching[k]),
             touching: &mut wall_touching[k],
-            previously_touching: 0,
         };
         let pairs = (
             &mut touching[pairs..],
@@ -312,11 +312,10 @@ fn busy_load(
     i: usize,
     load: &mut Load,
     (touching, pair_loads, springs): (&mut [bool], &mut [PairLoad], &mut [Vec3]),
-    mut walls: WallRows,
+    walls: WallRows,
     marks: &[AtomicBool],
 ) -> usize {
     let s = ctx.spheres;
-    walls.previously_touching = std::mem::take(walls.touching);
     let (x, r) = (s.position_m[i], s.radius_m[i]);
     let me = s.body(i);
     let mut force = s.mass_kg[i] * ctx.gravity_m_s2;
@@ -427,8 +426,8 @@ fn most_contacts(a: Option<(usize, usize)>, b: Option<(usize, usize)>) -> Option
 }
 
 /// Sphere i's wall springs, updated in place: slot w holds a spring only
-/// while bit w of `touching` is set (`previously_touching`: at the last
-/// pass).
+/// while bit w of `touching` is set; `previously_touching` is what it was
+/// at the last pass (`touching` cleared, for this pass to set).
 struct WallRows<'a> {
     shear_m: &'a mut [Vec3],
     touching: &'a mut u64,

@@ -29,15 +29,6 @@ pub struct KeptContacts {
 }
 
 impl KeptContacts {
-    /// No spring for any of `n_spheres`.
-    pub fn none(n_spheres: usize) -> Self {
-        KeptContacts {
-            start: vec![0; n_spheres + 1],
-            partners: Vec::new(),
-            shear_m: Vec::new(),
-        }
-    }
-
     /// The springs of a list's pairs, per sphere: the first sphere of a
     /// pair keeps its spring, the second the opposite one (its own view of
     /// the same displacement).
@@ -73,7 +64,10 @@ impl KeptContacts {
                 (rows, counts)
             })
             .collect();
-        let mut kept = KeptContacts::none(0);
+        let mut kept = KeptContacts {
+            start: vec![0],
+            ..KeptContacts::default()
+        };
         let mut total = 0;
         for (rows, counts) in &blocks {
             kept.partners.extend(rows.iter().map(|&(j, _)| j));
