@@ -17,6 +17,7 @@ struct Pair {
     g_star_pa: f32,
     beta: f32,
     friction: f32,
+    tangential_per_normal_damping: f32,
 }
 
 // Mirrors GpuParams (src/engine/gpu/params.rs) by name and offset: a test
@@ -276,11 +277,12 @@ fn coefficients(law: u32, pair: Pair, c: Kinematics, characteristic_velocity: f3
     let sn = 2.0 * pair.e_star_pa * sqrt_rd;
     let st = 8.0 * pair.g_star_pa * sqrt_rd;
     let kn = 4.0 / 3.0 * pair.e_star_pa * sqrt_rd;
+    let gamma_n = -2.0 * SQRT_FIVE_SIXTHS * pair.beta * sqrt(sn * c.effective_mass);
     return Coefficients(
         kn,
         st,
-        -2.0 * SQRT_FIVE_SIXTHS * pair.beta * sqrt(sn * c.effective_mass),
-        -2.0 * SQRT_FIVE_SIXTHS * pair.beta * sqrt(st * c.effective_mass),
+        gamma_n,
+        gamma_n * pair.tangential_per_normal_damping,
         0.4 * kn * c.overlap * c.overlap,
     );
 }
@@ -313,10 +315,9 @@ fn respond(law: u32, pair: Pair, c: Kinematics, shear_old: vec3<f32>, dt: f32,
     if (TANGENTIAL_LAW == TANGENTIAL_COULOMB) {
         let damping = k.gamma_t * c.tangential_velocity;
         let trial = -k.kt * shear - damping;
-        let trial_magnitude = length(trial);
         let coulomb_limit = pair.friction * max(normal_force, 0.0);
-        if (trial_magnitude > coulomb_limit) {
-            tangential = trial * (coulomb_limit / trial_magnitude);
+        if (dot(trial, trial) > coulomb_limit * coulomb_limit) {
+            tangential = trial * (coulomb_limit / length(trial));
             if (update_history && k.kt > 0.0) {
                 shear = -tangential / k.kt;
             }
@@ -325,10 +326,9 @@ fn respond(law: u32, pair: Pair, c: Kinematics, shear_old: vec3<f32>, dt: f32,
         }
     } else {
         let spring = -k.kt * shear;
-        let spring_magnitude = k.kt * length(shear);
         let coulomb_limit = pair.friction * abs(normal_force);
-        if (spring_magnitude > coulomb_limit) {
-            tangential = spring * (coulomb_limit / spring_magnitude);
+        if (dot(spring, spring) > coulomb_limit * coulomb_limit) {
+            tangential = spring * (coulomb_limit / length(spring));
             if (update_history) {
                 shear = -tangential / k.kt;
             }

@@ -1289,8 +1289,8 @@ fn the_wgsl_contact_law_is_finite_at_a_slightly_negative_overlap() {
 const OVERLAPS = array<f32, 4>({}, {}, {}, {});
 @compute @workgroup_size(1)
 fn grazing() {{
-    // E*, G*, beta (e = 0.5), friction; R* = 1 mm, m* = 4e-5 kg.
-    let pair = Pair(2.747e6, 1.0e6, -0.2155, 0.5);
+    // E*, G*, beta (e = 0.5), friction, √(4G*/E*); R* = 1 mm, m* = 4e-5 kg.
+    let pair = Pair(2.747e6, 1.0e6, -0.2155, 0.5, 1.2067);
     for (var k = 0u; k < 4u; k++) {{
         let c = kinematics(vec3<f32>(0.0, 0.0, 1.0), OVERLAPS[k], vec3<f32>(0.01, 0.0, -0.1),
                            vec3<f32>(0.0), 2.0e-3, 1.0e-3, 4.0e-5);

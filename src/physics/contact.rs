@@ -49,7 +49,8 @@ pub fn sphere_sphere(i: &Body, j: &Body) -> Option<ContactKinematics> {
         return None;
     }
     let distance = distance_sq.sqrt();
-    let normal = delta / distance;
+    // One division, not three.
+    let normal = delta * (1.0 / distance);
     let overlap_m = radius_sum - distance;
     let lever_i = i.radius_m - 0.5 * overlap_m;
     let lever_j = j.radius_m - 0.5 * overlap_m;

@@ -1,7 +1,10 @@
 //! Hertz normal contact with a Mindlin tangential spring, exactly as LIGGGHTS
 //! `pair_style gran model hertz tangential history` (`normal_model_hertz.h`):
 //! Sn = 2E*√(R*δ), St = 8G*√(R*δ), kn = 4/3 E*√(R*δ), kt = St,
-//! γn = −2√(5/6) β √(Sn m*), γt = −2√(5/6) β √(St m*).
+//! γn = −2√(5/6) β √(Sn m*), γt = −2√(5/6) β √(St m*). Since St/Sn =
+//! 4G*/E* at every overlap, γt = γn √(4G*/E*), a constant of the pair
+//! (`PairMaterial::tangential_per_normal_damping`): one square root fewer
+//! a contact.
 
 use super::contact::{Coefficients, ContactKinematics};
 use super::material::PairMaterial;
@@ -19,11 +22,12 @@ pub fn coefficients(pair: &PairMaterial, c: &ContactKinematics) -> Coefficients 
     let sn = 2.0 * pair.effective_youngs_pa * sqrt_rd;
     let st = 8.0 * pair.effective_shear_pa * sqrt_rd;
     let kn = 4.0 / 3.0 * pair.effective_youngs_pa * sqrt_rd;
+    let gamma_n = -2.0 * SQRT_FIVE_SIXTHS * pair.damping_beta * (sn * c.effective_mass_kg).sqrt();
     Coefficients {
         kn,
         kt: st,
-        gamma_n: -2.0 * SQRT_FIVE_SIXTHS * pair.damping_beta * (sn * c.effective_mass_kg).sqrt(),
-        gamma_t: -2.0 * SQRT_FIVE_SIXTHS * pair.damping_beta * (st * c.effective_mass_kg).sqrt(),
+        gamma_n,
+        gamma_t: gamma_n * pair.tangential_per_normal_damping,
         // ∫ 4/3 E* √R* δ^(3/2) dδ = 8/15 E* √R* δ^(5/2) = 2/5 kn δ².
         normal_energy_j: 0.4 * kn * c.overlap_m * c.overlap_m,
     }
@@ -83,13 +87,11 @@ mod tests {
 
     #[test]
     fn normal_force_is_hertz() {
-        let pair = PairMaterial {
-            effective_youngs_pa: 3.0e6,
-            effective_shear_pa: 1.0e6,
-            friction: 0.0,
+        let elastic = crate::physics::material::PairRules {
             restitution: 1.0,
-            damping_beta: 0.0,
+            friction: 0.0,
         };
+        let pair = PairMaterial::of_effective(3.0e6, 1.0e6, elastic);
         let c = at_rest(1e-5, 1e-4);
         let k = coefficients(&pair, &c);
         // F = 4/3 E* √R* δ^1.5 = 4/3 · 3e6 · 10^−1.5 · 10^−7.5 = 4e-3 N.

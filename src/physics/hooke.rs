@@ -31,7 +31,7 @@ pub fn coefficients(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::physics::material::damping_beta;
+    use crate::physics::material::PairRules;
     use crate::physics::Vec3;
 
     /// LIGGGHTS' Hooke stiffness is the one whose elastic impact at the
@@ -42,13 +42,11 @@ mod tests {
     #[test]
     fn hooke_stores_hertz_energy_at_v_c_and_restitutes_e() {
         let (m_star, r_star, e_star, v_c, e) = (1e-4, 1e-3, 1e7, 2.5, 0.5);
-        let pair = PairMaterial {
-            effective_youngs_pa: e_star,
-            effective_shear_pa: 0.4 * e_star,
-            friction: 0.5,
+        let rules = PairRules {
             restitution: e,
-            damping_beta: damping_beta(e),
+            friction: 0.5,
         };
+        let pair = PairMaterial::of_effective(e_star, 0.4 * e_star, rules);
         let contact = ContactKinematics {
             normal: Vec3::z(),
             overlap_m: 2e-5,

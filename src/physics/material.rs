@@ -48,6 +48,9 @@ pub struct PairMaterial {
     /// β = ln e / sqrt(ln²e + π²); 0 for e = 1, negative otherwise, −1 at
     /// e = 0.
     pub damping_beta: f64,
+    /// √(4G*/E*): Hertz–Mindlin's γt/γn = √(St/Sn) at every overlap, kept
+    /// so that a contact takes one square root fewer.
+    pub tangential_per_normal_damping: f64,
 }
 
 impl PairMaterial {
@@ -61,12 +64,23 @@ impl PairMaterial {
         let effective_youngs_pa = 1.0 / ((1.0 - na * na) / ea + (1.0 - nb * nb) / eb);
         let effective_shear_pa =
             1.0 / (2.0 * (2.0 - na) * (1.0 + na) / ea + 2.0 * (2.0 - nb) * (1.0 + nb) / eb);
+        PairMaterial::of_effective(effective_youngs_pa, effective_shear_pa, rules)
+    }
+
+    /// Contact of effective moduli E* and G*, with the restitution and
+    /// friction of `rules`.
+    pub fn of_effective(
+        effective_youngs_pa: f64,
+        effective_shear_pa: f64,
+        rules: PairRules,
+    ) -> Self {
         PairMaterial {
             effective_youngs_pa,
             effective_shear_pa,
             friction: rules.friction,
             restitution: rules.restitution,
             damping_beta: damping_beta(rules.restitution),
+            tangential_per_normal_damping: (4.0 * effective_shear_pa / effective_youngs_pa).sqrt(),
         }
     }
 }

@@ -86,11 +86,11 @@ fn liggghts(
     update_history: bool,
 ) -> Vec3 {
     let spring = -k.kt * *shear;
-    let spring_magnitude = k.kt * shear.norm();
     let coulomb_limit = friction * normal_force_n.abs();
-    // coulomb_limit >= 0, so sliding implies a non-zero spring force.
-    if spring_magnitude > coulomb_limit {
-        let sliding = spring * (coulomb_limit / spring_magnitude);
+    // coulomb_limit >= 0, so sliding implies a non-zero spring force. The
+    // squares are compared: most contacts stick, and need no square root.
+    if spring.norm_squared() > coulomb_limit * coulomb_limit {
+        let sliding = spring * (coulomb_limit / spring.norm());
         if update_history {
             *shear = -sliding / k.kt;
         }
@@ -111,11 +111,11 @@ fn coulomb(
 ) -> Vec3 {
     let damping = k.gamma_t * c.tangential_velocity_m_s;
     let trial = -k.kt * *shear - damping;
-    let trial_magnitude = trial.norm();
     let coulomb_limit = friction * normal_force_n.max(0.0);
-    // coulomb_limit >= 0, so sliding implies a non-zero trial force.
-    if trial_magnitude > coulomb_limit {
-        let sliding = trial * (coulomb_limit / trial_magnitude);
+    // coulomb_limit >= 0, so sliding implies a non-zero trial force (the
+    // squares compared, as in `liggghts`).
+    if trial.norm_squared() > coulomb_limit * coulomb_limit {
+        let sliding = trial * (coulomb_limit / trial.norm());
         // The spring that alone gives the capped force (kt = 0 only without
         // overlap, where there is no force to keep).
         if update_history && k.kt > 0.0 {

@@ -55,6 +55,8 @@ shared_with_wgsl! {
         pub g_star_pa: f32,
         pub beta: f32,
         pub friction: f32,
+        /// Hertz–Mindlin's γt/γn, √(4G*/E*).
+        pub tangential_per_normal_damping: f32,
     }
 }
 
@@ -65,6 +67,7 @@ impl GpuPair {
             g_star_pa: p.effective_shear_pa as f32,
             beta: p.damping_beta as f32,
             friction: p.friction as f32,
+            tangential_per_normal_damping: p.tangential_per_normal_damping as f32,
         }
     }
 }
