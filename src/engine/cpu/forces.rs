@@ -263,9 +263,9 @@ fn free_loads(
         .zip(own)
         .enumerate()
     {
-        let i = first + k;
-        let row = &partners[row[0] as usize..row[1] as usize];
         let pairs = pairs[0] as usize - block_pairs..pairs[1] as usize - block_pairs;
+        // The head of the row: the later partners (neighbours.rs).
+        let seconds = &partners[row[0] as usize..row[0] as usize + pairs.len()];
         let near_wall = || {
             let mut near = near;
             while near != 0 {
@@ -277,9 +277,8 @@ fn free_loads(
             }
             false
         };
-        let seconds = row.iter().map(|&j| j as usize).filter(|&j| j > i);
-        let touches = |j: usize| s.touches(x, r, j);
-        if active && (near_wall() || seconds.clone().any(touches)) {
+        let touches = |&j: &u32| s.touches(x, r, j as usize);
+        if active && (near_wall() || seconds.iter().any(touches)) {
             busy.push(k);
             continue;
         }
@@ -321,8 +320,12 @@ fn busy_load(
     let mut force = s.mass_kg[i] * ctx.gravity_m_s2;
     let mut torque = Vec3::zeros();
     let mut tally = Tally::default();
-    let seconds = ctx.neighbours.partners_of(i).iter().map(|&j| j as usize);
-    for (q, j) in seconds.filter(|&j| j > i).enumerate() {
+    let seconds = ctx
+        .neighbours
+        .second_partners(i)
+        .iter()
+        .map(|&j| j as usize);
+    for (q, j) in seconds.enumerate() {
         let c = s
             .touches(&x, r, j)
             .then(|| contact::sphere_sphere(&me, &s.body(j)))
@@ -396,9 +399,11 @@ fn second_pass(
                 }
                 mark.store(false, Ordering::Relaxed);
                 let i = block * BLOCK + k;
-                for &entry in list.pairs_of(i) {
-                    let (p, second) = entry_pair(entry);
-                    if !second || !pair_loads.touching[p] {
+                // The tail of the row: the pairs in which i is second.
+                let firsts = list.second_partners(i).len();
+                for &entry in &list.pairs_of(i)[firsts..] {
+                    let (p, _) = entry_pair(entry);
+                    if !pair_loads.touching[p] {
                         continue;
                     }
                     let pair = &pair_loads.loads[p];

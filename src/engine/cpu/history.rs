@@ -107,8 +107,8 @@ impl KeptContacts {
         let rows = split_rows(springs, list.first_starts());
         rows.into_par_iter().enumerate().for_each(|(i, row)| {
             let (kept_partners, kept_shear) = self.row(i);
-            for (spring, j) in row.iter_mut().zip(list.second_partners(i)) {
-                if let Some(k) = kept_partners.iter().position(|&p| p as usize == j) {
+            for (spring, &j) in row.iter_mut().zip(list.second_partners(i)) {
+                if let Some(k) = kept_partners.iter().position(|&p| p == j) {
                     *spring = kept_shear[k];
                 }
             }

@@ -17,12 +17,17 @@
 //! alone. Lists are built in the grid's fixed visiting order, so sums over a
 //! sphere's contacts do not depend on the thread count.
 //!
-//! Each sphere lists all its partners (both sides of a pair), and the list
-//! numbers its pairs: pair p is an entry (i, j) with i < j in i's row, the
-//! pairs of row i consecutive (`first_starts`), and both entries of a pair
-//! carry its number (`pairs_of`). The force pass evaluates each pair once,
-//! from its first sphere, and its second sphere adds the pair's share in
-//! its row's order (cpu/forces.rs).
+//! Each sphere lists all its partners (both sides of a pair), its later
+//! partners (j > i) first, then its earlier ones, each part in build order.
+//! The list numbers its pairs: pair p is an entry (i, j) with i < j in i's
+//! row, the pairs of row i consecutive (`first_starts`), and both entries
+//! of a pair carry its number (`pairs_of`). The force pass evaluates each
+//! pair once, from its first sphere, and its second sphere adds the pair's
+//! share in its row's order (cpu/forces.rs). With the later partners
+//! first, a sphere's pairs are the head of its row and its shares the
+//! tail: no loop tests j > i per entry (that test, unpredictable in build
+//! order, was a third of a pour's mispredicted branches: callgrind, N =
+//! 8000, docs/cost-model.md).
 
 use rayon::prelude::*;
 
@@ -166,6 +171,7 @@ impl NeighbourList {
             .into_par_iter()
             .map(|b| {
                 let (mut partners, mut counts) = (Vec::new(), Vec::new());
+                let mut row = Vec::new();
                 for i in b * BLOCK..((b + 1) * BLOCK).min(n) {
                     let before = partners.len();
                     if active[i] {
@@ -176,6 +182,7 @@ impl NeighbourList {
                                 partners.push(j as u32);
                             }
                         });
+                        later_partners_first(i, &mut partners[before..], &mut row);
                     }
                     counts.push((partners.len() - before) as u32);
                 }
@@ -200,13 +207,14 @@ impl NeighbourList {
         self.builds += 1;
     }
 
-    /// Numbers the pairs (`first_start`, `pair_of`). False if some entry
-    /// (i, j) has no entry (j, i): not a list this type builds.
+    /// Numbers the pairs (`first_start`, `pair_of`) of rows whose later
+    /// partners come first. False if some entry (i, j) has no entry (j, i):
+    /// not a list this type builds.
     fn number_pairs(&mut self) -> bool {
         let n = self.n_spheres();
         let firsts: Vec<u32> = (0..n)
             .into_par_iter()
-            .map(|i| self.second_partners(i).count() as u32)
+            .map(|i| self.partners_of(i).partition_point(|&j| j as usize > i) as u32)
             .collect();
         for (i, count) in firsts.iter().enumerate() {
             self.first_start[i + 1] = self.first_start[i] + count;
@@ -225,7 +233,11 @@ impl NeighbourList {
                     continue;
                 }
                 // Entry (j, i) is a first entry of row j: its place among them.
-                let Some(k) = list.second_partners(j).position(|p| p == i) else {
+                let Some(k) = list
+                    .second_partners(j)
+                    .iter()
+                    .position(|&p| p as usize == i)
+                else {
                     return false;
                 };
                 *pair = (list.first_start[j] + k as u32) << 1 | 1;
@@ -237,12 +249,10 @@ impl NeighbourList {
     }
 
     /// The partners of sphere i that come after it (the second spheres of
-    /// its pairs, `first_starts()[i]..` in order), in row order.
-    pub fn second_partners(&self, i: usize) -> impl Iterator<Item = usize> + '_ {
-        self.partners_of(i)
-            .iter()
-            .map(|&j| j as usize)
-            .filter(move |&j| j > i)
+    /// its pairs, `first_starts()[i]..` in order): the head of its row.
+    pub fn second_partners(&self, i: usize) -> &[u32] {
+        let pairs = (self.first_start[i + 1] - self.first_start[i]) as usize;
+        &self.partners_of(i)[..pairs]
     }
 
     /// Walls within a sphere's radius plus the skin of where it was at the
@@ -326,6 +336,12 @@ impl NeighbourList {
         }
         self.start = start;
         self.partners = partners;
+        // A checkpoint of an engine that kept its rows in build order.
+        let mut row = Vec::new();
+        for i in 0..n_spheres {
+            let (from, to) = (self.start[i] as usize, self.start[i + 1] as usize);
+            later_partners_first(i, &mut self.partners[from..to], &mut row);
+        }
         if !self.number_pairs() {
             return Err(Error::Simulation {
                 time_s: 0.0,
@@ -361,6 +377,15 @@ pub fn entry_pair(entry: u32) -> (usize, bool) {
     ((entry >> 1) as usize, entry & 1 == 1)
 }
 
+/// Reorders sphere i's row: its later partners (j > i) first, then the
+/// earlier ones, each part in its order (`scratch` holds the row meanwhile).
+fn later_partners_first(i: usize, row: &mut [u32], scratch: &mut Vec<u32>) {
+    scratch.clear();
+    scratch.extend(row.iter().filter(|&&j| j as usize > i));
+    scratch.extend(row.iter().filter(|&&j| j as usize <= i));
+    row.copy_from_slice(scratch);
+}
+
 /// `values` cut into rows: row i is `values[start[i]..start[i + 1]]`
 /// (`start` as in a compressed row table).
 pub fn split_rows<'a, T>(values: &'a mut [T], start: &[u32]) -> Vec<&'a mut [T]> {
@@ -379,18 +404,28 @@ mod tests {
     use super::*;
     use crate::scenario::distribution::SeededRng;
 
-    #[test]
-    fn lists_every_pair_within_the_skin_and_rebuilds_only_past_half_of_it() {
+    /// The unit box, and `n` spheres of radii in `radii_m` placed at random
+    /// in it (overlaps allowed).
+    fn random_spheres(seed: u64, n: usize, radii_m: (f64, f64)) -> (Domain, Vec<Vec3>, Vec<f64>) {
         let domain = Domain {
             min_m: Vec3::zeros(),
             max_m: Vec3::new(1.0, 1.0, 1.0),
         };
-        let mut rng = SeededRng::new(3);
-        let n = 400;
-        let mut positions: Vec<Vec3> = (0..n)
+        let mut rng = SeededRng::new(seed);
+        let positions = (0..n)
             .map(|_| Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()))
             .collect();
-        let radii: Vec<f64> = (0..n).map(|_| 0.02 + 0.03 * rng.uniform()).collect();
+        let (r_min, r_max) = radii_m;
+        let radii = (0..n)
+            .map(|_| r_min + (r_max - r_min) * rng.uniform())
+            .collect();
+        (domain, positions, radii)
+    }
+
+    #[test]
+    fn lists_every_pair_within_the_skin_and_rebuilds_only_past_half_of_it() {
+        let n = 400;
+        let (domain, mut positions, radii) = random_spheres(3, n, (0.02, 0.05));
         let active: Vec<bool> = (0..n).map(|i| i % 9 != 0).collect();
         let skin = 0.02;
         let mut list = NeighbourList::new(GridKind::Sorted, &domain, 0.05, skin, n, &[]);
@@ -423,6 +458,65 @@ mod tests {
         restored.restore(&state, n, &radii).unwrap();
         assert_eq!(restored.builds(), 2);
         assert!((0..n).all(|i| restored.partners_of(i) == list.partners_of(i)));
+    }
+
+    /// Each row holds its later partners first, and they are its pairs in
+    /// order; each earlier partner's entry names the pair in that partner's
+    /// row.
+    fn assert_numbered(list: &NeighbourList) {
+        for i in 0..list.n_spheres() {
+            let (row, pairs) = (list.partners_of(i), list.pairs_of(i));
+            let firsts = list.second_partners(i).len();
+            assert!(
+                row[..firsts].iter().all(|&j| j as usize > i),
+                "row {i}: {row:?}"
+            );
+            assert!(
+                row[firsts..].iter().all(|&j| (j as usize) < i),
+                "row {i}: {row:?}"
+            );
+            for (e, (&j, &entry)) in row.iter().zip(pairs).enumerate() {
+                let (p, second) = entry_pair(entry);
+                let (first, first_start) = if e < firsts {
+                    (i, list.first_starts()[i] as usize)
+                } else {
+                    (j as usize, list.first_starts()[j as usize] as usize)
+                };
+                assert_eq!(second, e >= firsts, "row {i}, entry {e}");
+                let other = list.second_partners(first)[p - first_start] as usize;
+                assert_eq!(
+                    other,
+                    if second { i } else { j as usize },
+                    "row {i}, entry {e}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn numbers_each_pair_from_the_head_of_its_first_spheres_row() {
+        let n = 300;
+        let (domain, positions, radii) = random_spheres(5, n, (0.03, 0.06));
+        let mut list = NeighbourList::new(GridKind::LinkedList, &domain, 0.06, 0.03, n, &[]);
+        list.update(&positions, &radii, &vec![true; n]);
+        assert!(list.n_pairs() > n / 2, "{} pairs", list.n_pairs());
+        assert_numbered(&list);
+        // A checkpoint whose rows are in another order (an engine that kept
+        // them in build order) is restored with its later partners first.
+        let mut state = EngineState {
+            meta: serde_json::Value::Null,
+            blobs: Vec::new(),
+        };
+        let mut shuffled = list.clone();
+        for i in 0..n {
+            let (from, to) = (shuffled.start[i] as usize, shuffled.start[i + 1] as usize);
+            shuffled.partners[from..to].reverse();
+        }
+        shuffled.save(&mut state);
+        let mut restored = NeighbourList::new(GridKind::LinkedList, &domain, 0.06, 0.03, n, &[]);
+        restored.restore(&state, n, &radii).unwrap();
+        assert_numbered(&restored);
+        assert_eq!(restored.n_pairs(), list.n_pairs());
     }
 
     #[test]
