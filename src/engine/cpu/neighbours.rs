@@ -248,6 +248,23 @@ impl NeighbourList {
         symmetric
     }
 
+    /// After `number_pairs`, which finds each tail entry's pair: whether
+    /// every pair is named by exactly one tail entry (a head entry whose
+    /// second sphere does not list it back would get no second share). A
+    /// build lists both sides by construction; a checkpoint is checked.
+    fn each_pair_listed_from_both_sides_once(&self) -> bool {
+        let mut named = vec![false; self.n_pairs()];
+        for i in 0..self.n_spheres() {
+            let firsts = self.second_partners(i).len();
+            for &entry in &self.pairs_of(i)[firsts..] {
+                if std::mem::replace(&mut named[entry_pair(entry).0], true) {
+                    return false;
+                }
+            }
+        }
+        named.iter().all(|&n| n)
+    }
+
     /// The partners of sphere i that come after it (the second spheres of
     /// its pairs, `first_starts()[i]..` in order): the head of its row.
     pub fn second_partners(&self, i: usize) -> &[u32] {
@@ -281,8 +298,8 @@ impl NeighbourList {
         &self.near_walls[slots]
     }
 
-    /// Sphere i's listed partners in build order (some may have been removed
-    /// since: callers check `active`).
+    /// Sphere i's listed partners, its later ones first, each part in build
+    /// order (some may have been removed since: callers check `active`).
     pub fn partners_of(&self, i: usize) -> &[u32] {
         &self.partners[self.start[i] as usize..self.start[i + 1] as usize]
     }
@@ -324,7 +341,8 @@ impl NeighbourList {
     pub fn restore(&mut self, state: &EngineState, n_spheres: usize, radii: &[f64]) -> Result<()> {
         let start = state.u32s("neighbour_start", Some(n_spheres + 1))?;
         let partners = state.u32s("neighbour_partners", None)?;
-        let consistent = start.windows(2).all(|w| w[0] <= w[1])
+        let consistent = start[0] == 0
+            && start.windows(2).all(|w| w[0] <= w[1])
             && start[n_spheres] as usize == partners.len()
             && partners.iter().all(|&j| (j as usize) < n_spheres);
         if !consistent {
@@ -342,10 +360,12 @@ impl NeighbourList {
             let (from, to) = (self.start[i] as usize, self.start[i + 1] as usize);
             later_partners_first(i, &mut self.partners[from..to], &mut row);
         }
-        if !self.number_pairs() {
+        if !self.number_pairs() || !self.each_pair_listed_from_both_sides_once() {
             return Err(Error::Simulation {
                 time_s: 0.0,
-                message: "the checkpoint's neighbour list lists a pair from one side only".into(),
+                message:
+                    "the checkpoint's neighbour list lists a pair from one side only, or twice"
+                        .into(),
                 fix: "start the run again".into(),
             });
         }
@@ -517,6 +537,48 @@ mod tests {
         restored.restore(&state, n, &radii).unwrap();
         assert_numbered(&restored);
         assert_eq!(restored.n_pairs(), list.n_pairs());
+
+        // Checkpoints whose lists this type never builds are refused: a
+        // pair listed from its first sphere only (its second sphere would
+        // get no share), a pair listed twice from both sides, rows that do
+        // not start at the first entry.
+        let saved = |edit: &dyn Fn(&mut NeighbourList)| {
+            let mut edited = list.clone();
+            edit(&mut edited);
+            let mut state = EngineState {
+                meta: serde_json::Value::Null,
+                blobs: Vec::new(),
+            };
+            edited.save(&mut state);
+            state
+        };
+        let insert = |l: &mut NeighbourList, i: usize, j: usize| {
+            let at = l.start[i + 1] as usize;
+            l.partners.insert(at, j as u32);
+            l.start[i + 1..].iter_mut().for_each(|s| *s += 1);
+        };
+        let i = (0..n)
+            .find(|&i| !list.second_partners(i).is_empty())
+            .unwrap();
+        let j = list.second_partners(i)[0] as usize;
+        let stranger = (i + 1..n)
+            .find(|&k| !list.partners_of(i).contains(&(k as u32)))
+            .unwrap();
+        let one_sided = saved(&|l| insert(l, i, stranger));
+        let twice = saved(&|l| {
+            insert(l, i, j);
+            insert(l, j, i);
+        });
+        let shifted = saved(&|l| l.start[0] = 1);
+        for (what, state) in [
+            ("one-sided", one_sided),
+            ("twice", twice),
+            ("shifted", shifted),
+        ] {
+            let mut restored =
+                NeighbourList::new(GridKind::LinkedList, &domain, 0.06, 0.03, n, &[]);
+            assert!(restored.restore(&state, n, &radii).is_err(), "{what}");
+        }
     }
 
     #[test]
