@@ -248,24 +248,25 @@ fn free_loads(
     let list = ctx.neighbours;
     let slots = first..first + loads.len();
     let block_pairs = list.first_starts()[first] as usize;
-    let rows = list.row_starts()[slots.start..=slots.end].windows(2);
+    let row_starts = &list.row_starts()[slots.clone()];
     let first_pairs = list.first_starts()[slots.start..=slots.end].windows(2);
     let own = (s.active[slots.clone()].iter())
         .zip(&s.position_m[slots.clone()])
         .zip(&s.radius_m[slots.clone()])
         .zip(&s.mass_kg[slots.clone()])
         .zip(list.near_walls_of(slots.clone()))
-        .zip(rows.zip(first_pairs));
+        .zip(row_starts.iter().zip(first_pairs));
     let partners = list.all_partners();
-    for (k, ((load, wall_touching), (((((&active, x), &r), &m), &near), (row, pairs)))) in loads
-        .iter_mut()
-        .zip(wall_touching.iter_mut())
-        .zip(own)
-        .enumerate()
+    for (k, ((load, wall_touching), (((((&active, x), &r), &m), &near), (&row_start, pairs)))) in
+        loads
+            .iter_mut()
+            .zip(wall_touching.iter_mut())
+            .zip(own)
+            .enumerate()
     {
         let pairs = pairs[0] as usize - block_pairs..pairs[1] as usize - block_pairs;
         // The head of the row: the later partners (neighbours.rs).
-        let seconds = &partners[row[0] as usize..row[0] as usize + pairs.len()];
+        let seconds = &partners[row_start as usize..][..pairs.len()];
         let near_wall = || {
             let mut near = near;
             while near != 0 {
